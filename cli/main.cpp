@@ -1,0 +1,367 @@
+// gls command-line tool: a thin layer over the io, solve and tools libraries.
+#include <omp.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "io/ply.h"
+#include "solve/gls.h"
+#include "tools/compare.h"
+#include "tools/synth.h"
+
+namespace {
+
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+const char* const main_help = R"(gls - Global Laplacian Smoothing of triangle-mesh scans (Ji, Liu, Wang 2005)
+
+Usage:
+  gls smooth IN.ply OUT.ply [options]   remove scanner noise without shrinking the scan
+  gls synth SHAPE --vertices N --noise SIGMA --out NOISY.ply [--clean CLEAN.ply]
+                                        make a synthetic noisy scan with ground truth
+  gls compare RESULT.ply REFERENCE.ply  print figures of RESULT against REFERENCE (JSON)
+  gls --help | gls COMMAND --help | gls --version
+
+Exit status: 0 success, 1 bad input or failure, 2 bad usage.
+)";
+
+const char* const smooth_help = R"(gls smooth IN.ply OUT.ply [options]
+
+Smooths a mesh by Global Laplacian Smoothing: one sparse least-squares solve that pulls every
+vertex towards the centroid of its neighbours while keeping each face's barycenter (and any
+feature vertex) where the scan put it, so the result does not shrink. IN or OUT may be '-'
+for standard input / output. The output keeps the input's vertex order, faces, comments and
+every other property; only x, y, z change, and vertex normals (nx, ny, nz), if present, are
+recomputed from the smoothed faces. OUT is written under a temporary name and renamed at the
+end, so it never exists half-written.
+
+Options (defaults are the paper's):
+  --lambda L         barycenter weight lambda (default 0.05). Larger keeps more detail, smaller
+                     smooths more. Paper: 0.3 bird, 0.1 "8" shape, 0.06 dragon, 0.05 Venus,
+                     0.03 dog. lambda = 0 needs feature or fixed vertices in every component.
+  --omega W          feature-vertex weight omega (default 5: features almost interpolated;
+                     1 lets them drift)
+  --features SPEC    none (default) | auto | FILE | prop:NAME
+                     auto: detect sharp edges and corners (normal cone and multi-scale
+                     surface variation at 4 and 8 mean edge lengths, above the noise);
+                     FILE: one 0-based vertex index per line ('#' comments allowed);
+                     prop:NAME: vertices whose PLY property NAME is non-zero
+  --fixed FILE       vertices (same file format) held exactly where they are
+  --weights W        uniform (default) | cotangent | edge : umbrella weights, normalised to 1
+  --solver S         cg (default, Jacobi-preconditioned conjugate gradients) | direct
+                     (sparse Cholesky: exact, slow and memory-hungry on big scans)
+  --tolerance T      CG relative residual to stop at (default 1e-7)
+  --max-iterations N CG iteration cap (default 10000)
+  --no-boundary      do not smooth open boundaries as curves first (they then move like
+                     interior vertices and are pulled inwards)
+  --threads N        worker threads (default: all cores)
+  --ascii | --binary output encoding (default: the input's; --binary = little endian)
+  --in-core          solve the whole mesh as one system (the only mode in this version)
+  --quiet            no progress and no summary line on stderr
+)";
+
+const char* const synth_help = R"(gls synth SHAPE --vertices N --noise SIGMA --out NOISY.ply [options]
+
+Writes a synthetic noisy scan and, with --clean, its ground truth (float x y z, triangles).
+Shapes: torus, sphere, cube (sharp edges), sheet (open, one boundary loop), eight (the paper's
+genus-2 "8" shape, meshed from an implicit surface with OpenVDB). The noise is Gaussian along
+the surface normal, SIGMA in mean edge lengths. Grid shapes are written in a stream, so
+hundreds of millions of vertices need no more memory than a few million.
+
+Options:
+  --vertices N       approximate vertex count (default 100000)
+  --noise SIGMA      noise standard deviation in mean edge lengths (default 0.2)
+  --out FILE         noisy mesh (required)
+  --clean FILE       ground-truth mesh (same vertices and faces, no noise)
+  --seed S           random seed (default 1)
+  --ascii            ASCII instead of binary little-endian PLY
+)";
+
+const char* const compare_help = R"(gls compare RESULT.ply REFERENCE.ply
+
+Prints one JSON line. Lengths are in mean edge lengths of REFERENCE (_h) or in its
+bounding-box diagonals (_diagonal):
+  rms_h, max_h, rms_diagonal, max_diagonal   vertex-to-vertex distance (equal vertex counts)
+  normal_angle_degrees   mean angle between corresponding face normals (same faces)
+  volume_change_percent  enclosed volume change (both meshes closed)
+  surface_rms_h, surface_max_h   distance from RESULT's vertices to REFERENCE's surface
+  mean_signed_offset_h   mean offset along REFERENCE's normals (negative = shrinkage; valid on
+                         open scans, where volume is not)
+Figures that do not apply are null.
+)";
+
+class Arguments {
+public:
+    Arguments(int argc, char** argv, int first) {
+        for (int i = first; i < argc; ++i) items_.emplace_back(argv[i]);
+    }
+    bool empty() const { return position_ >= items_.size(); }
+    std::string next() { return items_[position_++]; }
+    std::string value(const std::string& option) {
+        if (empty()) throw UsageError(option + " needs a value");
+        return next();
+    }
+
+private:
+    std::vector<std::string> items_;
+    std::size_t position_ = 0;
+};
+
+double parse_double(const std::string& option, const std::string& text) {
+    char* end = nullptr;
+    const double value = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != '\0' || !std::isfinite(value))
+        throw UsageError(option + ": '" + text + "' is not a number");
+    return value;
+}
+
+std::uint64_t parse_count(const std::string& option, const std::string& text) {
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long value = std::strtoull(text.c_str(), &end, 10);
+    if (text.empty() || text[0] == '-' || *end != '\0' || errno != 0)
+        throw UsageError(option + ": '" + text + "' is not a whole number");
+    return value;
+}
+
+class Progress {
+public:
+    explicit Progress(bool quiet) : enabled_(!quiet && ::isatty(2)) {}
+    void phase(const std::string& what) const {
+        if (!enabled_) return;
+        std::fprintf(stderr, "gls: %7.2f s  %s\n", seconds(), what.c_str());
+    }
+    double seconds() const {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    }
+
+private:
+    bool enabled_;
+    std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+// Reads a vertex index list: one 0-based index per line, blank lines and '#' comments allowed.
+std::vector<std::uint8_t> read_index_file(const std::string& path, std::uint64_t vertices) {
+    std::ifstream in(path);
+    if (!in) throw gls::Error(path + ": cannot open: " + std::strerror(errno));
+    std::vector<std::uint8_t> mask(vertices, 0);
+    std::string line;
+    for (std::uint64_t number = 1; std::getline(in, line); ++number) {
+        const auto hash = line.find('#');
+        if (hash != std::string::npos) line.resize(hash);
+        const auto first = line.find_first_not_of(" \t\r");
+        if (first == std::string::npos) continue;
+        const auto last = line.find_last_not_of(" \t\r");
+        const std::string word = line.substr(first, last - first + 1);
+        char* end = nullptr;
+        errno = 0;
+        const long long index = std::strtoll(word.c_str(), &end, 10);
+        if (*end != '\0' || errno != 0)
+            throw gls::Error(path + ": line " + std::to_string(number) + ": '" + word + "' is not a vertex index");
+        if (index < 0 || static_cast<std::uint64_t>(index) >= vertices)
+            throw gls::Error(path + ": line " + std::to_string(number) + ": vertex " + word + " is outside 0.." +
+                             std::to_string(vertices ? vertices - 1 : 0));
+        mask[index] = 1;
+    }
+    return mask;
+}
+
+const char* format_name(gls::PlyFormat format) {
+    switch (format) {
+    case gls::PlyFormat::ascii: return "ascii";
+    case gls::PlyFormat::binary_little_endian: return "binary_little_endian";
+    case gls::PlyFormat::binary_big_endian: return "binary_big_endian";
+    }
+    return "?";
+}
+
+int run_smooth(Arguments& args) {
+    std::vector<std::string> files;
+    gls::SmoothOptions options;
+    std::string features = "none", fixed_file;
+    bool quiet = false;
+    int format = -1;
+    while (!args.empty()) {
+        const std::string a = args.next();
+        if (a == "--help" || a == "-h") {
+            std::fputs(smooth_help, stdout);
+            return 0;
+        }
+        if (a == "--lambda") options.barycenter_weight = parse_double(a, args.value(a));
+        else if (a == "--omega") options.feature_weight = parse_double(a, args.value(a));
+        else if (a == "--features") features = args.value(a);
+        else if (a == "--fixed") fixed_file = args.value(a);
+        else if (a == "--weights") {
+            const std::string w = args.value(a);
+            if (w == "uniform") options.weights = gls::LaplacianWeights::uniform;
+            else if (w == "cotangent") options.weights = gls::LaplacianWeights::cotangent;
+            else if (w == "edge") options.weights = gls::LaplacianWeights::edge_length;
+            else throw UsageError("--weights: '" + w + "' is not uniform, cotangent or edge");
+        } else if (a == "--solver") {
+            const std::string s = args.value(a);
+            if (s == "cg") options.solver = gls::SolverKind::conjugate_gradient;
+            else if (s == "direct") options.solver = gls::SolverKind::direct;
+            else throw UsageError("--solver: '" + s + "' is not cg or direct");
+        } else if (a == "--tolerance") options.tolerance = parse_double(a, args.value(a));
+        else if (a == "--max-iterations") options.max_iterations = static_cast<std::int64_t>(parse_count(a, args.value(a)));
+        else if (a == "--threads") {
+            const std::uint64_t threads = parse_count(a, args.value(a));
+            if (threads == 0 || threads > 4096) throw UsageError("--threads must be between 1 and 4096");
+            omp_set_num_threads(static_cast<int>(threads));
+        } else if (a == "--ascii") format = static_cast<int>(gls::PlyFormat::ascii);
+        else if (a == "--binary") format = static_cast<int>(gls::PlyFormat::binary_little_endian);
+        else if (a == "--in-core") {
+        } else if (a == "--no-boundary") options.smooth_boundaries = false;
+        else if (a == "--quiet" || a == "-q") quiet = true;
+        else if (a.size() > 1 && a[0] == '-') throw UsageError("smooth: unknown option '" + a + "'");
+        else files.push_back(a);
+    }
+    if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply (see gls smooth --help)");
+    if (!(options.barycenter_weight >= 0)) throw UsageError("--lambda must be >= 0");
+    if (!(options.feature_weight >= 0)) throw UsageError("--omega must be >= 0");
+    if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
+    if (features.empty() || features == "prop:") throw UsageError("--features: expected none, auto, FILE or prop:NAME");
+
+    const Progress progress(quiet);
+    const std::string& in = files[0];
+    const std::string& out = files[1];
+    const std::string in_name = in == "-" ? "<stdin>" : in;
+    progress.phase("reading " + in_name);
+    gls::PlyFile ply = gls::read_ply(in);
+    const gls::Mesh mesh = gls::extract_mesh(ply, in_name);
+    progress.phase("read " + std::to_string(mesh.vertex_count()) + " vertices, " +
+                   std::to_string(mesh.face_count()) + " faces (" + format_name(ply.format) + ")");
+
+    gls::Constraints constraints;
+    if (features == "auto") {
+        progress.phase("detecting features");
+        constraints.feature = gls::detect_features(mesh);
+    } else if (features.rfind("prop:", 0) == 0) {
+        const auto values = gls::vertex_property(ply, features.substr(5), in_name);
+        constraints.feature.resize(values.size());
+        for (std::size_t v = 0; v < values.size(); ++v) constraints.feature[v] = values[v] != 0;
+    } else if (features != "none") {
+        constraints.feature = read_index_file(features, mesh.vertex_count());
+    }
+    if (!fixed_file.empty()) constraints.fixed = read_index_file(fixed_file, mesh.vertex_count());
+
+    progress.phase("smoothing");
+    const gls::SmoothResult result = gls::smooth(mesh, constraints, options);
+    progress.phase("solved: " + std::to_string(result.iterations) + " iterations");
+    gls::store_positions(ply, mesh, result.positions);
+    const gls::PlyFormat out_format = format < 0 ? ply.format : static_cast<gls::PlyFormat>(format);
+    progress.phase("writing " + std::string(out == "-" ? "<stdout>" : out));
+    gls::write_ply(ply, out, out_format);
+    if (!quiet) {
+        char line[512];
+        std::snprintf(line, sizeof line,
+                      "gls: %llu vertices, %llu faces, %llu feature vertices, %llu boundary vertices, solver %s, "
+                      "%lld iterations, residual %.2e, %.2f s\n",
+                      static_cast<unsigned long long>(mesh.vertex_count()),
+                      static_cast<unsigned long long>(mesh.face_count()),
+                      static_cast<unsigned long long>(result.feature_vertices),
+                      static_cast<unsigned long long>(result.boundary_vertices),
+                      options.solver == gls::SolverKind::direct ? "direct" : "cg",
+                      static_cast<long long>(result.iterations), result.residual, progress.seconds());
+        std::fputs(line, stderr);
+    }
+    if (options.solver == gls::SolverKind::conjugate_gradient && result.residual > options.tolerance)
+        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations with residual %.2e above --tolerance %.2e\n",
+                     result.residual, options.tolerance);
+    return 0;
+}
+
+int run_synth(Arguments& args) {
+    gls::SynthOptions options;
+    std::string shape, out, clean;
+    while (!args.empty()) {
+        const std::string a = args.next();
+        if (a == "--help" || a == "-h") {
+            std::fputs(synth_help, stdout);
+            return 0;
+        }
+        if (a == "--vertices") options.vertices = parse_count(a, args.value(a));
+        else if (a == "--noise") options.noise = parse_double(a, args.value(a));
+        else if (a == "--out") out = args.value(a);
+        else if (a == "--clean") clean = args.value(a);
+        else if (a == "--seed") options.seed = parse_count(a, args.value(a));
+        else if (a == "--ascii") options.format = gls::PlyFormat::ascii;
+        else if (a.size() > 1 && a[0] == '-') throw UsageError("synth: unknown option '" + a + "'");
+        else if (shape.empty()) shape = a;
+        else throw UsageError("synth: unexpected argument '" + a + "'");
+    }
+    if (shape.empty()) throw UsageError("synth needs a SHAPE (torus, sphere, cube, sheet, eight)");
+    if (out.empty()) throw UsageError("synth needs --out NOISY.ply");
+    try {
+        options.shape = gls::parse_shape(shape);
+    } catch (const gls::Error& e) {
+        throw UsageError(e.what());
+    }
+    if (options.vertices < 4) throw UsageError("--vertices must be at least 4");
+    if (!(options.noise >= 0)) throw UsageError("--noise must be >= 0");
+    const gls::SynthReport report = gls::write_synthetic(options, out, clean);
+    std::fprintf(stderr, "gls: %s: %llu vertices, %llu faces, mean edge length %.6g, noise %.3g h\n", shape.c_str(),
+                 static_cast<unsigned long long>(report.vertices), static_cast<unsigned long long>(report.faces),
+                 report.mean_edge_length, options.noise);
+    return 0;
+}
+
+int run_compare(Arguments& args) {
+    std::vector<std::string> files;
+    while (!args.empty()) {
+        const std::string a = args.next();
+        if (a == "--help" || a == "-h") {
+            std::fputs(compare_help, stdout);
+            return 0;
+        }
+        if (a.size() > 1 && a[0] == '-') throw UsageError("compare: unknown option '" + a + "'");
+        files.push_back(a);
+    }
+    if (files.size() != 2) throw UsageError("compare needs RESULT.ply and REFERENCE.ply");
+    const gls::Mesh result = gls::extract_mesh(gls::read_ply(files[0]), files[0]);
+    const gls::Mesh reference = gls::extract_mesh(gls::read_ply(files[1]), files[1]);
+    std::printf("%s\n", gls::to_json(gls::compare_meshes(result, reference)).c_str());
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    try {
+        if (argc < 2) throw UsageError("no command given");
+        const std::string command = argv[1];
+        Arguments args(argc, argv, 2);
+        if (command == "--help" || command == "-h" || command == "help") {
+            std::fputs(main_help, stdout);
+            return 0;
+        }
+        if (command == "--version") {
+            std::printf("gls %s\n", GLS_VERSION);
+            return 0;
+        }
+        if (command == "smooth") return run_smooth(args);
+        if (command == "synth") return run_synth(args);
+        if (command == "compare") return run_compare(args);
+        throw UsageError("unknown command '" + command + "'");
+    } catch (const UsageError& e) {
+        std::fprintf(stderr, "gls: %s\n(see gls --help)\n", e.what());
+        return 2;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "gls: out of memory\n");
+        return 1;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "gls: %s\n", e.what());
+        return 1;
+    }
+}

@@ -1,0 +1,810 @@
+// PLY reading and writing. Greg Turk, "The PLY Polygon File Format" (1994).
+// The body is decoded in one sequential pass into raw host-order records; binary files in
+// host byte order without list properties are a single memcpy per element.
+#include "ply.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <random>
+
+#include <unistd.h>
+
+namespace gls {
+namespace {
+
+constexpr std::size_t max_header_line = 1u << 20;
+
+bool host_is_little_endian() {
+    const std::uint16_t one = 1;
+    std::uint8_t first;
+    std::memcpy(&first, &one, 1);
+    return first == 1;
+}
+
+struct TypeName {
+    const char* name;
+    PlyType type;
+};
+constexpr std::array<TypeName, 16> type_names{{
+    {"char", PlyType::int8},     {"uchar", PlyType::uint8},    {"short", PlyType::int16},
+    {"ushort", PlyType::uint16}, {"int", PlyType::int32},      {"uint", PlyType::uint32},
+    {"float", PlyType::float32}, {"double", PlyType::float64}, {"int8", PlyType::int8},
+    {"uint8", PlyType::uint8},   {"int16", PlyType::int16},    {"uint16", PlyType::uint16},
+    {"int32", PlyType::int32},   {"uint32", PlyType::uint32},  {"float32", PlyType::float32},
+    {"float64", PlyType::float64},
+}};
+
+bool parse_type(const std::string& word, PlyType& type) {
+    for (const auto& entry : type_names)
+        if (word == entry.name) {
+            type = entry.type;
+            return true;
+        }
+    return false;
+}
+
+const char* default_spelling(PlyType type) {
+    return type_names[static_cast<std::size_t>(type)].name;
+}
+
+bool is_integer(PlyType type) { return type != PlyType::float32 && type != PlyType::float64; }
+
+double load_value(const std::uint8_t* p, PlyType type) {
+    switch (type) {
+    case PlyType::int8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case PlyType::uint8: return *p;
+    case PlyType::int16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+    case PlyType::uint16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+    case PlyType::int32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+    case PlyType::uint32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
+    case PlyType::float32: { float v; std::memcpy(&v, p, 4); return v; }
+    case PlyType::float64: { double v; std::memcpy(&v, p, 8); return v; }
+    }
+    return 0;
+}
+
+// Integer-valued load for list counts and indices (exact for all 32-bit types).
+std::int64_t load_integer(const std::uint8_t* p, PlyType type) {
+    switch (type) {
+    case PlyType::int8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case PlyType::uint8: return *p;
+    case PlyType::int16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+    case PlyType::uint16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+    case PlyType::int32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+    case PlyType::uint32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
+    case PlyType::float32: { float v; std::memcpy(&v, p, 4); return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1; }
+    case PlyType::float64: { double v; std::memcpy(&v, p, 8); return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1; }
+    }
+    return -1;
+}
+
+void store_value(std::uint8_t* p, PlyType type, double value) {
+    auto integer = [&](auto lo, auto hi) {
+        const double clamped = std::min<double>(std::max<double>(std::round(value), lo), hi);
+        return clamped;
+    };
+    switch (type) {
+    case PlyType::int8: { auto v = static_cast<std::int8_t>(integer(-128, 127)); std::memcpy(p, &v, 1); break; }
+    case PlyType::uint8: { auto v = static_cast<std::uint8_t>(integer(0, 255)); std::memcpy(p, &v, 1); break; }
+    case PlyType::int16: { auto v = static_cast<std::int16_t>(integer(-32768, 32767)); std::memcpy(p, &v, 2); break; }
+    case PlyType::uint16: { auto v = static_cast<std::uint16_t>(integer(0, 65535)); std::memcpy(p, &v, 2); break; }
+    case PlyType::int32: { auto v = static_cast<std::int32_t>(integer(-2147483648.0, 2147483647.0)); std::memcpy(p, &v, 4); break; }
+    case PlyType::uint32: { auto v = static_cast<std::uint32_t>(integer(0, 4294967295.0)); std::memcpy(p, &v, 4); break; }
+    case PlyType::float32: { auto v = static_cast<float>(value); std::memcpy(p, &v, 4); break; }
+    case PlyType::float64: std::memcpy(p, &value, 8); break;
+    }
+}
+
+void byteswap(std::uint8_t* p, std::size_t size) { std::reverse(p, p + size); }
+
+std::string where(const std::string& name, const PlyElement& element, std::uint64_t record) {
+    return name + ": element '" + element.name + "' record " + std::to_string(record) + ": ";
+}
+
+// ---------------------------------------------------------------------------------------
+// Header
+
+struct HeaderResult {
+    PlyFile ply;
+    std::size_t body_offset = 0;
+};
+
+HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
+    HeaderResult result;
+    PlyFile& ply = result.ply;
+    std::size_t pos = 0;
+    std::size_t line_number = 0;
+    bool have_format = false;
+    auto fail = [&](const std::string& what) -> void {
+        throw Error(name + ": header line " + std::to_string(line_number) + ": " + what);
+    };
+    for (;;) {
+        ++line_number;
+        if (pos >= size) {
+            if (line_number == 1) throw Error(name + ": empty file, not a PLY file");
+            throw Error(name + ": header has no end_header line");
+        }
+        const std::size_t limit = std::min(size, pos + max_header_line + 2);
+        const auto* eol = static_cast<const std::uint8_t*>(std::memchr(bytes + pos, '\n', limit - pos));
+        if (!eol) {
+            if (limit - pos > max_header_line) fail("line longer than 1 MB");
+            throw Error(name + ": header has no end_header line");
+        }
+        std::string line(reinterpret_cast<const char*>(bytes + pos), eol - (bytes + pos));
+        pos = static_cast<std::size_t>(eol - bytes) + 1;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (line.size() > max_header_line) fail("line longer than 1 MB");
+
+        std::vector<std::string> words;
+        for (std::size_t i = 0; i < line.size();) {
+            while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+            std::size_t j = i;
+            while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+            if (j > i) words.emplace_back(line.substr(i, j - i));
+            i = j;
+        }
+        if (line_number == 1) {
+            if (line != "ply") throw Error(name + ": not a PLY file (first line is not 'ply')");
+            continue;
+        }
+        if (words.empty()) continue;
+        const std::string& key = words[0];
+        if (key == "comment" || key == "obj_info") {
+            ply.header_lines.push_back({ply.elements.size(), line});
+        } else if (key == "format") {
+            if (words.size() != 3) fail("expected 'format <encoding> 1.0'");
+            if (words[1] == "ascii") ply.format = PlyFormat::ascii;
+            else if (words[1] == "binary_little_endian") ply.format = PlyFormat::binary_little_endian;
+            else if (words[1] == "binary_big_endian") ply.format = PlyFormat::binary_big_endian;
+            else fail("unknown format '" + words[1] + "'");
+            if (words[2] != "1.0") fail("unsupported PLY version '" + words[2] + "'");
+            have_format = true;
+        } else if (key == "element") {
+            if (words.size() != 3) fail("expected 'element <name> <count>'");
+            PlyElement element;
+            element.name = words[1];
+            const char* first = words[2].data();
+            const char* last = first + words[2].size();
+            auto [end, ec] = std::from_chars(first, last, element.count);
+            if (ec == std::errc::result_out_of_range) fail("element count '" + words[2] + "' overflows 64 bits");
+            if (ec != std::errc() || end != last) fail("bad element count '" + words[2] + "'");
+            for (const auto& other : ply.elements)
+                if (other.name == element.name) fail("element '" + element.name + "' declared twice");
+            ply.elements.push_back(std::move(element));
+        } else if (key == "property") {
+            if (ply.elements.empty()) fail("property before any element");
+            PlyProperty property;
+            if (words.size() >= 2 && words[1] == "list") {
+                if (words.size() != 5) fail("expected 'property list <count type> <item type> <name>'");
+                property.is_list = true;
+                if (!parse_type(words[2], property.count_type)) fail("unknown type '" + words[2] + "'");
+                if (!is_integer(property.count_type)) fail("list count type '" + words[2] + "' is not an integer type");
+                if (!parse_type(words[3], property.type)) fail("unknown type '" + words[3] + "'");
+                property.count_type_spelling = words[2];
+                property.type_spelling = words[3];
+                property.name = words[4];
+            } else {
+                if (words.size() != 3) fail("expected 'property <type> <name>'");
+                if (!parse_type(words[1], property.type)) fail("unknown type '" + words[1] + "'");
+                property.type_spelling = words[1];
+                property.name = words[2];
+            }
+            auto& element = ply.elements.back();
+            if (element.find(property.name) >= 0)
+                fail("property '" + property.name + "' declared twice in element '" + element.name + "'");
+            element.properties.push_back(std::move(property));
+        } else if (key == "end_header") {
+            if (!have_format) fail("end_header before a format line");
+            result.body_offset = pos;
+            return result;
+        } else {
+            fail("unknown keyword '" + key + "'");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Body
+
+void decode_binary(PlyFile& ply, const std::uint8_t* bytes, std::size_t size, std::size_t pos,
+                   const std::string& name) {
+    const bool swap = (ply.format == PlyFormat::binary_big_endian) == host_is_little_endian();
+    for (auto& element : ply.elements) {
+        const std::size_t remaining = size - pos;
+        if (!element.has_lists()) {
+            const std::size_t record = element.record_size();
+            if (record > 0 && element.count > remaining / record)
+                throw Error(name + ": element '" + element.name + "' declares " + std::to_string(element.count) +
+                            " records but the file holds only " + std::to_string(remaining / record) +
+                            " (truncated body or count larger than the file)");
+            const std::size_t bytes_used = record * element.count;
+            element.data.assign(bytes + pos, bytes + pos + bytes_used);
+            if (swap) {
+                std::uint8_t* p = element.data.data();
+                for (std::uint64_t r = 0; r < element.count; ++r)
+                    for (const auto& property : element.properties) {
+                        const std::size_t s = ply_type_size(property.type);
+                        byteswap(p, s);
+                        p += s;
+                    }
+            }
+            pos += bytes_used;
+            continue;
+        }
+        std::size_t minimum = 0;
+        for (const auto& property : element.properties)
+            minimum += ply_type_size(property.is_list ? property.count_type : property.type);
+        if (minimum > 0 && element.count > remaining / minimum)
+            throw Error(name + ": element '" + element.name + "' declares " + std::to_string(element.count) +
+                        " records, more than the file can hold (truncated body or count larger than the file)");
+        element.data.resize(remaining);
+        std::uint8_t* out = element.data.data();
+        for (std::uint64_t r = 0; r < element.count; ++r) {
+            for (const auto& property : element.properties) {
+                if (!property.is_list) {
+                    const std::size_t s = ply_type_size(property.type);
+                    if (size - pos < s) throw Error(where(name, element, r) + "truncated body");
+                    std::memcpy(out, bytes + pos, s);
+                    if (swap) byteswap(out, s);
+                    out += s;
+                    pos += s;
+                    continue;
+                }
+                const std::size_t cs = ply_type_size(property.count_type);
+                if (size - pos < cs) throw Error(where(name, element, r) + "truncated body");
+                std::memcpy(out, bytes + pos, cs);
+                if (swap) byteswap(out, cs);
+                const std::int64_t n = load_integer(out, property.count_type);
+                if (n < 0) throw Error(where(name, element, r) + "negative list length " + std::to_string(n));
+                out += cs;
+                pos += cs;
+                const std::size_t is = ply_type_size(property.type);
+                if (static_cast<std::uint64_t>(n) > (size - pos) / is)
+                    throw Error(where(name, element, r) + "truncated body");
+                std::memcpy(out, bytes + pos, n * is);
+                if (swap)
+                    for (std::int64_t k = 0; k < n; ++k) byteswap(out + k * is, is);
+                out += n * is;
+                pos += n * is;
+            }
+        }
+        element.data.resize(out - element.data.data());
+        element.data.shrink_to_fit();
+    }
+}
+
+class AsciiTokens {
+public:
+    AsciiTokens(const std::uint8_t* bytes, std::size_t size, std::size_t pos)
+        : p_(reinterpret_cast<const char*>(bytes) + pos), end_(reinterpret_cast<const char*>(bytes) + size) {}
+    // Next whitespace-separated token; false at end of input.
+    bool next(const char*& first, const char*& last) {
+        while (p_ < end_ && (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) ++p_;
+        if (p_ == end_) return false;
+        first = p_;
+        while (p_ < end_ && *p_ != ' ' && *p_ != '\n' && *p_ != '\r' && *p_ != '\t') ++p_;
+        last = p_;
+        return true;
+    }
+    std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
+
+private:
+    const char* p_;
+    const char* end_;
+};
+
+template <typename T>
+bool parse_number(const char* first, const char* last, T& value) {
+    auto [end, ec] = std::from_chars(first, last, value);
+    return ec == std::errc() && end == last;
+}
+
+// Parses one ASCII token as `type` into `out`; returns false if it is not such a number.
+bool parse_ascii_value(const char* first, const char* last, PlyType type, std::uint8_t* out) {
+    if (!is_integer(type)) {
+        if (type == PlyType::float32) {
+            float v;
+            if (!parse_number(first, last, v)) return false;
+            std::memcpy(out, &v, 4);
+        } else {
+            double v;
+            if (!parse_number(first, last, v)) return false;
+            std::memcpy(out, &v, 8);
+        }
+        return true;
+    }
+    if (first < last && *first == '+') ++first;
+    std::int64_t v;
+    if (!parse_number(first, last, v)) return false;
+    static const std::int64_t lo[] = {-128, 0, -32768, 0, -2147483648LL, 0};
+    static const std::int64_t hi[] = {127, 255, 32767, 65535, 2147483647LL, 4294967295LL};
+    const auto t = static_cast<std::size_t>(type);
+    if (v < lo[t] || v > hi[t]) return false;
+    store_value(out, type, static_cast<double>(v));
+    return true;
+}
+
+void decode_ascii(PlyFile& ply, const std::uint8_t* bytes, std::size_t size, std::size_t pos,
+                  const std::string& name) {
+    AsciiTokens tokens(bytes, size, pos);
+    for (auto& element : ply.elements) {
+        // Every record needs at least two bytes per property (a digit and a separator):
+        // refuse impossible counts before allocating for them.
+        const std::size_t per_record = std::max<std::size_t>(1, 2 * element.properties.size());
+        if (element.count > tokens.remaining() / per_record + 1)
+            throw Error(name + ": element '" + element.name + "' declares " + std::to_string(element.count) +
+                        " records, more than the file can hold (truncated body or count larger than the file)");
+        if (!element.has_lists()) element.data.reserve(element.record_size() * element.count);
+        std::uint8_t buffer[8];
+        const char* first;
+        const char* last;
+        for (std::uint64_t r = 0; r < element.count; ++r) {
+            for (const auto& property : element.properties) {
+                auto value = [&](PlyType type, const char* what) {
+                    if (!tokens.next(first, last))
+                        throw Error(where(name, element, r) + "file ends early (expected " + what + ")");
+                    if (!parse_ascii_value(first, last, type, buffer))
+                        throw Error(where(name, element, r) + "cannot read '" +
+                                    std::string(first, std::min<std::size_t>(last - first, 40)) + "' as " +
+                                    default_spelling(type) + " (property '" + property.name + "')");
+                    element.data.insert(element.data.end(), buffer, buffer + ply_type_size(type));
+                };
+                if (!property.is_list) {
+                    value(property.type, "a value");
+                    continue;
+                }
+                value(property.count_type, "a list length");
+                const std::int64_t n = load_integer(element.data.data() + element.data.size() -
+                                                        ply_type_size(property.count_type),
+                                                    property.count_type);
+                if (n < 0) throw Error(where(name, element, r) + "negative list length");
+                for (std::int64_t k = 0; k < n; ++k) value(property.type, "a list item");
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Output
+
+class Sink {
+public:
+    explicit Sink(std::function<void(const std::uint8_t*, std::size_t)> flush) : flush_(std::move(flush)) {
+        buffer_.reserve(chunk);
+    }
+    void put(const void* data, std::size_t size) {
+        const auto* p = static_cast<const std::uint8_t*>(data);
+        if (buffer_.size() + size > chunk) drain();
+        if (size >= chunk) {
+            flush_(p, size);
+            return;
+        }
+        buffer_.insert(buffer_.end(), p, p + size);
+    }
+    void put(const std::string& text) { put(text.data(), text.size()); }
+    void drain() {
+        if (!buffer_.empty()) flush_(buffer_.data(), buffer_.size());
+        buffer_.clear();
+    }
+
+private:
+    static constexpr std::size_t chunk = 8u << 20;
+    std::function<void(const std::uint8_t*, std::size_t)> flush_;
+    std::vector<std::uint8_t> buffer_;
+};
+
+}  // namespace
+
+std::string ply_header(const PlyFile& ply, PlyFormat format) {
+    static const char* format_names[] = {"ascii", "binary_little_endian", "binary_big_endian"};
+    std::string text = "ply\nformat ";
+    text += format_names[static_cast<int>(format)];
+    text += " 1.0\n";
+    auto lines_before = [&](std::size_t index) {
+        for (const auto& line : ply.header_lines)
+            if (line.before_element == index) text += line.text + "\n";
+    };
+    for (std::size_t e = 0; e < ply.elements.size(); ++e) {
+        lines_before(e);
+        const auto& element = ply.elements[e];
+        text += "element " + element.name + " " + std::to_string(element.count) + "\n";
+        for (const auto& property : element.properties) {
+            auto spelling = [](const std::string& kept, PlyType type) {
+                return kept.empty() ? std::string(default_spelling(type)) : kept;
+            };
+            if (property.is_list)
+                text += "property list " + spelling(property.count_type_spelling, property.count_type) + " " +
+                        spelling(property.type_spelling, property.type) + " " + property.name + "\n";
+            else
+                text += "property " + spelling(property.type_spelling, property.type) + " " + property.name + "\n";
+        }
+    }
+    for (const auto& line : ply.header_lines)
+        if (line.before_element >= ply.elements.size()) text += line.text + "\n";
+    text += "end_header\n";
+    return text;
+}
+
+namespace {
+
+// Appends `value` of `type` at `p` as the shortest text that reads back to the same bits.
+char* format_ascii(char* out, char* end, const std::uint8_t* p, PlyType type) {
+    switch (type) {
+    case PlyType::float32: { float v; std::memcpy(&v, p, 4); return std::to_chars(out, end, v).ptr; }
+    case PlyType::float64: { double v; std::memcpy(&v, p, 8); return std::to_chars(out, end, v).ptr; }
+    default: return std::to_chars(out, end, load_integer(p, type)).ptr;
+    }
+}
+
+void write_element(const PlyElement& element, PlyFormat format, Sink& sink) {
+    const bool swap = format != PlyFormat::ascii &&
+                      (format == PlyFormat::binary_big_endian) == host_is_little_endian();
+    if (format != PlyFormat::ascii && !swap) {
+        sink.put(element.data.data(), element.data.size());
+        return;
+    }
+    const std::uint8_t* p = element.data.data();
+    char line[64];
+    std::string text;
+    for (std::uint64_t r = 0; r < element.count; ++r) {
+        text.clear();
+        auto emit = [&](PlyType type) {
+            const std::size_t s = ply_type_size(type);
+            if (format == PlyFormat::ascii) {
+                if (!text.empty()) text += ' ';
+                text.append(line, format_ascii(line, line + sizeof line, p, type));
+            } else {
+                std::uint8_t swapped[8];
+                std::memcpy(swapped, p, s);
+                byteswap(swapped, s);
+                text.append(reinterpret_cast<const char*>(swapped), s);
+            }
+            p += s;
+        };
+        for (const auto& property : element.properties) {
+            if (!property.is_list) {
+                emit(property.type);
+                continue;
+            }
+            const std::int64_t n = load_integer(p, property.count_type);
+            emit(property.count_type);
+            for (std::int64_t k = 0; k < n; ++k) emit(property.type);
+        }
+        if (format == PlyFormat::ascii) text += '\n';
+        sink.put(text);
+    }
+}
+
+void write_to(const PlyFile& ply, PlyFormat format, Sink& sink) {
+    sink.put(ply_header(ply, format));
+    for (const auto& element : ply.elements) write_element(element, format, sink);
+    sink.drain();
+}
+
+// Record start offsets of an element whose records have lists.
+std::vector<std::uint64_t> record_starts(const PlyElement& element) {
+    std::vector<std::uint64_t> starts(element.count + 1);
+    std::uint64_t offset = 0;
+    for (std::uint64_t r = 0; r < element.count; ++r) {
+        starts[r] = offset;
+        for (const auto& property : element.properties) {
+            if (!property.is_list) {
+                offset += ply_type_size(property.type);
+                continue;
+            }
+            const std::int64_t n = load_integer(element.data.data() + offset, property.count_type);
+            offset += ply_type_size(property.count_type) + n * ply_type_size(property.type);
+        }
+    }
+    starts[element.count] = offset;
+    return starts;
+}
+
+// Byte offset of each property within a record with no lists.
+std::vector<std::size_t> property_offsets(const PlyElement& element) {
+    std::vector<std::size_t> offsets;
+    std::size_t offset = 0;
+    for (const auto& property : element.properties) {
+        offsets.push_back(offset);
+        offset += ply_type_size(property.type);
+    }
+    return offsets;
+}
+
+// Calls visit(record, byte offset of the record) for every record of `element`.
+template <typename Visit>
+void for_each_record(const PlyElement& element, Visit visit) {
+    if (!element.has_lists()) {
+        const std::size_t size = element.record_size();
+        for (std::uint64_t r = 0; r < element.count; ++r) visit(r, r * size);
+        return;
+    }
+    const auto starts = record_starts(element);
+    for (std::uint64_t r = 0; r < element.count; ++r) visit(r, starts[r]);
+}
+
+const PlyElement& vertex_element(const PlyFile& ply, const std::string& name) {
+    const auto index = ply.find("vertex");
+    if (index < 0) throw Error(name + ": no 'vertex' element");
+    return ply.elements[static_cast<std::size_t>(index)];
+}
+
+// Offset of scalar property `property` within a record starting at `start`.
+std::size_t scalar_offset(const PlyElement& element, std::size_t property, std::uint64_t start) {
+    std::uint64_t offset = start;
+    for (std::size_t k = 0; k < property; ++k) {
+        const auto& p = element.properties[k];
+        if (!p.is_list) {
+            offset += ply_type_size(p.type);
+            continue;
+        }
+        const std::int64_t n = load_integer(element.data.data() + offset, p.count_type);
+        offset += ply_type_size(p.count_type) + n * ply_type_size(p.type);
+    }
+    return offset;
+}
+
+}  // namespace
+
+std::size_t ply_type_size(PlyType type) {
+    static const std::size_t sizes[] = {1, 1, 2, 2, 4, 4, 4, 8};
+    return sizes[static_cast<std::size_t>(type)];
+}
+
+bool PlyElement::has_lists() const {
+    return std::any_of(properties.begin(), properties.end(), [](const PlyProperty& p) { return p.is_list; });
+}
+
+std::int64_t PlyElement::find(const std::string& property_name) const {
+    for (std::size_t i = 0; i < properties.size(); ++i)
+        if (properties[i].name == property_name) return static_cast<std::int64_t>(i);
+    return -1;
+}
+
+std::size_t PlyElement::record_size() const {
+    std::size_t size = 0;
+    for (const auto& property : properties) size += ply_type_size(property.type);
+    return size;
+}
+
+std::int64_t PlyFile::find(const std::string& element_name) const {
+    for (std::size_t i = 0; i < elements.size(); ++i)
+        if (elements[i].name == element_name) return static_cast<std::int64_t>(i);
+    return -1;
+}
+
+PlyFile parse_ply(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
+    HeaderResult header = parse_header(bytes, size, name);
+    if (header.ply.format == PlyFormat::ascii)
+        decode_ascii(header.ply, bytes, size, header.body_offset, name);
+    else
+        decode_binary(header.ply, bytes, size, header.body_offset, name);
+    return std::move(header.ply);
+}
+
+PlyFile read_ply(const std::string& path) {
+    const std::string name = path == "-" ? std::string("<stdin>") : path;
+    FILE* file = path == "-" ? stdin : std::fopen(path.c_str(), "rb");
+    if (!file) throw Error(name + ": cannot open: " + std::strerror(errno));
+    std::vector<std::uint8_t> bytes;
+    if (path != "-" && std::fseek(file, 0, SEEK_END) == 0) {
+        const long length = std::ftell(file);
+        std::rewind(file);
+        if (length > 0) bytes.reserve(static_cast<std::size_t>(length));
+    }
+    constexpr std::size_t chunk = 16u << 20;
+    for (;;) {
+        const std::size_t old = bytes.size();
+        bytes.resize(old + chunk);
+        const std::size_t got = std::fread(bytes.data() + old, 1, chunk, file);
+        bytes.resize(old + got);
+        if (got < chunk) break;
+    }
+    const bool failed = std::ferror(file) != 0;
+    if (file != stdin) std::fclose(file);
+    if (failed) throw Error(name + ": read error");
+    return parse_ply(bytes.data(), bytes.size(), name);
+}
+
+std::vector<std::uint8_t> encode_element(const PlyElement& element, PlyFormat format) {
+    std::vector<std::uint8_t> out;
+    Sink sink([&](const std::uint8_t* p, std::size_t n) { out.insert(out.end(), p, p + n); });
+    write_element(element, format, sink);
+    sink.drain();
+    return out;
+}
+
+std::vector<std::uint8_t> serialize_ply(const PlyFile& ply, PlyFormat format) {
+    std::vector<std::uint8_t> out;
+    Sink sink([&](const std::uint8_t* p, std::size_t n) { out.insert(out.end(), p, p + n); });
+    write_to(ply, format, sink);
+    return out;
+}
+
+OutputFile::OutputFile(const std::string& path) : path_(path) {
+    if (path == "-") {
+        file_ = stdout;
+        return;
+    }
+    std::random_device entropy;
+    temporary_ = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(entropy());
+    file_ = std::fopen(temporary_.c_str(), "wb");
+    if (!file_) throw Error(path + ": cannot create: " + std::strerror(errno));
+}
+
+OutputFile::~OutputFile() {
+    if (file_ && file_ != stdout) {
+        std::fclose(file_);
+        std::remove(temporary_.c_str());
+    }
+}
+
+void OutputFile::write(const void* data, std::size_t size) {
+    if (std::fwrite(data, 1, size, file_) != size)
+        throw Error((path_ == "-" ? std::string("<stdout>") : path_) + ": write error: " + std::strerror(errno));
+}
+
+void OutputFile::commit() {
+    const std::string name = path_ == "-" ? std::string("<stdout>") : path_;
+    if (std::fflush(file_) != 0) throw Error(name + ": write error: " + std::strerror(errno));
+    if (file_ == stdout) return;
+    const int closed = std::fclose(file_);
+    file_ = nullptr;
+    if (closed != 0 || std::rename(temporary_.c_str(), path_.c_str()) != 0) {
+        const std::string reason = std::strerror(errno);
+        std::remove(temporary_.c_str());
+        throw Error(name + ": cannot finish the output: " + reason);
+    }
+}
+
+void write_ply(const PlyFile& ply, const std::string& path, PlyFormat format) {
+    OutputFile out(path);
+    Sink sink([&](const std::uint8_t* p, std::size_t n) { out.write(p, n); });
+    write_to(ply, format, sink);
+    out.commit();
+}
+
+Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
+    Mesh mesh;
+    const PlyElement& vertices = vertex_element(ply, name);
+    std::int64_t xyz[3] = {vertices.find("x"), vertices.find("y"), vertices.find("z")};
+    for (int c = 0; c < 3; ++c) {
+        if (xyz[c] < 0) throw Error(name + ": vertex element has no '" + std::string(1, "xyz"[c]) + "' property");
+        if (vertices.properties[xyz[c]].is_list)
+            throw Error(name + ": vertex property '" + std::string(1, "xyz"[c]) + "' is a list");
+    }
+    const std::uint64_t n = vertices.count;
+    if (n >= std::numeric_limits<std::uint32_t>::max())
+        throw Error(name + ": " + std::to_string(n) + " vertices do not fit one in-core mesh (limit 2^32 - 1)");
+    mesh.positions.resize(3 * n);
+    if (!vertices.has_lists()) {
+        const auto offsets = property_offsets(vertices);
+        const std::size_t stride = vertices.record_size();
+        const std::uint8_t* data = vertices.data.data();
+        PlyType types[3];
+        std::size_t at[3];
+        for (int c = 0; c < 3; ++c) {
+            types[c] = vertices.properties[xyz[c]].type;
+            at[c] = offsets[xyz[c]];
+        }
+        for (std::uint64_t v = 0; v < n; ++v)
+            for (int c = 0; c < 3; ++c) mesh.positions[3 * v + c] = load_value(data + v * stride + at[c], types[c]);
+    } else {
+        for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
+            for (int c = 0; c < 3; ++c)
+                mesh.positions[3 * v + c] = load_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
+                                                       vertices.properties[xyz[c]].type);
+        });
+    }
+    for (std::uint64_t v = 0; v < n; ++v)
+        for (int c = 0; c < 3; ++c)
+            if (!std::isfinite(mesh.positions[3 * v + c]))
+                throw Error(name + ": vertex " + std::to_string(v) + " has a " +
+                            (std::isnan(mesh.positions[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
+
+    mesh.face_offsets.push_back(0);
+    const auto face_index = ply.find("face");
+    if (face_index < 0) return mesh;
+    const PlyElement& faces = ply.elements[static_cast<std::size_t>(face_index)];
+    std::int64_t list = faces.find("vertex_indices");
+    if (list < 0) list = faces.find("vertex_index");
+    if (list < 0)
+        for (std::size_t k = 0; k < faces.properties.size() && list < 0; ++k)
+            if (faces.properties[k].is_list) list = static_cast<std::int64_t>(k);
+    if (list < 0 || !faces.properties[list].is_list) throw Error(name + ": face element has no vertex index list");
+    const PlyProperty& indices = faces.properties[list];
+    if (!is_integer(indices.type)) throw Error(name + ": face vertex indices are not of an integer type");
+    mesh.face_offsets.reserve(faces.count + 1);
+    mesh.face_indices.reserve(3 * faces.count);
+    const std::size_t item_size = ply_type_size(indices.type);
+    std::uint64_t offset = 0;
+    const std::uint8_t* data = faces.data.data();
+    for (std::uint64_t f = 0; f < faces.count; ++f) {
+        for (std::size_t k = 0; k < faces.properties.size(); ++k) {
+            const auto& p = faces.properties[k];
+            if (!p.is_list) {
+                offset += ply_type_size(p.type);
+                continue;
+            }
+            const std::int64_t corners = load_integer(data + offset, p.count_type);
+            offset += ply_type_size(p.count_type);
+            if (static_cast<std::int64_t>(k) == list) {
+                if (corners < 3)
+                    throw Error(name + ": face " + std::to_string(f) + " has " + std::to_string(corners) +
+                                " corners (at least 3 needed)");
+                for (std::int64_t c = 0; c < corners; ++c) {
+                    const std::int64_t index = load_integer(data + offset + c * item_size, indices.type);
+                    if (index < 0 || static_cast<std::uint64_t>(index) >= n)
+                        throw Error(name + ": face " + std::to_string(f) + " refers to vertex " + std::to_string(index) +
+                                    ", outside 0.." + std::to_string(n ? n - 1 : 0));
+                    mesh.face_indices.push_back(static_cast<std::uint32_t>(index));
+                }
+                mesh.face_offsets.push_back(mesh.face_indices.size());
+            }
+            offset += corners * ply_type_size(p.type);
+        }
+    }
+    return mesh;
+}
+
+void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions) {
+    const auto index = ply.find("vertex");
+    if (index < 0) throw Error("store_positions: no vertex element");
+    PlyElement& vertices = ply.elements[static_cast<std::size_t>(index)];
+    if (positions.size() != 3 * vertices.count) throw Error("store_positions: position count does not match");
+    const std::int64_t xyz[3] = {vertices.find("x"), vertices.find("y"), vertices.find("z")};
+    const std::int64_t normal[3] = {vertices.find("nx"), vertices.find("ny"), vertices.find("nz")};
+    const bool has_normals = normal[0] >= 0 && normal[1] >= 0 && normal[2] >= 0;
+    std::vector<double> normals;
+    if (has_normals) {
+        // Newell's method: the area-weighted normal of any planar or near-planar polygon.
+        normals.assign(positions.size(), 0.0);
+        for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+            const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
+            double nf[3] = {0, 0, 0};
+            for (std::uint64_t c = begin; c < end; ++c) {
+                const double* a = &positions[3 * mesh.face_indices[c]];
+                const double* b = &positions[3 * mesh.face_indices[c + 1 < end ? c + 1 : begin]];
+                nf[0] += (a[1] - b[1]) * (a[2] + b[2]);
+                nf[1] += (a[2] - b[2]) * (a[0] + b[0]);
+                nf[2] += (a[0] - b[0]) * (a[1] + b[1]);
+            }
+            for (std::uint64_t c = begin; c < end; ++c)
+                for (int k = 0; k < 3; ++k) normals[3 * mesh.face_indices[c] + k] += nf[k];
+        }
+        for (std::uint64_t v = 0; v < vertices.count; ++v) {
+            double* nv = &normals[3 * v];
+            const double length = std::sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
+            for (int k = 0; k < 3; ++k) nv[k] = length > 0 ? nv[k] / length : 0.0;
+        }
+    }
+    for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
+        for (int c = 0; c < 3; ++c) {
+            store_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
+                        vertices.properties[xyz[c]].type, positions[3 * v + c]);
+            if (has_normals)
+                store_value(vertices.data.data() + scalar_offset(vertices, normal[c], start),
+                            vertices.properties[normal[c]].type, normals[3 * v + c]);
+        }
+    });
+}
+
+std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name, const std::string& name) {
+    const PlyElement& vertices = vertex_element(ply, name);
+    const std::int64_t k = vertices.find(property_name);
+    if (k < 0) throw Error(name + ": vertex element has no property '" + property_name + "'");
+    if (vertices.properties[k].is_list) throw Error(name + ": vertex property '" + property_name + "' is a list");
+    std::vector<double> values(vertices.count);
+    for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
+        values[v] = load_value(vertices.data.data() + scalar_offset(vertices, k, start), vertices.properties[k].type);
+    });
+    return values;
+}
+
+}  // namespace gls

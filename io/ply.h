@@ -1,0 +1,134 @@
+// gls io: PLY reading and writing, and the mesh view the solver consumes.
+//
+// Format: Greg Turk, "The PLY Polygon File Format" (1994). All three encodings (ascii,
+// binary_little_endian, binary_big_endian), all eight scalar types under both their old
+// (char, uchar, ...) and sized (int8, uint8, ...) names, list properties of any count type,
+// any extra elements. Every element is kept as raw records so that a file read and written
+// again in the same encoding is byte-identical, and every property the smoother does not
+// touch is carried through unchanged.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace gls {
+
+/// Error in input data or in a file operation. `what()` names the file and the place
+/// ("scan.ply: header line 7: unknown type 'float16'").
+class Error : public std::runtime_error {
+public:
+    explicit Error(const std::string& message) : std::runtime_error(message) {}
+};
+
+enum class PlyType : std::uint8_t { int8, uint8, int16, uint16, int32, uint32, float32, float64 };
+enum class PlyFormat : std::uint8_t { ascii, binary_little_endian, binary_big_endian };
+
+/// Size in bytes of one value of `type`.
+std::size_t ply_type_size(PlyType type);
+
+struct PlyProperty {
+    std::string name;
+    PlyType type = PlyType::float32;        ///< value type (item type for lists)
+    bool is_list = false;
+    PlyType count_type = PlyType::uint8;     ///< list length type, lists only
+    std::string type_spelling;               ///< as written in the input header, kept on output
+    std::string count_type_spelling;
+};
+
+/// One element ("vertex", "face", ...) with its records. `data` holds the records in the
+/// declared types in host byte order, back to back; a list is its count followed by its items.
+struct PlyElement {
+    std::string name;
+    std::uint64_t count = 0;
+    std::vector<PlyProperty> properties;
+    std::vector<std::uint8_t> data;
+
+    bool has_lists() const;
+    /// Index of the property called `name`, or -1.
+    std::int64_t find(const std::string& property_name) const;
+    /// Bytes of one record; only valid when !has_lists().
+    std::size_t record_size() const;
+};
+
+struct PlyFile {
+    PlyFormat format = PlyFormat::binary_little_endian;
+    /// "comment ..." and "obj_info ..." lines, each with the number of element
+    /// declarations that preceded it, so they are written back where they stood.
+    struct HeaderLine {
+        std::size_t before_element = 0;
+        std::string text;
+    };
+    std::vector<HeaderLine> header_lines;
+    std::vector<PlyElement> elements;
+
+    /// Index of the element called `name`, or -1.
+    std::int64_t find(const std::string& element_name) const;
+};
+
+/// Reads a whole PLY file; `path` "-" reads standard input. Throws gls::Error naming the file
+/// and the header line or element record that is wrong (truncated body, count larger than
+/// the file, unknown type, garbage in ASCII, ...).
+PlyFile read_ply(const std::string& path);
+/// Parses PLY bytes already in memory; `name` is used in error messages.
+PlyFile parse_ply(const std::uint8_t* bytes, std::size_t size, const std::string& name);
+
+/// Writes `ply` in `format`. Writes to a temporary file beside `path` and renames it over
+/// `path` at the end, so `path` is never left half-written; "-" writes standard output.
+void write_ply(const PlyFile& ply, const std::string& path, PlyFormat format);
+/// The header text write_ply would write for `ply` in `format` (element counts as declared),
+/// for writers that stream the body themselves.
+std::string ply_header(const PlyFile& ply, PlyFormat format);
+/// The body bytes of `element`'s records in `format`, for writers that stream chunks of an
+/// element (fill a PlyElement with some records, encode, write, repeat).
+std::vector<std::uint8_t> encode_element(const PlyElement& element, PlyFormat format);
+/// Serialises `ply` into bytes (what write_ply writes).
+std::vector<std::uint8_t> serialize_ply(const PlyFile& ply, PlyFormat format);
+
+/// An output file that appears only when complete: bytes go to a temporary file beside
+/// `path`, and commit() renames it into place. Destroyed without commit() (an error, an
+/// exception), it removes the temporary. Path "-" writes standard output directly.
+class OutputFile {
+public:
+    explicit OutputFile(const std::string& path);
+    ~OutputFile();
+    OutputFile(const OutputFile&) = delete;
+    OutputFile& operator=(const OutputFile&) = delete;
+    void write(const void* data, std::size_t size);
+    void commit();
+    const std::string& path() const { return path_; }
+
+private:
+    std::string path_;
+    std::string temporary_;
+    std::FILE* file_ = nullptr;
+};
+
+/// Polygon mesh as plain arrays: what the solver stages exchange.
+struct Mesh {
+    std::vector<double> positions;             ///< 3 * vertex_count, x y z interleaved
+    std::vector<std::uint64_t> face_offsets;   ///< face_count + 1 offsets into face_indices
+    std::vector<std::uint32_t> face_indices;   ///< corners of every face, back to back
+
+    std::uint64_t vertex_count() const { return positions.size() / 3; }
+    std::uint64_t face_count() const { return face_offsets.empty() ? 0 : face_offsets.size() - 1; }
+};
+
+/// Extracts positions (x, y, z of element "vertex", any scalar type) and faces (the first
+/// list property of element "face", "vertex_indices" or "vertex_index" preferred). Throws
+/// gls::Error naming `name` on missing x/y/z, NaN or infinite coordinates, faces with fewer
+/// than 3 corners, or indices outside [0, vertex count).
+Mesh extract_mesh(const PlyFile& ply, const std::string& name);
+
+/// Writes `positions` (3 * vertex count) back into the x, y, z properties of `ply`'s vertex
+/// element, converting to their declared types. If the vertex element has nx, ny, nz they
+/// are recomputed as area-weighted face normals of the new geometry.
+void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions);
+
+/// Reads a per-vertex property as doubles (e.g. a feature mask or confidence).
+std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name,
+                                    const std::string& name);
+
+}  // namespace gls

@@ -1,0 +1,144 @@
+// Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952) for three right-hand
+// sides sharing one matrix: each pass over the matrix serves x, y and z. Reductions are summed
+// per fixed block of rows and then in block order, so results do not depend on thread count.
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "gls.h"
+
+namespace gls {
+namespace {
+
+constexpr std::int64_t block_rows = 2048;
+
+using Sums = std::array<double, 4>;
+
+// Calls body(first_row, last_row) per block and returns the per-component block sums added
+// in block order.
+template <typename Body>
+Sums blocked_sum(std::int64_t rows, Body body) {
+    const std::int64_t blocks = (rows + block_rows - 1) / block_rows;
+    std::vector<Sums> partial(static_cast<std::size_t>(blocks));
+#pragma omp parallel for schedule(dynamic, 4)
+    for (std::int64_t k = 0; k < blocks; ++k)
+        partial[k] = body(k * block_rows, std::min(rows, (k + 1) * block_rows));
+    Sums total{0, 0, 0, 0};
+    for (const auto& s : partial)
+        for (int c = 0; c < 4; ++c) total[c] += s[c];
+    return total;
+}
+
+inline void row_product(const SparseMatrix& m, const double* x, std::int64_t row, double out[3]) {
+    double s0 = 0, s1 = 0, s2 = 0;
+    for (std::uint64_t e = m.row_offsets[row]; e < m.row_offsets[row + 1]; ++e) {
+        const double v = m.values[e];
+        const double* xc = x + 3 * static_cast<std::int64_t>(m.columns[e]);
+        s0 += v * xc[0];
+        s1 += v * xc[1];
+        s2 += v * xc[2];
+    }
+    out[0] = s0;
+    out[1] = s1;
+    out[2] = s2;
+}
+
+}  // namespace
+
+void multiply(const SparseMatrix& matrix, const std::vector<double>& x, std::vector<double>& y) {
+    y.resize(3 * matrix.rows);
+    const auto rows = static_cast<std::int64_t>(matrix.rows);
+#pragma omp parallel for schedule(dynamic, 2048)
+    for (std::int64_t r = 0; r < rows; ++r) row_product(matrix, x.data(), r, &y[3 * r]);
+}
+
+SolveReport solve_cg(const SparseMatrix& m, const std::vector<double>& b, std::vector<double>& x,
+                     double tolerance, std::int64_t max_iterations) {
+    const auto n = static_cast<std::int64_t>(m.rows);
+    SolveReport report;
+    if (n == 0) return report;
+    std::vector<double> inverse_diagonal(n), r(3 * n), p(3 * n), q(3 * n);
+#pragma omp parallel for schedule(dynamic, 2048)
+    for (std::int64_t i = 0; i < n; ++i) {
+        double d = 0;
+        for (std::uint64_t e = m.row_offsets[i]; e < m.row_offsets[i + 1]; ++e)
+            if (m.columns[e] == i) d = m.values[e];
+        inverse_diagonal[i] = d > 0 ? 1.0 / d : 1.0;
+    }
+    // r = b - M x, p = D^-1 r; sums: r.z per column and |r|^2, |b|^2.
+    Sums rz_rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+        Sums s{0, 0, 0, 0};
+        for (std::int64_t i = lo; i < hi; ++i) {
+            double mx[3];
+            row_product(m, x.data(), i, mx);
+            for (int c = 0; c < 3; ++c) {
+                const double ri = b[3 * i + c] - mx[c];
+                r[3 * i + c] = ri;
+                p[3 * i + c] = inverse_diagonal[i] * ri;
+                s[c] += ri * p[3 * i + c];
+                s[3] += ri * ri;
+            }
+        }
+        return s;
+    });
+    const Sums bb = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+        Sums s{0, 0, 0, 0};
+        for (std::int64_t i = 3 * lo; i < 3 * hi; ++i) s[0] += b[i] * b[i];
+        return s;
+    });
+    const double b_norm = std::sqrt(bb[0]);
+    if (b_norm == 0) {
+        std::fill(x.begin(), x.end(), 0.0);
+        return report;
+    }
+    auto relative = [&](double rr) { return std::sqrt(rr) / b_norm; };
+    report.residual = relative(rz_rr[3]);
+    std::int64_t k = 0;
+    for (; k < max_iterations && report.residual > tolerance; ++k) {
+        const Sums pq = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+            Sums s{0, 0, 0, 0};
+            for (std::int64_t i = lo; i < hi; ++i) {
+                row_product(m, p.data(), i, &q[3 * i]);
+                for (int c = 0; c < 3; ++c) s[c] += p[3 * i + c] * q[3 * i + c];
+            }
+            return s;
+        });
+        double alpha[3];
+        for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
+        const Sums next = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+            Sums s{0, 0, 0, 0};
+            for (std::int64_t i = lo; i < hi; ++i)
+                for (int c = 0; c < 3; ++c) {
+                    x[3 * i + c] += alpha[c] * p[3 * i + c];
+                    const double ri = r[3 * i + c] - alpha[c] * q[3 * i + c];
+                    r[3 * i + c] = ri;
+                    s[c] += ri * ri * inverse_diagonal[i];
+                    s[3] += ri * ri;
+                }
+            return s;
+        });
+        double beta[3];
+        for (int c = 0; c < 3; ++c) beta[c] = rz_rr[c] > 0 ? next[c] / rz_rr[c] : 0.0;
+        rz_rr = next;
+        report.residual = relative(rz_rr[3]);
+        if (report.residual <= tolerance) {
+            ++k;
+            break;
+        }
+#pragma omp parallel for schedule(dynamic, 2048)
+        for (std::int64_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) p[3 * i + c] = inverse_diagonal[i] * r[3 * i + c] + beta[c] * p[3 * i + c];
+    }
+    report.iterations = k;
+    // Report the true residual, not the recurrence's.
+    multiply(m, x, q);
+    const Sums rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+        Sums s{0, 0, 0, 0};
+        for (std::int64_t i = 3 * lo; i < 3 * hi; ++i) s[0] += (b[i] - q[i]) * (b[i] - q[i]);
+        return s;
+    });
+    report.residual = relative(rr[0]);
+    return report;
+}
+
+}  // namespace gls

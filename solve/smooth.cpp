@@ -1,0 +1,138 @@
+// GLS driver for one mesh or patch: boundary curves first (Ji, Liu, Wang 2005, sec. on open
+// meshes), then the surface with the curves held fixed.
+#include <chrono>
+#include <cmath>
+
+#include "gls.h"
+
+namespace gls {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+struct Stage {
+    std::vector<double> positions;
+    SolveReport report;
+};
+
+// Solves one GLS system over `mesh` and returns all positions (fixed ones copied).
+Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights weights,
+                  const std::vector<double>& data, const std::vector<double>& fixed_values,
+                  const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
+                  const SmoothOptions& options, SmoothResult& totals) {
+    auto start = std::chrono::steady_clock::now();
+    const SparseMatrix l = laplacian(mesh, adjacency, weights);
+    const GlsSystem system = assemble_system(mesh, adjacency, l, data, fixed_values, feature, fixed, options);
+    totals.assemble_seconds += seconds_since(start);
+    start = std::chrono::steady_clock::now();
+    const std::uint64_t unknowns = system.vertex_of_unknown.size();
+    std::vector<double> x(3 * unknowns);
+    for (std::uint64_t u = 0; u < unknowns; ++u)
+        for (int c = 0; c < 3; ++c) x[3 * u + c] = fixed_values[3 * system.vertex_of_unknown[u] + c];
+    Stage stage;
+    stage.report = options.solver == SolverKind::direct
+                       ? solve_direct(system.matrix, system.rhs, x)
+                       : solve_cg(system.matrix, system.rhs, x, options.tolerance, options.max_iterations);
+    stage.positions = fixed_values;
+    for (std::uint64_t u = 0; u < unknowns; ++u)
+        for (int c = 0; c < 3; ++c) stage.positions[3 * system.vertex_of_unknown[u] + c] = x[3 * u + c];
+    totals.solve_seconds += seconds_since(start);
+    return stage;
+}
+
+}  // namespace
+
+SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {
+    const std::uint64_t n = mesh.vertex_count();
+    if (!(options.barycenter_weight >= 0) || !std::isfinite(options.barycenter_weight))
+        throw Error("lambda (barycenter weight) must be a finite number >= 0");
+    if (!(options.feature_weight >= 0) || !std::isfinite(options.feature_weight))
+        throw Error("omega (feature weight) must be a finite number >= 0");
+    if (!constraints.feature.empty() && constraints.feature.size() != n) throw Error("feature mask size != vertex count");
+    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw Error("fixed mask size != vertex count");
+
+    SmoothResult result;
+    // Centre the data: the solution is translation-equivariant, and the relative residual then
+    // measures error against the scan's size, not its distance from the origin.
+    double center[3] = {0, 0, 0};
+    if (n > 0)
+        for (int c = 0; c < 3; ++c) {
+            double lo = mesh.positions[c], hi = lo;
+            for (std::uint64_t v = 0; v < n; ++v) {
+                lo = std::min(lo, mesh.positions[3 * v + c]);
+                hi = std::max(hi, mesh.positions[3 * v + c]);
+            }
+            center[c] = 0.5 * (lo + hi);
+        }
+    Mesh centred;
+    centred.positions.resize(3 * n);
+    for (std::uint64_t v = 0; v < n; ++v)
+        for (int c = 0; c < 3; ++c) centred.positions[3 * v + c] = mesh.positions[3 * v + c] - center[c];
+    centred.face_offsets = mesh.face_offsets;
+    centred.face_indices = mesh.face_indices;
+
+    const Adjacency adjacency = build_adjacency(centred);
+    std::vector<std::uint8_t> fixed(n, 0);
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
+        fixed[v] = isolated || (!constraints.fixed.empty() && constraints.fixed[v]);
+        result.fixed_vertices += fixed[v];
+        result.feature_vertices += !constraints.feature.empty() && constraints.feature[v] && !fixed[v];
+    }
+
+    const std::vector<std::uint8_t> hard = fixed;
+    std::vector<double> fixed_values = centred.positions;
+    if (options.smooth_boundaries) {
+        const Mesh curves = boundary_curves(centred, adjacency);
+        if (curves.face_count() > 0) {
+            const Adjacency curve_adjacency = build_adjacency(curves);
+            // Curve ends and junctions (curve degree != 2) are held where they are.
+            std::vector<std::uint8_t> curve_fixed = fixed;
+            for (std::uint64_t v = 0; v < n; ++v) {
+                const std::uint64_t degree = curve_adjacency.offsets[v + 1] - curve_adjacency.offsets[v];
+                if (degree != 0 && degree != 2) curve_fixed[v] = 1;
+                if (degree != 0) ++result.boundary_vertices;
+            }
+            const Stage stage = solve_stage(curves, curve_adjacency, LaplacianWeights::uniform, centred.positions,
+                                            centred.positions, constraints.feature, curve_fixed, options, result);
+            fixed_values = stage.positions;
+            for (std::uint64_t v = 0; v < n; ++v)
+                if (curve_adjacency.offsets[v + 1] > curve_adjacency.offsets[v] && !fixed[v]) fixed[v] = 1;
+            // Count curves as connected components of the boundary graph.
+            std::vector<std::uint8_t> seen(n, 0);
+            std::vector<std::uint32_t> stack;
+            for (std::uint64_t v = 0; v < n; ++v) {
+                if (seen[v] || curve_adjacency.offsets[v + 1] == curve_adjacency.offsets[v]) continue;
+                ++result.boundary_curves;
+                stack.assign(1, static_cast<std::uint32_t>(v));
+                seen[v] = 1;
+                while (!stack.empty()) {
+                    const std::uint32_t a = stack.back();
+                    stack.pop_back();
+                    for (std::uint64_t e = curve_adjacency.offsets[a]; e < curve_adjacency.offsets[a + 1]; ++e)
+                        if (!seen[curve_adjacency.neighbours[e]]) {
+                            seen[curve_adjacency.neighbours[e]] = 1;
+                            stack.push_back(curve_adjacency.neighbours[e]);
+                        }
+                }
+            }
+        }
+    }
+
+    const Stage surface = solve_stage(centred, adjacency, options.weights, centred.positions, fixed_values,
+                                      constraints.feature, fixed, options, result);
+    result.iterations = surface.report.iterations;
+    result.residual = surface.report.residual;
+    result.positions = surface.positions;
+    for (std::uint64_t v = 0; v < n; ++v)
+        for (int c = 0; c < 3; ++c) result.positions[3 * v + c] += center[c];
+    // Fixed and isolated vertices keep their input bits (centring may change the last ulp).
+    for (std::uint64_t v = 0; v < n; ++v)
+        if (hard[v])
+            for (int c = 0; c < 3; ++c) result.positions[3 * v + c] = mesh.positions[3 * v + c];
+    return result;
+}
+
+}  // namespace gls
