@@ -26,6 +26,8 @@ foreach(component features search kdtree common)
   find_library(PCL_${component}_LIBRARY NAMES pcl_${component} REQUIRED)
   list(APPEND PCL_LIBRARIES ${PCL_${component}_LIBRARY})
 endforeach()
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FLANN REQUIRED IMPORTED_TARGET flann)
 
@@ -37,8 +39,8 @@ target_include_directories(gls_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
 add_library(gls_solve STATIC solve/assemble.cpp solve/cg.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
-target_link_libraries(gls_solve PUBLIC gls_io OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN)
-target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR})
+target_link_libraries(gls_solve PUBLIC gls_io OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
+target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
 add_library(gls_tools STATIC tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)

@@ -1,6 +1,6 @@
-// Reference solver: sparse Cholesky (LDL^T with AMD ordering, Eigen's SimplicialLDLT), the
+// Reference solver: supernodal sparse Cholesky (CHOLMOD, through Eigen's CholmodSupport), the
 // same factorisation family as the paper's TAUCS solve.
-#include <Eigen/SparseCholesky>
+#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 
 #include "gls.h"
@@ -8,25 +8,24 @@
 namespace gls {
 
 SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, std::vector<double>& x) {
-    using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, std::int64_t>;
-    const auto n = static_cast<std::int64_t>(m.rows);
+    using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, SuiteSparse_long>;
+    const auto n = static_cast<SuiteSparse_long>(m.rows);
     SolveReport report;
     if (n == 0) return report;
     // The matrix is symmetric, so its compressed rows are its compressed columns.
     Matrix a(n, n);
-    a.resizeNonZeros(static_cast<std::int64_t>(m.values.size()));
+    a.resizeNonZeros(static_cast<SuiteSparse_long>(m.values.size()));
     std::copy(m.row_offsets.begin(), m.row_offsets.end(), a.outerIndexPtr());
     std::copy(m.columns.begin(), m.columns.end(), a.innerIndexPtr());
     std::copy(m.values.begin(), m.values.end(), a.valuePtr());
-    Eigen::SimplicialLDLT<Matrix, Eigen::Lower> factor(a);
+    Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> factor(a);
     if (factor.info() != Eigen::Success) throw Error("direct solve: the GLS matrix is not positive definite");
-    if ((factor.vectorD().array() <= 0).any()) throw Error("direct solve: the GLS matrix is not positive definite");
     Eigen::MatrixX3d b(n, 3);
-    for (std::int64_t i = 0; i < n; ++i)
+    for (SuiteSparse_long i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) b(i, c) = rhs[3 * i + c];
     const Eigen::MatrixX3d solution = factor.solve(b);
     x.resize(3 * n);
-    for (std::int64_t i = 0; i < n; ++i)
+    for (SuiteSparse_long i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) x[3 * i + c] = solution(i, c);
     const Eigen::MatrixX3d residual = b - a.selfadjointView<Eigen::Lower>() * solution;
     report.residual = b.norm() > 0 ? residual.norm() / b.norm() : 0.0;

@@ -23,8 +23,12 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
                   const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
                   const SmoothOptions& options, SmoothResult& totals) {
     auto start = std::chrono::steady_clock::now();
+    // Vertices with no neighbours in this mesh stay where they are.
+    std::vector<std::uint8_t> held = fixed;
+    for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
+        if (adjacency.offsets[v + 1] == adjacency.offsets[v]) held[v] = 1;
     const SparseMatrix l = laplacian(mesh, adjacency, weights);
-    const GlsSystem system = assemble_system(mesh, adjacency, l, data, fixed_values, feature, fixed, options);
+    const GlsSystem system = assemble_system(mesh, adjacency, l, data, fixed_values, feature, held, options);
     totals.assemble_seconds += seconds_since(start);
     start = std::chrono::steady_clock::now();
     const std::uint64_t unknowns = system.vertex_of_unknown.size();

@@ -1,0 +1,194 @@
+// The gls command line: exit codes, messages, no half-written output, properties carried
+// through, streams.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "io/ply.h"
+#include "tools/synth.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+    int code = -1;
+    std::string out, err;
+};
+
+class Cli : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() / ("gls_cli_" + std::to_string(getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+    Outcome cli(const std::string& arguments) const {
+        const std::string out = path("stdout.txt"), err = path("stderr.txt");
+        const std::string command = std::string(GLS_BINARY) + " " + arguments + " >" + out + " 2>" + err;
+        const int status = std::system(command.c_str());
+        Outcome run;
+        run.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+        run.out = read(out);
+        run.err = read(err);
+        return run;
+    }
+
+    static std::string read(const std::string& file) {
+        std::ifstream in(file, std::ios::binary);
+        std::stringstream s;
+        s << in.rdbuf();
+        return s.str();
+    }
+    void write(const std::string& name, const std::string& bytes) const {
+        std::ofstream(path(name), std::ios::binary) << bytes;
+    }
+    // No output and no temporary file left in the folder.
+    void expect_no_output(const std::string& name) const {
+        EXPECT_FALSE(fs::exists(path(name)));
+        for (const auto& entry : fs::directory_iterator(dir_))
+            EXPECT_EQ(entry.path().filename().string().find(".tmp-"), std::string::npos) << entry.path();
+    }
+
+    fs::path dir_;
+};
+
+const std::string good_header =
+    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+    "element face 2\nproperty list uchar int vertex_indices\nend_header\n";
+
+TEST_F(Cli, HelpVersionAndUsageErrors) {
+    EXPECT_EQ(cli("--help").code, 0);
+    EXPECT_NE(cli("--help").out.find("gls smooth"), std::string::npos);
+    const Outcome help = cli("smooth --help");
+    EXPECT_EQ(help.code, 0);
+    EXPECT_NE(help.out.find("--lambda"), std::string::npos);
+    EXPECT_NE(help.out.find("recomputed"), std::string::npos);
+    EXPECT_EQ(cli("synth --help").code, 0);
+    EXPECT_EQ(cli("compare --help").code, 0);
+    EXPECT_NE(cli("--version").out.find("gls "), std::string::npos);
+    EXPECT_EQ(cli("").code, 2);
+    EXPECT_EQ(cli("frobnicate").code, 2);
+    EXPECT_EQ(cli("smooth only_one.ply").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --lambda abc").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --weights fancy").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --bogus").code, 2);
+    EXPECT_EQ(cli("synth donut --out x.ply").code, 2);
+}
+
+TEST_F(Cli, BadInputExitsOneNamesTheFileAndLeavesNoOutput) {
+    struct Case {
+        std::string name, bytes, expected;
+    };
+    const std::vector<Case> cases = {
+        {"notply.ply", "solid cube\nfacet normal 0 0 1\n", "not a PLY file"},
+        {"truncated.ply",
+         "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n0123456789ab",
+         "declares 3 records"},
+        {"index.ply", good_header + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 7\n", "refers to vertex 7"},
+        {"nan.ply", good_header + "0 0 0\n1 nan 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n", "NaN coordinate"},
+        {"count.ply", good_header + "0 0 0\n1 0 0\n", "more than the file can hold"},
+        {"short.ply", good_header + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2\n", "file ends early"},
+    };
+    for (const auto& c : cases) {
+        write(c.name, c.bytes);
+        const Outcome run = cli("smooth " + path(c.name) + " " + path("out.ply"));
+        EXPECT_EQ(run.code, 1) << c.name;
+        EXPECT_NE(run.err.find(path(c.name)), std::string::npos) << run.err;
+        EXPECT_NE(run.err.find(c.expected), std::string::npos) << run.err;
+        EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << "one line: " << run.err;
+        expect_no_output("out.ply");
+    }
+    const Outcome missing = cli("smooth " + path("missing.ply") + " " + path("out.ply"));
+    EXPECT_EQ(missing.code, 1);
+    EXPECT_NE(missing.err.find("missing.ply: cannot open"), std::string::npos) << missing.err;
+    expect_no_output("out.ply");
+}
+
+TEST_F(Cli, SmoothKeepsOrderFacesAndEveryOtherProperty) {
+    gls::SynthOptions o;
+    o.shape = gls::SynthShape::sphere;
+    o.vertices = 2000;
+    const gls::Mesh noisy = gls::make_synthetic(o).noisy;
+    std::ostringstream text;
+    text << "ply\nformat binary_big_endian 1.0\ncomment scanner: test\n";
+    text << "element vertex " << noisy.vertex_count()
+         << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar green\n"
+            "property uchar blue\nproperty float confidence\nproperty float nx\nproperty float ny\nproperty float nz\n";
+    text << "element face " << noisy.face_count() << "\nproperty list uchar uint vertex_indices\nproperty int segment\n";
+    text << "element camera 1\nproperty float f\nend_header\n";
+    // Build the file through the library in ASCII, then re-encode big-endian.
+    std::ostringstream body;
+    for (std::uint64_t v = 0; v < noisy.vertex_count(); ++v)
+        body << noisy.positions[3 * v] << " " << noisy.positions[3 * v + 1] << " " << noisy.positions[3 * v + 2] << " "
+             << v % 256 << " " << (v * 7) % 256 << " 9 " << 0.5 + v << " 0 0 1\n";
+    for (std::uint64_t f = 0; f < noisy.face_count(); ++f)
+        body << "3 " << noisy.face_indices[3 * f] << " " << noisy.face_indices[3 * f + 1] << " "
+             << noisy.face_indices[3 * f + 2] << " " << f << "\n";
+    body << "35.5\n";
+    std::string ascii = text.str();
+    ascii.replace(ascii.find("binary_big_endian"), 17, "ascii");
+    ascii += body.str();
+    const gls::PlyFile input =
+        gls::parse_ply(reinterpret_cast<const std::uint8_t*>(ascii.data()), ascii.size(), "generated");
+    gls::write_ply(input, path("in.ply"), gls::PlyFormat::binary_big_endian);
+
+    const Outcome run = cli("smooth " + path("in.ply") + " " + path("out.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.err.find("vertices"), std::string::npos);
+    const gls::PlyFile output = gls::read_ply(path("out.ply"));
+    EXPECT_EQ(output.format, gls::PlyFormat::binary_big_endian);
+    ASSERT_EQ(output.elements.size(), 3u);
+    EXPECT_EQ(output.header_lines.size(), 1u);
+    EXPECT_EQ(output.elements[1].data, input.elements[1].data) << "faces unchanged";
+    EXPECT_EQ(output.elements[2].data, input.elements[2].data) << "extra element unchanged";
+    for (const char* name : {"red", "green", "blue", "confidence"})
+        EXPECT_EQ(gls::vertex_property(output, name, "out"), gls::vertex_property(input, name, "in")) << name;
+    const auto x_in = gls::vertex_property(input, "x", "in"), x_out = gls::vertex_property(output, "x", "out");
+    EXPECT_NE(x_in, x_out) << "positions moved";
+    const auto nx = gls::vertex_property(output, "nx", "out"), ny = gls::vertex_property(output, "ny", "out"),
+               nz = gls::vertex_property(output, "nz", "out");
+    for (std::size_t v = 0; v < nx.size(); ++v) {
+        EXPECT_NEAR(nx[v] * nx[v] + ny[v] * ny[v] + nz[v] * nz[v], 1.0, 1e-5);
+        // Outward on a sphere: the normal points along the position.
+        EXPECT_GT(nx[v] * x_out[v], -1e-3);
+    }
+}
+
+TEST_F(Cli, StreamsAndEndToEndFigures) {
+    Outcome run = cli("synth torus --vertices 5000 --noise 0.2 --out " + path("noisy.ply") + " --clean " + path("clean.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    const std::string command = std::string(GLS_BINARY) + " smooth - - --quiet < " + path("noisy.ply") + " > " +
+                                path("piped.ply") + " 2>" + path("err.txt");
+    ASSERT_EQ(std::system(command.c_str()), 0) << read(path("err.txt"));
+    EXPECT_EQ(read(path("err.txt")), "");
+    run = cli("smooth " + path("noisy.ply") + " " + path("smoothed.ply") + " --quiet");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_EQ(read(path("piped.ply")), read(path("smoothed.ply")));
+    run = cli("compare " + path("smoothed.ply") + " " + path("clean.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.out.find("\"surface_rms_h\":"), std::string::npos) << run.out;
+    EXPECT_NE(run.out.find("\"volume_change_percent\":"), std::string::npos);
+    const Outcome noisy = cli("compare " + path("noisy.ply") + " " + path("clean.ply"));
+    auto figure = [](const std::string& json, const std::string& key) {
+        const auto at = json.find("\"" + key + "\":");
+        return std::stod(json.substr(at + key.size() + 3));
+    };
+    EXPECT_LT(figure(run.out, "rms_h"), 0.5 * figure(noisy.out, "rms_h"));
+    run = cli("smooth " + path("noisy.ply") + " " + path("ascii.ply") + " --ascii --quiet");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_EQ(read(path("ascii.ply")).rfind("ply\nformat ascii 1.0\n", 0), 0u);
+}
+
+}  // namespace

@@ -1,0 +1,240 @@
+// PLY reader and writer: round trips, extra properties, errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+
+#include "io/ply.h"
+
+namespace {
+
+using gls::PlyElement;
+using gls::PlyFile;
+using gls::PlyFormat;
+using gls::PlyProperty;
+using gls::PlyType;
+
+template <typename T>
+void put(std::vector<std::uint8_t>& data, T value) {
+    std::uint8_t bytes[sizeof(T)];
+    std::memcpy(bytes, &value, sizeof(T));
+    data.insert(data.end(), bytes, bytes + sizeof(T));
+}
+
+PlyProperty scalar(const std::string& name, PlyType type, const std::string& spelling = "") {
+    PlyProperty p;
+    p.name = name;
+    p.type = type;
+    p.type_spelling = spelling;
+    return p;
+}
+
+PlyProperty list(const std::string& name, PlyType count, PlyType item) {
+    PlyProperty p;
+    p.name = name;
+    p.is_list = true;
+    p.count_type = count;
+    p.type = item;
+    return p;
+}
+
+// Every scalar type, old and sized spellings, three list types, an extra element, comments.
+PlyFile every_type_file() {
+    PlyFile ply;
+    ply.header_lines.push_back({0, "comment made by the gls tests"});
+    ply.header_lines.push_back({0, "obj_info scanner: none"});
+    PlyElement vertex;
+    vertex.name = "vertex";
+    vertex.count = 4;
+    vertex.properties = {scalar("x", PlyType::float32), scalar("y", PlyType::float32, "float32"),
+                         scalar("z", PlyType::float64), scalar("red", PlyType::uint8, "uchar"),
+                         scalar("c", PlyType::int8), scalar("s", PlyType::int16, "int16"),
+                         scalar("us", PlyType::uint16), scalar("i", PlyType::int32),
+                         scalar("u", PlyType::uint32, "uint32"), scalar("confidence", PlyType::float32)};
+    const float xs[] = {0.0f, 1.0f, 0.1f, -0.0f};
+    const float ys[] = {0.0f, 0.0f, 1.5e-40f, std::numeric_limits<float>::max()};
+    const double zs[] = {0.0, 1e-300, 0.30000000000000004, -2.5};
+    for (int v = 0; v < 4; ++v) {
+        put(vertex.data, xs[v]);
+        put(vertex.data, ys[v]);
+        put(vertex.data, zs[v]);
+        put(vertex.data, static_cast<std::uint8_t>(255 - v));
+        put(vertex.data, static_cast<std::int8_t>(-128 + v));
+        put(vertex.data, static_cast<std::int16_t>(-32768 + v));
+        put(vertex.data, static_cast<std::uint16_t>(65535 - v));
+        put(vertex.data, static_cast<std::int32_t>(-2147483647 - 1 + v));
+        put(vertex.data, static_cast<std::uint32_t>(4294967295u - v));
+        put(vertex.data, 0.25f * static_cast<float>(v));
+    }
+    PlyElement face;
+    face.name = "face";
+    face.count = 2;
+    face.properties = {list("vertex_indices", PlyType::uint8, PlyType::int32), scalar("flags", PlyType::uint16),
+                       list("texcoord", PlyType::uint16, PlyType::float32)};
+    put(face.data, static_cast<std::uint8_t>(3));
+    for (std::int32_t i : {0, 1, 2}) put(face.data, i);
+    put(face.data, static_cast<std::uint16_t>(7));
+    put(face.data, static_cast<std::uint16_t>(2));
+    put(face.data, 0.5f);
+    put(face.data, 0.75f);
+    put(face.data, static_cast<std::uint8_t>(4));
+    for (std::int32_t i : {0, 2, 3, 1}) put(face.data, i);
+    put(face.data, static_cast<std::uint16_t>(9));
+    put(face.data, static_cast<std::uint16_t>(0));
+    PlyElement edge;
+    edge.name = "edge";
+    edge.count = 1;
+    edge.properties = {scalar("vertex1", PlyType::int32), scalar("vertex2", PlyType::uint32)};
+    put(edge.data, std::int32_t{0});
+    put(edge.data, std::uint32_t{3});
+    ply.header_lines.push_back({2, "comment before the edge element"});
+    ply.elements = {vertex, face, edge};
+    return ply;
+}
+
+const PlyFormat formats[] = {PlyFormat::ascii, PlyFormat::binary_little_endian, PlyFormat::binary_big_endian};
+
+TEST(Ply, RoundTripIsBitExactInEveryFormat) {
+    const PlyFile original = every_type_file();
+    for (PlyFormat format : formats) {
+        const auto bytes = gls::serialize_ply(original, format);
+        const PlyFile parsed = gls::parse_ply(bytes.data(), bytes.size(), "memory");
+        EXPECT_EQ(parsed.format, format);
+        ASSERT_EQ(parsed.elements.size(), 3u);
+        for (std::size_t e = 0; e < 3; ++e) {
+            EXPECT_EQ(parsed.elements[e].data, original.elements[e].data) << "element " << e;
+            EXPECT_EQ(parsed.elements[e].count, original.elements[e].count);
+        }
+        EXPECT_EQ(gls::serialize_ply(parsed, format), bytes);
+        // Through every other encoding and back: still the same bytes.
+        for (PlyFormat other : formats) {
+            const auto there = gls::serialize_ply(parsed, other);
+            const PlyFile back = gls::parse_ply(there.data(), there.size(), "memory");
+            EXPECT_EQ(gls::serialize_ply(back, format), bytes);
+        }
+    }
+}
+
+TEST(Ply, KeepsCommentsObjInfoAndSpellings) {
+    const auto bytes = gls::serialize_ply(every_type_file(), PlyFormat::ascii);
+    const std::string text(bytes.begin(), bytes.end());
+    EXPECT_NE(text.find("comment made by the gls tests\nobj_info scanner: none\nelement vertex 4\n"), std::string::npos);
+    EXPECT_NE(text.find("property float32 y\n"), std::string::npos);
+    EXPECT_NE(text.find("property uchar red\n"), std::string::npos);
+    EXPECT_NE(text.find("comment before the edge element\nelement edge 1\n"), std::string::npos);
+}
+
+TEST(Ply, ExtractsPolygonsAndStoresPositionsOnly) {
+    PlyFile ply = every_type_file();
+    const gls::Mesh mesh = gls::extract_mesh(ply, "memory");
+    ASSERT_EQ(mesh.vertex_count(), 4u);
+    ASSERT_EQ(mesh.face_count(), 2u);
+    EXPECT_EQ(mesh.face_offsets, (std::vector<std::uint64_t>{0, 3, 7}));
+    EXPECT_EQ(mesh.face_indices, (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3, 1}));
+    EXPECT_EQ(mesh.positions[3 * 2 + 2], 0.30000000000000004);
+    const PlyFile before = ply;
+    std::vector<double> moved = mesh.positions;
+    for (double& p : moved) p += 0.5;
+    gls::store_positions(ply, mesh, moved);
+    const gls::Mesh after = gls::extract_mesh(ply, "memory");
+    for (std::size_t i = 0; i < moved.size(); ++i)
+        EXPECT_EQ(after.positions[i], i % 3 == 2 ? moved[i] : static_cast<double>(static_cast<float>(moved[i])));
+    // Every non-position byte is unchanged.
+    const auto& a = before.elements[0].data;
+    const auto& b = ply.elements[0].data;
+    const std::size_t record = before.elements[0].record_size();
+    for (std::size_t i = 0; i < a.size(); ++i)
+        if (i % record >= 16) {
+            EXPECT_EQ(a[i], b[i]) << "byte " << i;
+        }
+    EXPECT_EQ(before.elements[1].data, ply.elements[1].data);
+    EXPECT_EQ(before.elements[2].data, ply.elements[2].data);
+}
+
+TEST(Ply, RecomputesNormals) {
+    const std::string text =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "property float nx\nproperty float ny\nproperty float nz\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "end_header\n0 0 0 1 0 0\n1 0 0 1 0 0\n0 1 0 1 0 0\n3 0 1 2\n";
+    PlyFile ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), "normals");
+    const gls::Mesh mesh = gls::extract_mesh(ply, "normals");
+    gls::store_positions(ply, mesh, mesh.positions);
+    const auto nz = gls::vertex_property(ply, "nz", "normals");
+    const auto nx = gls::vertex_property(ply, "nx", "normals");
+    for (int v = 0; v < 3; ++v) {
+        EXPECT_FLOAT_EQ(nz[v], 1.0f);
+        EXPECT_FLOAT_EQ(nx[v], 0.0f);
+    }
+}
+
+std::string error_of(const std::string& text) {
+    try {
+        const PlyFile ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), "bad.ply");
+        gls::extract_mesh(ply, "bad.ply");
+    } catch (const gls::Error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+const std::string header3 =
+    "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+    "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+
+TEST(Ply, ErrorsNameTheFileAndTheProblem) {
+    struct Case {
+        std::string text, expected;
+    };
+    const std::vector<Case> cases = {
+        {"", "empty file"},
+        {"solid stl\n", "not a PLY file"},
+        {"ply\nformat ascii 1.0\nelement vertex 1\n", "no end_header"},
+        {"ply\nformat foo 1.0\nend_header\n", "unknown format 'foo'"},
+        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float16 x\nend_header\n", "unknown type 'float16'"},
+        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float x\nend_header\n", "declared twice"},
+        {"ply\nformat ascii 1.0\nelement vertex 99999999999999999999999\nend_header\n", "overflows 64 bits"},
+        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n", "no 'z' property"},
+        {header3 + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n", "refers to vertex 3"},
+        {header3 + "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n", "refers to vertex -1"},
+        {header3 + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "has 2 corners"},
+        {header3 + "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n", "vertex 1 has a NaN coordinate"},
+        {header3 + "0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n", "infinite coordinate"},
+        {header3 + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n", "cannot read 'zero' as float"},
+        {header3 + "0 0 0\n1 0 0\n", "file ends early"},
+        {"ply\nformat binary_little_endian 1.0\nelement vertex 1000000\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n0123456789ab",
+         "declares 1000000 records but the file holds only 1"},
+        {"ply\nformat binary_little_endian 1.0\nelement vertex 18446744073709551615\nproperty double x\n"
+         "end_header\n",
+         "truncated body or count larger than the file"},
+        {"ply\nformat ascii 1.0\ncomment " + std::string(1u << 21, 'a') + "\nend_header\n", "longer than 1 MB"},
+    };
+    for (const auto& c : cases) {
+        const std::string message = error_of(c.text);
+        EXPECT_NE(message.find("bad.ply"), std::string::npos) << message;
+        EXPECT_NE(message.find(c.expected), std::string::npos) << "expected '" << c.expected << "', got '" << message << "'";
+    }
+}
+
+TEST(Ply, TruncatedBinaryBodyIsAnError) {
+    const auto bytes = gls::serialize_ply(every_type_file(), PlyFormat::binary_little_endian);
+    for (std::size_t cut = 1; cut < 40; ++cut) {
+        EXPECT_THROW(gls::parse_ply(bytes.data(), bytes.size() - cut, "cut.ply"), gls::Error) << cut;
+    }
+}
+
+TEST(Ply, RealScanRoundTripsByteForByte) {
+    const std::string path = std::string(GLS_SHARED_DATA) + "/bunny_zipper_res2.ply";
+    std::ifstream in(path, std::ios::binary);
+    if (!in) GTEST_SKIP() << "shared data not present: " << path;
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const PlyFile ply = gls::parse_ply(bytes.data(), bytes.size(), path);
+    EXPECT_EQ(gls::serialize_ply(ply, ply.format), bytes);
+    const gls::Mesh mesh = gls::extract_mesh(ply, path);
+    EXPECT_EQ(mesh.vertex_count(), 8171u);
+    EXPECT_EQ(mesh.face_count(), 16301u);
+}
+
+}  // namespace

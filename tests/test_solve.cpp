@@ -1,0 +1,417 @@
+// The GLS system and its solvers: hand-computed cases, a dense least-squares reference built
+// straight from the energy, matrix properties, CG against the direct solve, and the
+// geometric promises (no shrinkage, boundaries kept, fixed and feature vertices).
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "meshes.h"
+#include "solve/gls.h"
+#include "tools/compare.h"
+#include "tools/synth.h"
+
+namespace {
+
+using gls::Mesh;
+using gls::SmoothOptions;
+
+double max_difference(const std::vector<double>& a, const std::vector<double>& b) {
+    EXPECT_EQ(a.size(), b.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::fabs(a[i] - b[i]));
+    return worst;
+}
+
+double max_vertex_distance(const std::vector<double>& a, const std::vector<double>& b) {
+    double worst = 0;
+    for (std::size_t v = 0; 3 * v < a.size(); ++v)
+        worst = std::max(worst, std::sqrt(std::pow(a[3 * v] - b[3 * v], 2) + std::pow(a[3 * v + 1] - b[3 * v + 1], 2) +
+                                          std::pow(a[3 * v + 2] - b[3 * v + 2], 2)));
+    return worst;
+}
+
+SmoothOptions with(double lambda, gls::SolverKind solver = gls::SolverKind::direct) {
+    SmoothOptions o;
+    o.barycenter_weight = lambda;
+    o.solver = solver;
+    return o;
+}
+
+Mesh positions_of(const Mesh& mesh, const std::vector<double>& p) {
+    Mesh m = mesh;
+    m.positions = p;
+    return m;
+}
+
+// The minimiser of |A x - b|^2 with A's rows written out from the energy's definition.
+std::vector<double> dense_reference(const Mesh& mesh, const std::vector<std::uint8_t>& feature,
+                                    const std::vector<std::uint8_t>& fixed, double lambda, double omega) {
+    const std::size_t n = mesh.vertex_count();
+    const gls::Adjacency adjacency = gls::build_adjacency(mesh);
+    std::vector<int> unknown(n, -1);
+    int unknowns = 0;
+    for (std::size_t v = 0; v < n; ++v) {
+        const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
+        if (!(fixed.size() && fixed[v]) && !isolated) unknown[v] = unknowns++;
+    }
+    std::vector<Eigen::RowVectorXd> rows;
+    std::vector<Eigen::RowVector3d> rhs;
+    auto add_row = [&](const std::vector<std::pair<std::size_t, double>>& terms, Eigen::RowVector3d target) {
+        Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(unknowns);
+        for (const auto& [v, c] : terms) {
+            if (unknown[v] >= 0) row(unknown[v]) += c;
+            else target -= c * Eigen::RowVector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+        }
+        rows.push_back(row);
+        rhs.push_back(target);
+    };
+    auto x = [&](std::size_t v) {
+        return Eigen::RowVector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::uint64_t begin = adjacency.offsets[i], end = adjacency.offsets[i + 1];
+        if (begin == end) continue;
+        std::vector<std::pair<std::size_t, double>> terms{{i, 1.0}};
+        for (std::uint64_t e = begin; e < end; ++e) terms.push_back({adjacency.neighbours[e], -1.0 / double(end - begin)});
+        add_row(terms, Eigen::RowVector3d::Zero());
+    }
+    for (std::size_t k = 0; k < n; ++k)
+        if (feature.size() && feature[k]) add_row({{k, omega}}, omega * x(k));
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        std::vector<std::pair<std::size_t, double>> terms;
+        Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c) {
+            terms.push_back({mesh.face_indices[c], lambda});
+            sum += x(mesh.face_indices[c]);
+        }
+        add_row(terms, lambda * sum);
+    }
+    Eigen::MatrixXd a(rows.size(), unknowns);
+    Eigen::MatrixXd b(rows.size(), 3);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+        a.row(r) = rows[r];
+        b.row(r) = rhs[r];
+    }
+    const Eigen::MatrixXd solution = a.colPivHouseholderQr().solve(b);
+    std::vector<double> out = mesh.positions;
+    for (std::size_t v = 0; v < n; ++v)
+        if (unknown[v] >= 0)
+            for (int c = 0; c < 3; ++c) out[3 * v + c] = solution(unknown[v], c);
+    return out;
+}
+
+TEST(Gls, SingleTriangleShrinksToItsBarycenterByTheClosedForm) {
+    // All three vertices are boundary: the curve GLS on a 3-cycle has L^T L = 9/4 on
+    // zero-mean vectors and E^T E = I + J, so x' = c + lambda^2 / (9/4 + lambda^2) (x - c).
+    const Mesh mesh = test_meshes::triangle();
+    for (double lambda : {0.05, 0.5, 2.0}) {
+        const auto result = gls::smooth(mesh, {}, with(lambda));
+        const double factor = lambda * lambda / (2.25 + lambda * lambda);
+        for (int c = 0; c < 3; ++c) {
+            const double center = (mesh.positions[c] + mesh.positions[3 + c] + mesh.positions[6 + c]) / 3;
+            for (int v = 0; v < 3; ++v)
+                EXPECT_NEAR(result.positions[3 * v + c], center + factor * (mesh.positions[3 * v + c] - center), 1e-12);
+        }
+        EXPECT_EQ(result.boundary_vertices, 3u);
+        EXPECT_EQ(result.boundary_curves, 1u);
+    }
+}
+
+TEST(Gls, TetrahedronKeepsItsCentroidAndScalesByTheClosedForm) {
+    // Closed, every vertex of degree 3: L^T L = 16/9 and Z^T Z = I + 2J on zero-mean vectors.
+    const Mesh mesh = test_meshes::tetrahedron();
+    for (auto solver : {gls::SolverKind::direct, gls::SolverKind::conjugate_gradient}) {
+        SmoothOptions options = with(0.3, solver);
+        options.tolerance = 1e-12;
+        const auto result = gls::smooth(mesh, {}, options);
+        const double factor = 0.09 / (16.0 / 9.0 + 0.09);
+        for (int c = 0; c < 3; ++c) {
+            double center = 0;
+            for (int v = 0; v < 4; ++v) center += mesh.positions[3 * v + c] / 4;
+            for (int v = 0; v < 4; ++v)
+                EXPECT_NEAR(result.positions[3 * v + c], center + factor * (mesh.positions[3 * v + c] - center), 1e-10);
+        }
+    }
+}
+
+TEST(Gls, MatchesDenseLeastSquaresFromTheDefinition) {
+    struct Case {
+        const char* name;
+        Mesh mesh;
+    };
+    const std::vector<Case> cases = {{"strip", test_meshes::strip(9)},
+                                     {"polygons", test_meshes::mixed_grid(7)},
+                                     {"non-manifold", test_meshes::non_manifold()}};
+    for (const auto& c : cases) {
+        const std::size_t n = c.mesh.vertex_count();
+        gls::Constraints constraints;
+        constraints.feature.assign(n, 0);
+        constraints.fixed.assign(n, 0);
+        for (std::size_t v = 0; v < n; v += 5) constraints.feature[v] = 1;
+        constraints.fixed[1] = 1;
+        for (double lambda : {0.05, 0.3}) {
+            SmoothOptions options = with(lambda);
+            options.smooth_boundaries = false;
+            options.feature_weight = 2.0;
+            const auto reference = dense_reference(c.mesh, constraints.feature, constraints.fixed, lambda, 2.0);
+            const auto direct = gls::smooth(c.mesh, constraints, options);
+            EXPECT_LT(max_difference(direct.positions, reference), 1e-9) << c.name << " lambda " << lambda;
+            options.solver = gls::SolverKind::conjugate_gradient;
+            options.tolerance = 1e-12;
+            const auto cg = gls::smooth(c.mesh, constraints, options);
+            EXPECT_LT(max_difference(cg.positions, reference), 1e-8) << c.name << " lambda " << lambda;
+        }
+    }
+}
+
+std::vector<Mesh> property_meshes() {
+    std::vector<Mesh> meshes = {test_meshes::triangle(), test_meshes::tetrahedron(), test_meshes::strip(12),
+                                test_meshes::mixed_grid(9), test_meshes::non_manifold()};
+    for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sphere, gls::SynthShape::cube, gls::SynthShape::sheet,
+                       gls::SynthShape::eight}) {
+        gls::SynthOptions o;
+        o.shape = shape;
+        o.vertices = 3000;
+        meshes.push_back(gls::make_synthetic(o).noisy);
+    }
+    return meshes;
+}
+
+TEST(Gls, LaplacianRowsSumToZeroForEveryWeighting) {
+    for (const Mesh& mesh : property_meshes())
+        for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
+                             gls::LaplacianWeights::edge_length}) {
+            const gls::Adjacency adjacency = gls::build_adjacency(mesh);
+            const gls::SparseMatrix l = gls::laplacian(mesh, adjacency, weights);
+            for (std::uint64_t r = 0; r < l.rows; ++r) {
+                double sum = 0;
+                for (std::uint64_t e = l.row_offsets[r]; e < l.row_offsets[r + 1]; ++e) {
+                    sum += l.values[e];
+                    if (l.columns[e] != static_cast<std::int32_t>(r)) {
+                        EXPECT_LE(l.values[e], 0.0);
+                    }
+                }
+                EXPECT_NEAR(sum, 0.0, 1e-12);
+            }
+        }
+}
+
+TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
+    for (const Mesh& mesh : property_meshes()) {
+        const gls::Adjacency adjacency = gls::build_adjacency(mesh);
+        const gls::SparseMatrix l = gls::laplacian(mesh, adjacency, gls::LaplacianWeights::uniform);
+        std::vector<std::uint8_t> fixed(mesh.vertex_count(), 0);
+        for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) fixed[v] = adjacency.offsets[v + 1] == adjacency.offsets[v];
+        const auto system = gls::assemble_system(mesh, adjacency, l, mesh.positions, mesh.positions, {}, fixed, with(0.05));
+        const auto& m = system.matrix;
+        Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(m.rows, m.rows);
+        for (std::uint64_t r = 0; r < m.rows; ++r)
+            for (std::uint64_t e = m.row_offsets[r]; e < m.row_offsets[r + 1]; ++e) dense(r, m.columns[e]) = m.values[e];
+        EXPECT_LT((dense - dense.transpose()).cwiseAbs().maxCoeff(), 1e-14);
+        Eigen::LLT<Eigen::MatrixXd> llt(dense);
+        EXPECT_EQ(llt.info(), Eigen::Success);
+        // Sorted columns within each row.
+        for (std::uint64_t r = 0; r < m.rows; ++r)
+            for (std::uint64_t e = m.row_offsets[r] + 1; e < m.row_offsets[r + 1]; ++e) EXPECT_LT(m.columns[e - 1], m.columns[e]);
+    }
+}
+
+TEST(Gls, CgResidualIsBelowToleranceAndFixedVerticesDoNotMove) {
+    for (const Mesh& mesh : property_meshes()) {
+        gls::Constraints constraints;
+        constraints.fixed.assign(mesh.vertex_count(), 0);
+        for (std::uint64_t v = 0; v < mesh.vertex_count(); v += 7) constraints.fixed[v] = 1;
+        SmoothOptions options = with(0.05, gls::SolverKind::conjugate_gradient);
+        const auto result = gls::smooth(mesh, constraints, options);
+        EXPECT_LE(result.residual, options.tolerance);
+        for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) {
+            for (int c = 0; c < 3; ++c) EXPECT_TRUE(std::isfinite(result.positions[3 * v + c]));
+            if (!constraints.fixed[v]) continue;
+            for (int c = 0; c < 3; ++c) EXPECT_EQ(result.positions[3 * v + c], mesh.positions[3 * v + c]);
+        }
+    }
+}
+
+TEST(Gls, SerialAndParallelResultsAreIdentical) {
+    gls::SynthOptions o;
+    o.vertices = 40000;
+    const Mesh mesh = gls::make_synthetic(o).noisy;
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    const auto serial = gls::smooth(mesh, {}, with(0.05, gls::SolverKind::conjugate_gradient));
+    omp_set_num_threads(std::max(2, threads));
+    const auto parallel = gls::smooth(mesh, {}, with(0.05, gls::SolverKind::conjugate_gradient));
+    omp_set_num_threads(threads);
+    EXPECT_EQ(serial.positions, parallel.positions);
+    EXPECT_EQ(serial.iterations, parallel.iterations);
+}
+
+TEST(Gls, CgAgreesWithDirectSolveOnNoisyShapes) {
+    struct Case {
+        gls::SynthShape shape;
+        std::uint64_t vertices;
+        double lambda;
+    };
+    const std::vector<Case> cases = {{gls::SynthShape::torus, 200000, 0.05}, {gls::SynthShape::sphere, 50000, 0.05},
+                                     {gls::SynthShape::cube, 20000, 0.05},   {gls::SynthShape::sheet, 50000, 0.05},
+                                     {gls::SynthShape::eight, 30000, 0.1},   {gls::SynthShape::torus, 10000, 0.01}};
+    for (const auto& c : cases) {
+        gls::SynthOptions o;
+        o.shape = c.shape;
+        o.vertices = c.vertices;
+        const auto meshes = gls::make_synthetic(o);
+        const auto direct = gls::smooth(meshes.noisy, {}, with(c.lambda));
+        const auto cg = gls::smooth(meshes.noisy, {}, with(c.lambda, gls::SolverKind::conjugate_gradient));
+        const double h = gls::mean_edge_length(meshes.noisy);
+        EXPECT_LT(max_vertex_distance(cg.positions, direct.positions) / h, 1e-4)
+            << "shape " << int(c.shape) << " vertices " << c.vertices << " lambda " << c.lambda;
+        EXPECT_LE(cg.residual, 1e-7);
+    }
+}
+
+TEST(Gls, ClosedNoisySphereKeepsItsVolume) {
+    gls::SynthOptions o;
+    o.shape = gls::SynthShape::sphere;
+    o.vertices = 50000;
+    o.noise = 0.3;
+    const auto meshes = gls::make_synthetic(o);
+    const auto result = gls::smooth(meshes.noisy, {}, with(0.05, gls::SolverKind::conjugate_gradient));
+    const double clean = gls::signed_volume(meshes.clean);
+    const double noisy = gls::signed_volume(meshes.noisy);
+    const double smoothed = gls::signed_volume(positions_of(meshes.noisy, result.positions));
+    EXPECT_LT(std::fabs(smoothed - noisy) / noisy, 1e-3);
+    EXPECT_LT(std::fabs(smoothed - clean) / clean, 1e-3);
+    // ... and it did smooth: the noise is mostly gone.
+    const auto before = gls::compare_meshes(meshes.noisy, meshes.clean);
+    const auto after = gls::compare_meshes(positions_of(meshes.noisy, result.positions), meshes.clean);
+    EXPECT_LT(after.surface_rms_h, 0.4 * before.surface_rms_h);
+}
+
+// Mean inward displacement of the open sheet's boundary vertices, in mean edge lengths.
+double boundary_pull_in(const gls::SynthMeshes& meshes, const std::vector<double>& result) {
+    double sum = 0;
+    int count = 0;
+    for (std::uint64_t v = 0; v < meshes.clean.vertex_count(); ++v) {
+        const double x = meshes.clean.positions[3 * v], y = meshes.clean.positions[3 * v + 1];
+        const double rx = result[3 * v], ry = result[3 * v + 1];
+        const bool left = x == 0, right = x == 1, bottom = y == 0, top = y == 1;
+        if ((left || right) && (bottom || top)) continue;  // corners are held
+        if (left) sum += rx - x;
+        else if (right) sum += x - rx;
+        else if (bottom) sum += ry - y;
+        else if (top) sum += y - ry;
+        else continue;
+        ++count;
+    }
+    return sum / count / meshes.mean_edge_length;
+}
+
+TEST(Gls, OpenSheetBoundaryDoesNotPullIn) {
+    gls::SynthOptions o;
+    o.shape = gls::SynthShape::sheet;
+    o.vertices = 20000;
+    o.noise = 0.3;
+    const auto meshes = gls::make_synthetic(o);
+    SmoothOptions options = with(0.05, gls::SolverKind::conjugate_gradient);
+    const auto kept = gls::smooth(meshes.noisy, {}, options);
+    EXPECT_GT(kept.boundary_vertices, 0u);
+    EXPECT_EQ(kept.boundary_curves, 1u);
+    const double kept_pull = boundary_pull_in(meshes, kept.positions);
+    options.smooth_boundaries = false;
+    const auto pulled = gls::smooth(meshes.noisy, {}, options);
+    const double pulled_pull = boundary_pull_in(meshes, pulled.positions);
+    EXPECT_LT(std::fabs(kept_pull), 0.01) << "with boundary curves";
+    EXPECT_GT(pulled_pull, 0.1) << "the same solve without them pulls in, so the test can tell";
+}
+
+TEST(Gls, FeatureVerticesStayWithinTheirOmegaWeightedTolerance) {
+    gls::SynthOptions o;
+    o.vertices = 20000;
+    o.noise = 0.3;
+    const auto meshes = gls::make_synthetic(o);
+    gls::Constraints constraints;
+    constraints.feature.assign(meshes.noisy.vertex_count(), 0);
+    for (std::uint64_t v = 0; v < meshes.noisy.vertex_count(); v += 97) constraints.feature[v] = 1;
+    auto mean_feature_motion = [&](const std::vector<double>& p) {
+        double sum = 0;
+        int count = 0;
+        for (std::uint64_t v = 0; v < meshes.noisy.vertex_count(); ++v)
+            if (constraints.feature[v]) {
+                double d2 = 0;
+                for (int c = 0; c < 3; ++c) d2 += std::pow(p[3 * v + c] - meshes.noisy.positions[3 * v + c], 2);
+                sum += std::sqrt(d2);
+                ++count;
+            }
+        return sum / count;
+    };
+    const double free_motion = mean_feature_motion(gls::smooth(meshes.noisy, {}, with(0.05)).positions);
+    SmoothOptions options = with(0.05);
+    options.feature_weight = 5;
+    const double omega5 = mean_feature_motion(gls::smooth(meshes.noisy, constraints, options).positions);
+    options.feature_weight = 1;
+    const double omega1 = mean_feature_motion(gls::smooth(meshes.noisy, constraints, options).positions);
+    // A feature row omega^2 |x' - x|^2 against the local stiffness k of the rest of the energy
+    // leaves about k / (k + omega^2) of the free motion: omega = 5 almost interpolates, and
+    // omega = 1 lets the vertex drift several times further.
+    EXPECT_LT(omega5, 0.1 * free_motion);
+    EXPECT_GT(omega1, 2 * omega5);
+    EXPECT_LT(omega1, free_motion);
+    const double k = omega1 / (free_motion - omega1);  // from the omega = 1 run
+    const double predicted5 = k / (k + 25) * free_motion;
+    EXPECT_LT(omega5, 2 * predicted5);
+    EXPECT_GT(omega5, 0.5 * predicted5);
+}
+
+TEST(Gls, NonManifoldAndMultiComponentInputWorks) {
+    const Mesh mesh = test_meshes::non_manifold();
+    const auto direct = gls::smooth(mesh, {}, with(0.1));
+    const auto cg = gls::smooth(mesh, {}, with(0.1, gls::SolverKind::conjugate_gradient));
+    for (double p : cg.positions) EXPECT_TRUE(std::isfinite(p));
+    EXPECT_LT(max_difference(cg.positions, direct.positions), 1e-6);
+    // The isolated vertex stays exactly where it is.
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(cg.positions[3 * 7 + c], mesh.positions[3 * 7 + c]);
+}
+
+TEST(Gls, LambdaZeroNeedsAConstraintInEveryComponent) {
+    const Mesh mesh = test_meshes::non_manifold();
+    EXPECT_THROW(gls::smooth(mesh, {}, with(0.0)), gls::Error);
+    gls::Constraints constraints;
+    constraints.feature.assign(mesh.vertex_count(), 0);
+    constraints.feature[0] = constraints.feature[8] = 1;
+    SmoothOptions options = with(0.0);
+    options.smooth_boundaries = false;
+    const auto result = gls::smooth(mesh, constraints, options);
+    for (double p : result.positions) EXPECT_TRUE(std::isfinite(p));
+}
+
+TEST(Features, FindsCubeEdgesAndNothingOnASphere) {
+    gls::SynthOptions o;
+    o.vertices = 30000;
+    o.noise = 0.2;
+    o.shape = gls::SynthShape::cube;
+    const auto cube = gls::make_synthetic(o);
+    const auto cube_features = gls::detect_features(cube.noisy);
+    std::uint64_t near_edge = 0, found = 0, found_near_edge = 0;
+    // The detector looks 4 mean edge lengths around each vertex (FeatureOptions::radius).
+    const double band = (gls::FeatureOptions{}.radius + 1) * cube.mean_edge_length;
+    for (std::uint64_t v = 0; v < cube.clean.vertex_count(); ++v) {
+        int extreme = 0;
+        for (int c = 0; c < 3; ++c) extreme += std::fabs(std::fabs(cube.clean.positions[3 * v + c]) - 1) < band;
+        const bool on_edge = extreme >= 2;
+        near_edge += on_edge;
+        found += cube_features[v];
+        found_near_edge += cube_features[v] && on_edge;
+    }
+    EXPECT_GT(found_near_edge, 0.5 * near_edge) << "most edge vertices are found";
+    EXPECT_GT(found_near_edge, 0.9 * found) << "and few others";
+    o.shape = gls::SynthShape::sphere;
+    const auto sphere = gls::make_synthetic(o);
+    const auto sphere_features = gls::detect_features(sphere.noisy);
+    std::uint64_t on_sphere = 0;
+    for (auto f : sphere_features) on_sphere += f;
+    EXPECT_LT(on_sphere, sphere.noisy.vertex_count() / 200);
+}
+
+}  // namespace

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Installs what gls needs to build and test on Debian 12 (run as root, or with sudo).
+set -euo pipefail
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO=sudo
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends \
+  build-essential cmake pkg-config \
+  libeigen3-dev libomp-dev libsuitesparse-dev \
+  libpcl-dev libflann-dev libopenvdb-dev libtbb-dev \
+  libgtest-dev >/dev/null
