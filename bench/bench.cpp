@@ -55,16 +55,21 @@ Figures run(const std::string& in, const std::string& out, gls::SolverKind solve
     return f;
 }
 
-// Runs `run` in a child and returns its figures with the child's peak RSS.
-Figures isolated(const std::string& in, const std::string& out, gls::SolverKind solver, double lambda) {
+// Runs `run` in a fresh child process (fork + exec: OpenMP's thread pool does not survive a
+// bare fork) and returns its figures with the child's own peak RSS.
+Figures isolated(const char* self, const std::string& in, const std::string& out, gls::SolverKind solver,
+                 double lambda) {
     int pipe_fd[2];
     if (pipe(pipe_fd) != 0) std::exit(1);
+    const std::string kind = solver == gls::SolverKind::direct ? "direct" : "cg";
+    const std::string lambda_text = std::to_string(lambda);
     const pid_t child = fork();
     if (child == 0) {
+        dup2(pipe_fd[1], 1);
         close(pipe_fd[0]);
-        Figures f = run(in, out, solver, lambda);
-        if (write(pipe_fd[1], &f, sizeof f) != sizeof f) _exit(1);
-        _exit(0);
+        close(pipe_fd[1]);
+        execl(self, self, "--child", kind.c_str(), in.c_str(), out.c_str(), lambda_text.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
     }
     close(pipe_fd[1]);
     Figures f;
@@ -74,7 +79,7 @@ Figures isolated(const std::string& in, const std::string& out, gls::SolverKind 
     struct rusage usage {};
     wait4(child, &status, 0, &usage);
     if (!got || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-        std::fprintf(stderr, "gls_bench: solver run failed\n");
+        std::fprintf(stderr, "gls_bench: %s run failed\n", kind.c_str());
         std::exit(1);
     }
     f.peak_kib = usage.ru_maxrss;
@@ -89,6 +94,11 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    if (argc == 6 && std::string(argv[1]) == "--child") {
+        const auto kind = std::string(argv[2]) == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
+        const Figures f = run(argv[3], argv[4], kind, std::strtod(argv[5], nullptr));
+        return write(1, &f, sizeof f) == sizeof f ? 0 : 1;
+    }
     std::uint64_t vertices = 1000000;
     double lambda = 0.05;
     std::string solvers = "cg,direct", shape = "torus", dir = "/tmp";
@@ -125,6 +135,7 @@ int main(int argc, char** argv) {
     std::printf("gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, lambda %g, %ld cores, host %s\n", shape.c_str(),
                 static_cast<unsigned long long>(report.vertices), static_cast<unsigned long long>(report.faces), lambda,
                 sysconf(_SC_NPROCESSORS_ONLN), host);
+    std::fflush(stdout);
     std::printf("%-7s %5s %8s %9s %8s %8s %9s %6s %9s %9s\n", "solver", "runs", "read_s", "assemble", "solve_s",
                 "write_s", "total_s", "iters", "residual", "peak_MiB");
     std::vector<std::string> outputs;
@@ -137,7 +148,7 @@ int main(int argc, char** argv) {
         Figures last;
         long peak = 0;
         for (int r = 0; r < count; ++r) {
-            last = isolated(noisy, out, kind, lambda);
+            last = isolated(argv[0], noisy, out, kind, lambda);
             read.push_back(last.read);
             assemble.push_back(last.assemble);
             solve.push_back(last.solve);

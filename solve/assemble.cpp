@@ -4,11 +4,13 @@
 // containing a adds lambda^2 to all of its corners. No triplets, no A^T A product.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include <omp.h>
 
 #include "gls.h"
+#include "internal.h"
 
 namespace gls {
 namespace {
@@ -40,9 +42,14 @@ double distance(const double* a, const double* b) {
     return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
 }
 
-// Vertex -> incident faces (one entry per corner occurrence).
-void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::vector<std::uint64_t>& faces) {
+}  // namespace
+
+namespace detail {
+
+void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::vector<std::uint32_t>& faces) {
     const std::uint64_t n = mesh.vertex_count();
+    if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())
+        throw Error("mesh has too many faces for one system (2^32)");
     offsets.assign(n + 1, 0);
     for (std::uint32_t v : mesh.face_indices) ++offsets[v + 1];
     std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
@@ -50,8 +57,12 @@ void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::ve
     std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
     for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
         for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            faces[cursor[mesh.face_indices[c]]++] = f;
+            faces[cursor[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
 }
+
+}  // namespace detail
+
+namespace {
 
 // Union-find root with path halving.
 std::uint64_t root(std::vector<std::uint64_t>& parent, std::uint64_t v) {
@@ -59,8 +70,9 @@ std::uint64_t root(std::vector<std::uint64_t>& parent, std::uint64_t v) {
     return v;
 }
 
-// With lambda = 0 a component without any feature or fixed vertex has a singular system.
-void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency, const std::vector<std::uint8_t>& feature,
+}  // namespace
+
+void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency, const std::vector<std::uint8_t>& feature,
                                   const std::vector<std::uint8_t>& fixed, double omega) {
     const std::uint64_t n = mesh.vertex_count();
     std::vector<std::uint64_t> parent(n);
@@ -83,47 +95,49 @@ void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency, 
     }
 }
 
-}  // namespace
-
 Adjacency build_adjacency(const Mesh& mesh) {
     const std::uint64_t n = mesh.vertex_count();
-    std::vector<std::uint64_t> raw_offsets(n + 1, 0);
+    Adjacency adjacency;
+    std::vector<std::uint64_t>& offsets = adjacency.offsets;
+    offsets.assign(n + 1, 0);
     for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {
-        ++raw_offsets[a + 1];
-        ++raw_offsets[b + 1];
+        ++offsets[a + 1];
+        ++offsets[b + 1];
     });
-    std::partial_sum(raw_offsets.begin(), raw_offsets.end(), raw_offsets.begin());
-    std::vector<std::uint32_t> raw(raw_offsets[n]);
+    std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
+    std::vector<std::uint32_t>& neighbours = adjacency.neighbours;
+    neighbours.resize(offsets[n]);
     {
-        std::vector<std::uint64_t> cursor(raw_offsets.begin(), raw_offsets.end() - 1);
+        std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
         for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {
-            raw[cursor[a]++] = b;
-            raw[cursor[b]++] = a;
+            neighbours[cursor[a]++] = b;
+            neighbours[cursor[b]++] = a;
         });
     }
-    Adjacency adjacency;
-    adjacency.offsets.assign(n + 1, 0);
     std::vector<std::uint64_t> unique_count(n, 0);
 #pragma omp parallel for schedule(dynamic, 4096)
     for (std::int64_t v = 0; v < static_cast<std::int64_t>(n); ++v) {
-        auto first = raw.begin() + static_cast<std::int64_t>(raw_offsets[v]);
-        auto last = raw.begin() + static_cast<std::int64_t>(raw_offsets[v + 1]);
+        auto first = neighbours.begin() + static_cast<std::int64_t>(offsets[v]);
+        auto last = neighbours.begin() + static_cast<std::int64_t>(offsets[v + 1]);
         std::sort(first, last);
         unique_count[v] = static_cast<std::uint64_t>(std::unique(first, last) - first);
     }
-    for (std::uint64_t v = 0; v < n; ++v) adjacency.offsets[v + 1] = adjacency.offsets[v] + unique_count[v];
-    adjacency.neighbours.resize(adjacency.offsets[n]);
-    adjacency.edge_faces.assign(adjacency.offsets[n], 0);
-    // std::unique kept the distinct values at the front of each raw row; the side counts are
-    // recounted from the faces.
-#pragma omp parallel for schedule(dynamic, 4096)
-    for (std::int64_t v = 0; v < static_cast<std::int64_t>(n); ++v)
-        std::copy_n(raw.begin() + static_cast<std::int64_t>(raw_offsets[v]), unique_count[v],
-                    adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[v]));
+    // Compact in place: each row's distinct neighbours move left to their final place.
+    std::uint64_t out = 0;
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const std::uint64_t from = offsets[v];
+        std::copy_n(neighbours.begin() + static_cast<std::int64_t>(from), unique_count[v],
+                    neighbours.begin() + static_cast<std::int64_t>(out));
+        offsets[v] = out;
+        out += unique_count[v];
+    }
+    offsets[n] = out;
+    neighbours.resize(out);
+    adjacency.edge_faces.assign(out, 0);
     auto entry = [&](std::uint32_t a, std::uint32_t b) {
-        const auto first = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[a]);
-        const auto last = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[a + 1]);
-        return std::lower_bound(first, last, b) - adjacency.neighbours.begin();
+        const auto first = neighbours.begin() + static_cast<std::int64_t>(offsets[a]);
+        const auto last = neighbours.begin() + static_cast<std::int64_t>(offsets[a + 1]);
+        return std::lower_bound(first, last, b) - neighbours.begin();
     };
     for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {
         ++adjacency.edge_faces[entry(a, b)];
@@ -132,17 +146,17 @@ Adjacency build_adjacency(const Mesh& mesh) {
     return adjacency;
 }
 
-SparseMatrix laplacian(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights weights) {
+std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double>& positions,
+                                      const Adjacency& adjacency, LaplacianWeights kind) {
+    if (kind == LaplacianWeights::uniform) return {};
     const std::uint64_t n = mesh.vertex_count();
-    // Unnormalised weight per adjacency entry.
-    std::vector<double> w(adjacency.neighbours.size(), 1.0);
-    const double* x = mesh.positions.data();
-    if (weights == LaplacianWeights::edge_length) {
+    std::vector<double> w(adjacency.neighbours.size(), 0.0);
+    const double* x = positions.data();
+    if (kind == LaplacianWeights::edge_length) {
         for (std::uint64_t v = 0; v < n; ++v)
             for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e)
                 w[e] = 1.0 / std::max(distance(x + 3 * v, x + 3 * adjacency.neighbours[e]), 1e-300);
-    } else if (weights == LaplacianWeights::cotangent) {
-        std::fill(w.begin(), w.end(), 0.0);
+    } else {
         auto entry = [&](std::uint32_t a, std::uint32_t b) {
             const auto first = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[a]);
             const auto last = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[a + 1]);
@@ -174,23 +188,29 @@ SparseMatrix laplacian(const Mesh& mesh, const Adjacency& adjacency, LaplacianWe
         }
         for (double& value : w) value = std::max(value, 0.0);
     }
-    SparseMatrix l;
-    l.rows = n;
-    l.row_offsets.resize(n + 1);
-    for (std::uint64_t v = 0; v <= n; ++v) {
-        const std::uint64_t degree_before = adjacency.offsets[v];
-        const std::uint64_t nonempty_before = v;  // every row has its diagonal (zero if isolated)
-        l.row_offsets[v] = degree_before + nonempty_before;
-    }
-    l.columns.resize(l.row_offsets[n]);
-    l.values.resize(l.row_offsets[n]);
 #pragma omp parallel for schedule(dynamic, 4096)
     for (std::int64_t v = 0; v < static_cast<std::int64_t>(n); ++v) {
         const std::uint64_t begin = adjacency.offsets[v], end = adjacency.offsets[v + 1];
         double sum = 0;
         for (std::uint64_t e = begin; e < end; ++e) sum += w[e];
-        const bool uniform = !(sum > 0);  // degenerate weights fall back to uniform
-        const double degree = static_cast<double>(end - begin);
+        for (std::uint64_t e = begin; e < end; ++e)
+            w[e] = sum > 0 ? w[e] / sum : 1.0 / static_cast<double>(end - begin);
+    }
+    return w;
+}
+
+SparseMatrix laplacian(const Adjacency& adjacency, const std::vector<double>& weights) {
+    const std::uint64_t n = adjacency.offsets.size() - 1;
+    SparseMatrix l;
+    l.rows = n;
+    l.row_offsets.resize(n + 1);
+    // Every row has its diagonal (zero for an isolated vertex).
+    for (std::uint64_t v = 0; v <= n; ++v) l.row_offsets[v] = adjacency.offsets[v] + v;
+    l.columns.resize(l.row_offsets[n]);
+    l.values.resize(l.row_offsets[n]);
+#pragma omp parallel for schedule(dynamic, 4096)
+    for (std::int64_t v = 0; v < static_cast<std::int64_t>(n); ++v) {
+        const std::uint64_t begin = adjacency.offsets[v], end = adjacency.offsets[v + 1];
         std::uint64_t out = l.row_offsets[v];
         bool diagonal_done = false;
         auto put_diagonal = [&] {
@@ -201,14 +221,14 @@ SparseMatrix laplacian(const Mesh& mesh, const Adjacency& adjacency, LaplacianWe
         for (std::uint64_t e = begin; e < end; ++e) {
             if (!diagonal_done && adjacency.neighbours[e] > static_cast<std::uint32_t>(v)) put_diagonal();
             l.columns[out] = static_cast<std::int32_t>(adjacency.neighbours[e]);
-            l.values[out++] = -(uniform ? 1.0 / degree : w[e] / sum);
+            l.values[out++] = -(weights.empty() ? 1.0 / static_cast<double>(end - begin) : weights[e]);
         }
         if (!diagonal_done) put_diagonal();
     }
     return l;
 }
 
-GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const SparseMatrix& l,
+GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                           const std::vector<double>& data, const std::vector<double>& fixed_values,
                           const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
                           const SmoothOptions& options) {
@@ -216,8 +236,8 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const Sp
     if (n >= static_cast<std::uint64_t>(INT32_MAX)) throw Error("mesh too large for one system (2^31 vertices)");
     const double lambda2 = options.barycenter_weight * options.barycenter_weight;
     const double omega2 = options.feature_weight * options.feature_weight;
-    if (options.barycenter_weight == 0) check_components_constrained(mesh, adjacency, feature, fixed, options.feature_weight);
 
+    const SparseMatrix l = laplacian(adjacency, weights);
     GlsSystem system;
     system.unknown_of_vertex.assign(n, -1);
     for (std::uint64_t v = 0; v < n; ++v)
@@ -227,8 +247,9 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const Sp
         }
     const std::uint64_t unknowns = system.vertex_of_unknown.size();
 
-    std::vector<std::uint64_t> face_offsets_of_vertex, faces_of_vertex;
-    vertex_faces(mesh, face_offsets_of_vertex, faces_of_vertex);
+    std::vector<std::uint64_t> face_offsets_of_vertex;
+    std::vector<std::uint32_t> faces_of_vertex;
+    detail::vertex_faces(mesh, face_offsets_of_vertex, faces_of_vertex);
     std::vector<double> face_sum(3 * mesh.face_count(), 0.0);
 #pragma omp parallel for schedule(dynamic, 4096)
     for (std::int64_t f = 0; f < static_cast<std::int64_t>(mesh.face_count()); ++f)

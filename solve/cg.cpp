@@ -52,62 +52,65 @@ void multiply(const SparseMatrix& matrix, const std::vector<double>& x, std::vec
     for (std::int64_t r = 0; r < rows; ++r) row_product(matrix, x.data(), r, &y[3 * r]);
 }
 
-SolveReport solve_cg(const SparseMatrix& m, const std::vector<double>& b, std::vector<double>& x,
-                     double tolerance, std::int64_t max_iterations) {
-    const auto n = static_cast<std::int64_t>(m.rows);
+SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
+                     std::vector<double>& x, double tolerance, std::int64_t max_iterations) {
+    const auto n = static_cast<std::int64_t>(op.rows());
     SolveReport report;
     if (n == 0) return report;
-    std::vector<double> inverse_diagonal(n), r(3 * n), p(3 * n), q(3 * n);
-#pragma omp parallel for schedule(dynamic, 2048)
-    for (std::int64_t i = 0; i < n; ++i) {
-        double d = 0;
-        for (std::uint64_t e = m.row_offsets[i]; e < m.row_offsets[i + 1]; ++e)
-            if (m.columns[e] == i) d = m.values[e];
-        inverse_diagonal[i] = d > 0 ? 1.0 / d : 1.0;
-    }
-    // r = b - M x, p = D^-1 r; sums: r.z per column and |r|^2, |b|^2.
+    auto is_free = [&](std::int64_t i) { return fixed.empty() || !fixed[i]; };
+    std::vector<double> inverse_diagonal = op.diagonal();
+    for (std::int64_t i = 0; i < n; ++i)
+        inverse_diagonal[i] = is_free(i) && inverse_diagonal[i] > 0 ? 1.0 / inverse_diagonal[i] : 0.0;
+    std::vector<double> r(3 * n), p(3 * n), q(3 * n);
+    // |b_U - M_UK x_K|: the right-hand side of the system with the fixed vertices eliminated.
+    for (std::int64_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) p[3 * i + c] = is_free(i) ? 0.0 : x[3 * i + c];
+    op.apply(p, q);
+    const Sums bb = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+        Sums s{0, 0, 0, 0};
+        for (std::int64_t i = lo; i < hi; ++i)
+            if (is_free(i))
+                for (int c = 0; c < 3; ++c) s[0] += (b[3 * i + c] - q[3 * i + c]) * (b[3 * i + c] - q[3 * i + c]);
+        return s;
+    });
+    const double b_norm = std::sqrt(bb[0]);
+    // r = b - M x on the free rows, p = D^-1 r; sums: r.z per column and |r|^2.
+    op.apply(x, q);
     Sums rz_rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
         Sums s{0, 0, 0, 0};
-        for (std::int64_t i = lo; i < hi; ++i) {
-            double mx[3];
-            row_product(m, x.data(), i, mx);
+        for (std::int64_t i = lo; i < hi; ++i)
             for (int c = 0; c < 3; ++c) {
-                const double ri = b[3 * i + c] - mx[c];
+                const double ri = is_free(i) ? b[3 * i + c] - q[3 * i + c] : 0.0;
                 r[3 * i + c] = ri;
                 p[3 * i + c] = inverse_diagonal[i] * ri;
                 s[c] += ri * p[3 * i + c];
                 s[3] += ri * ri;
             }
-        }
         return s;
     });
-    const Sums bb = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
-        Sums s{0, 0, 0, 0};
-        for (std::int64_t i = 3 * lo; i < 3 * hi; ++i) s[0] += b[i] * b[i];
-        return s;
-    });
-    const double b_norm = std::sqrt(bb[0]);
     if (b_norm == 0) {
-        std::fill(x.begin(), x.end(), 0.0);
+        for (std::int64_t i = 0; i < n; ++i)
+            if (is_free(i))
+                for (int c = 0; c < 3; ++c) x[3 * i + c] = 0.0;
         return report;
     }
     auto relative = [&](double rr) { return std::sqrt(rr) / b_norm; };
     report.residual = relative(rz_rr[3]);
     std::int64_t k = 0;
-    for (; k < max_iterations && report.residual > tolerance; ++k) {
+    while (k < max_iterations && report.residual > tolerance) {
+        op.apply(p, q);
         const Sums pq = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
-            for (std::int64_t i = lo; i < hi; ++i) {
-                row_product(m, p.data(), i, &q[3 * i]);
+            for (std::int64_t i = lo; i < hi; ++i)
                 for (int c = 0; c < 3; ++c) s[c] += p[3 * i + c] * q[3 * i + c];
-            }
             return s;
         });
         double alpha[3];
         for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
         const Sums next = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
-            for (std::int64_t i = lo; i < hi; ++i)
+            for (std::int64_t i = lo; i < hi; ++i) {
+                if (!is_free(i)) continue;
                 for (int c = 0; c < 3; ++c) {
                     x[3 * i + c] += alpha[c] * p[3 * i + c];
                     const double ri = r[3 * i + c] - alpha[c] * q[3 * i + c];
@@ -115,26 +118,27 @@ SolveReport solve_cg(const SparseMatrix& m, const std::vector<double>& b, std::v
                     s[c] += ri * ri * inverse_diagonal[i];
                     s[3] += ri * ri;
                 }
+            }
             return s;
         });
+        ++k;
         double beta[3];
         for (int c = 0; c < 3; ++c) beta[c] = rz_rr[c] > 0 ? next[c] / rz_rr[c] : 0.0;
         rz_rr = next;
         report.residual = relative(rz_rr[3]);
-        if (report.residual <= tolerance) {
-            ++k;
-            break;
-        }
+        if (report.residual <= tolerance) break;
 #pragma omp parallel for schedule(dynamic, 2048)
         for (std::int64_t i = 0; i < n; ++i)
             for (int c = 0; c < 3; ++c) p[3 * i + c] = inverse_diagonal[i] * r[3 * i + c] + beta[c] * p[3 * i + c];
     }
     report.iterations = k;
     // Report the true residual, not the recurrence's.
-    multiply(m, x, q);
+    op.apply(x, q);
     const Sums rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
         Sums s{0, 0, 0, 0};
-        for (std::int64_t i = 3 * lo; i < 3 * hi; ++i) s[0] += (b[i] - q[i]) * (b[i] - q[i]);
+        for (std::int64_t i = lo; i < hi; ++i)
+            if (is_free(i))
+                for (int c = 0; c < 3; ++c) s[0] += (b[3 * i + c] - q[3 * i + c]) * (b[3 * i + c] - q[3 * i + c]);
         return s;
     });
     report.residual = relative(rr[0]);

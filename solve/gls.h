@@ -101,13 +101,55 @@ struct Adjacency {
     std::vector<std::uint32_t> neighbours;
     std::vector<std::uint32_t> edge_faces;
 };
+/// Uses only the faces of `mesh`.
 Adjacency build_adjacency(const Mesh& mesh);
 
-/// Umbrella Laplacian L (n x n): row i is e_i - sum_j w_ij e_j with sum_j w_ij = 1; an
-/// isolated vertex has a zero row.
-SparseMatrix laplacian(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights weights);
+/// Normalised umbrella weights w_ij, one per adjacency entry (sum_j w_ij = 1 in each row),
+/// from `positions` (3n). Uniform weights return an empty vector: w_ij = 1 / deg(i) needs no
+/// storage. Rows whose cotangent or edge weights degenerate fall back to uniform.
+std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double>& positions,
+                                      const Adjacency& adjacency, LaplacianWeights kind);
 
-/// The GLS normal equations over the free vertices. `rhs` is 3 * unknowns (x y z interleaved).
+/// Umbrella Laplacian L (n x n) as a matrix: row i is e_i - sum_j w_ij e_j; an isolated
+/// vertex has a zero row. `weights` as from laplacian_weights().
+SparseMatrix laplacian(const Adjacency& adjacency, const std::vector<double>& weights);
+
+/// The GLS normal matrix M = L^T L + omega^2 C^T C + lambda^2 Z^T Z over all vertices, applied
+/// without storing it: y = L^T (L p) + lambda^2 Z^T (Z p) + omega^2 C^T C p, two passes over
+/// the 1-ring and the vertex-face incidences. This is what the CG solver uses: it costs about
+/// as much memory traffic per product as a stored matrix and no assembly at all.
+class NormalOperator {
+public:
+    /// `weights` as from laplacian_weights(); `feature` may be empty. Keeps references to
+    /// `mesh`, `adjacency` and `weights`, which must outlive it.
+    NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
+                   const std::vector<std::uint8_t>& feature, double barycenter_weight, double feature_weight);
+    std::uint64_t rows() const { return adjacency_.offsets.size() - 1; }
+    /// y = M p for 3 interleaved columns (3n each).
+    void apply(const std::vector<double>& p, std::vector<double>& y) const;
+    /// The diagonal of M (n).
+    std::vector<double> diagonal() const;
+    /// omega^2 C^T C x + lambda^2 Z^T Z x: the right-hand side before fixed vertices are
+    /// eliminated (3n).
+    std::vector<double> data_term(const std::vector<double>& data) const;
+
+private:
+    double weight(std::uint64_t entry, std::uint64_t row) const;
+    double transposed_weight(std::uint64_t entry) const;
+
+    const Mesh& mesh_;
+    const Adjacency& adjacency_;
+    const std::vector<double>& weights_;
+    std::vector<double> transposed_;             // w_ji at entry (i, j); empty when uniform
+    std::vector<std::uint64_t> incidence_offsets_;
+    std::vector<std::uint32_t> incident_faces_;  // one entry per corner occurrence
+    std::vector<std::uint8_t> feature_;
+    double lambda2_, omega2_;
+    mutable std::vector<double> scratch_;        // L p
+};
+
+/// The GLS normal equations over the free vertices, assembled as a matrix (for the direct
+/// solver). `rhs` is 3 * unknowns (x y z interleaved).
 struct GlsSystem {
     SparseMatrix matrix;
     std::vector<double> rhs;
@@ -115,26 +157,27 @@ struct GlsSystem {
     std::vector<std::uint32_t> vertex_of_unknown;
 };
 
-/// Assembles the system. `data` are the noisy positions x (used by feature and barycenter
+/// Assembles the system row by row. `data` are the noisy positions x (feature and barycenter
 /// terms); `fixed_values` give the positions of fixed vertices (3n, may equal `data`);
 /// `feature` and `fixed` are per-vertex flags (empty = none).
-GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const SparseMatrix& laplacian,
+GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                           const std::vector<double>& data, const std::vector<double>& fixed_values,
                           const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
                           const SmoothOptions& options);
 
 struct SolveReport {
     std::int64_t iterations = 0;
-    double residual = 0;  ///< |b - M x|_F / |b|_F at the end
+    double residual = 0;  ///< |b - M x|_F / |b|_F over the free vertices, at the end
 };
 
-/// Jacobi-preconditioned CG for 3 right-hand sides at once. `x` (3 * rows) holds the start on
-/// entry and the solution on return. Deterministic for any thread count.
-SolveReport solve_cg(const SparseMatrix& matrix, const std::vector<double>& rhs, std::vector<double>& x,
-                     double tolerance, std::int64_t max_iterations);
+/// Jacobi-preconditioned CG for 3 right-hand sides at once over the free vertices (fixed[v]
+/// = 0). `b` is op.data_term(x); `x` (3n) holds the start on entry, with fixed vertices at
+/// their held positions, and the solution on return. Deterministic for any thread count.
+SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
+                     std::vector<double>& x, double tolerance, std::int64_t max_iterations);
 
-/// Sparse Cholesky (LDL^T, AMD ordering) of the same system; throws gls::Error if the matrix
-/// is not positive definite.
+/// Sparse Cholesky (supernodal, CHOLMOD) of an assembled system; throws gls::Error if the
+/// matrix is not positive definite. `x` receives 3 * rows values.
 SolveReport solve_direct(const SparseMatrix& matrix, const std::vector<double>& rhs, std::vector<double>& x);
 
 /// y = M x for 3 interleaved columns.

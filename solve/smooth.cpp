@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "gls.h"
+#include "internal.h"
 
 namespace gls {
 namespace {
@@ -17,8 +18,8 @@ struct Stage {
     SolveReport report;
 };
 
-// Solves one GLS system over `mesh` and returns all positions (fixed ones copied).
-Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights weights,
+// Solves one GLS system over `mesh`'s faces and returns all positions (fixed ones copied).
+Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind,
                   const std::vector<double>& data, const std::vector<double>& fixed_values,
                   const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
                   const SmoothOptions& options, SmoothResult& totals) {
@@ -27,21 +28,27 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     std::vector<std::uint8_t> held = fixed;
     for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
         if (adjacency.offsets[v + 1] == adjacency.offsets[v]) held[v] = 1;
-    const SparseMatrix l = laplacian(mesh, adjacency, weights);
-    const GlsSystem system = assemble_system(mesh, adjacency, l, data, fixed_values, feature, held, options);
-    totals.assemble_seconds += seconds_since(start);
-    start = std::chrono::steady_clock::now();
-    const std::uint64_t unknowns = system.vertex_of_unknown.size();
-    std::vector<double> x(3 * unknowns);
-    for (std::uint64_t u = 0; u < unknowns; ++u)
-        for (int c = 0; c < 3; ++c) x[3 * u + c] = fixed_values[3 * system.vertex_of_unknown[u] + c];
+    if (options.barycenter_weight == 0)
+        detail::check_components_constrained(mesh, adjacency, feature, held, options.feature_weight);
+    const std::vector<double> weights = laplacian_weights(mesh, data, adjacency, kind);
     Stage stage;
-    stage.report = options.solver == SolverKind::direct
-                       ? solve_direct(system.matrix, system.rhs, x)
-                       : solve_cg(system.matrix, system.rhs, x, options.tolerance, options.max_iterations);
-    stage.positions = fixed_values;
-    for (std::uint64_t u = 0; u < unknowns; ++u)
-        for (int c = 0; c < 3; ++c) stage.positions[3 * system.vertex_of_unknown[u] + c] = x[3 * u + c];
+    if (options.solver == SolverKind::direct) {
+        const GlsSystem system = assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options);
+        totals.assemble_seconds += seconds_since(start);
+        start = std::chrono::steady_clock::now();
+        std::vector<double> x;
+        stage.report = solve_direct(system.matrix, system.rhs, x);
+        stage.positions = fixed_values;
+        for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u)
+            for (int c = 0; c < 3; ++c) stage.positions[3 * system.vertex_of_unknown[u] + c] = x[3 * u + c];
+    } else {
+        const NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight);
+        const std::vector<double> b = op.data_term(data);
+        totals.assemble_seconds += seconds_since(start);
+        start = std::chrono::steady_clock::now();
+        stage.positions = fixed_values;
+        stage.report = solve_cg(op, b, held, stage.positions, options.tolerance, options.max_iterations);
+    }
     totals.solve_seconds += seconds_since(start);
     return stage;
 }
@@ -70,14 +77,11 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
             }
             center[c] = 0.5 * (lo + hi);
         }
-    Mesh centred;
-    centred.positions.resize(3 * n);
+    std::vector<double> centred(3 * n);
     for (std::uint64_t v = 0; v < n; ++v)
-        for (int c = 0; c < 3; ++c) centred.positions[3 * v + c] = mesh.positions[3 * v + c] - center[c];
-    centred.face_offsets = mesh.face_offsets;
-    centred.face_indices = mesh.face_indices;
+        for (int c = 0; c < 3; ++c) centred[3 * v + c] = mesh.positions[3 * v + c] - center[c];
 
-    const Adjacency adjacency = build_adjacency(centred);
+    const Adjacency adjacency = build_adjacency(mesh);
     std::vector<std::uint8_t> fixed(n, 0);
     for (std::uint64_t v = 0; v < n; ++v) {
         const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
@@ -87,9 +91,9 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
     }
 
     const std::vector<std::uint8_t> hard = fixed;
-    std::vector<double> fixed_values = centred.positions;
+    std::vector<double> fixed_values = centred;
     if (options.smooth_boundaries) {
-        const Mesh curves = boundary_curves(centred, adjacency);
+        const Mesh curves = boundary_curves(mesh, adjacency);
         if (curves.face_count() > 0) {
             const Adjacency curve_adjacency = build_adjacency(curves);
             // Curve ends and junctions (curve degree != 2) are held where they are.
@@ -99,8 +103,8 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
                 if (degree != 0 && degree != 2) curve_fixed[v] = 1;
                 if (degree != 0) ++result.boundary_vertices;
             }
-            const Stage stage = solve_stage(curves, curve_adjacency, LaplacianWeights::uniform, centred.positions,
-                                            centred.positions, constraints.feature, curve_fixed, options, result);
+            const Stage stage = solve_stage(curves, curve_adjacency, LaplacianWeights::uniform, centred, centred,
+                                            constraints.feature, curve_fixed, options, result);
             fixed_values = stage.positions;
             for (std::uint64_t v = 0; v < n; ++v)
                 if (curve_adjacency.offsets[v + 1] > curve_adjacency.offsets[v] && !fixed[v]) fixed[v] = 1;
@@ -125,8 +129,8 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
         }
     }
 
-    const Stage surface = solve_stage(centred, adjacency, options.weights, centred.positions, fixed_values,
-                                      constraints.feature, fixed, options, result);
+    const Stage surface = solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature,
+                                      fixed, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
     result.positions = surface.positions;

@@ -184,7 +184,7 @@ TEST(Gls, LaplacianRowsSumToZeroForEveryWeighting) {
         for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
                              gls::LaplacianWeights::edge_length}) {
             const gls::Adjacency adjacency = gls::build_adjacency(mesh);
-            const gls::SparseMatrix l = gls::laplacian(mesh, adjacency, weights);
+            const gls::SparseMatrix l = gls::laplacian(adjacency, gls::laplacian_weights(mesh, mesh.positions, adjacency, weights));
             for (std::uint64_t r = 0; r < l.rows; ++r) {
                 double sum = 0;
                 for (std::uint64_t e = l.row_offsets[r]; e < l.row_offsets[r + 1]; ++e) {
@@ -201,10 +201,9 @@ TEST(Gls, LaplacianRowsSumToZeroForEveryWeighting) {
 TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
     for (const Mesh& mesh : property_meshes()) {
         const gls::Adjacency adjacency = gls::build_adjacency(mesh);
-        const gls::SparseMatrix l = gls::laplacian(mesh, adjacency, gls::LaplacianWeights::uniform);
         std::vector<std::uint8_t> fixed(mesh.vertex_count(), 0);
         for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) fixed[v] = adjacency.offsets[v + 1] == adjacency.offsets[v];
-        const auto system = gls::assemble_system(mesh, adjacency, l, mesh.positions, mesh.positions, {}, fixed, with(0.05));
+        const auto system = gls::assemble_system(mesh, adjacency, {}, mesh.positions, mesh.positions, {}, fixed, with(0.05));
         const auto& m = system.matrix;
         Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(m.rows, m.rows);
         for (std::uint64_t r = 0; r < m.rows; ++r)
@@ -216,6 +215,37 @@ TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
         for (std::uint64_t r = 0; r < m.rows; ++r)
             for (std::uint64_t e = m.row_offsets[r] + 1; e < m.row_offsets[r + 1]; ++e) EXPECT_LT(m.columns[e - 1], m.columns[e]);
     }
+}
+
+TEST(Gls, MatrixFreeOperatorEqualsTheAssembledMatrix) {
+    for (const Mesh& mesh : property_meshes())
+        for (auto kind : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent}) {
+            const std::uint64_t n = mesh.vertex_count();
+            const gls::Adjacency adjacency = gls::build_adjacency(mesh);
+            const auto weights = gls::laplacian_weights(mesh, mesh.positions, adjacency, kind);
+            std::vector<std::uint8_t> feature(n, 0), fixed(n, 0);
+            for (std::uint64_t v = 0; v < n; v += 3) feature[v] = 1;
+            for (std::uint64_t v = 0; v < n; ++v) fixed[v] = v % 11 == 5 || adjacency.offsets[v + 1] == adjacency.offsets[v];
+            SmoothOptions options = with(0.07);
+            options.feature_weight = 3;
+            const auto system = gls::assemble_system(mesh, adjacency, weights, mesh.positions, mesh.positions, feature, fixed, options);
+            const gls::NormalOperator op(mesh, adjacency, weights, feature, 0.07, 3);
+            // M_UU p_U through both, with p zero on fixed vertices.
+            std::vector<double> p(3 * n, 0.0), pu(3 * system.vertex_of_unknown.size()), y, yu;
+            for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u)
+                for (int c = 0; c < 3; ++c) pu[3 * u + c] = p[3 * system.vertex_of_unknown[u] + c] = std::sin(1.0 + u + c);
+            op.apply(p, y);
+            gls::multiply(system.matrix, pu, yu);
+            const auto diagonal = op.diagonal();
+            for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u) {
+                const std::uint32_t v = system.vertex_of_unknown[u];
+                for (int c = 0; c < 3; ++c) EXPECT_NEAR(y[3 * v + c], yu[3 * u + c], 1e-12);
+                for (std::uint64_t e = system.matrix.row_offsets[u]; e < system.matrix.row_offsets[u + 1]; ++e)
+                    if (system.matrix.columns[e] == static_cast<std::int32_t>(u)) {
+                        EXPECT_NEAR(diagonal[v], system.matrix.values[e], 1e-12);
+                    }
+            }
+        }
 }
 
 TEST(Gls, CgResidualIsBelowToleranceAndFixedVerticesDoNotMove) {

@@ -1,0 +1,132 @@
+// The GLS normal matrix applied without storing it (Ji, Liu, Wang 2005, normal equations):
+// M p = L^T (L p) + lambda^2 Z^T (Z p) + omega^2 C^T C p. Row a of L^T t is
+// t_a - sum_{i in N(a)} w_ia t_i, so both passes walk the same 1-ring lists; Z^T Z p sums,
+// for each face containing a, the face's corners.
+#include "gls.h"
+#include "internal.h"
+
+namespace gls {
+
+NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
+                               const std::vector<std::uint8_t>& feature, double barycenter_weight,
+                               double feature_weight)
+    : mesh_(mesh), adjacency_(adjacency), weights_(weights), feature_(feature),
+      lambda2_(barycenter_weight * barycenter_weight), omega2_(feature_weight * feature_weight) {
+    detail::vertex_faces(mesh, incidence_offsets_, incident_faces_);
+    if (!weights.empty()) {
+        // w_ji stored at entry (i, j), found in j's sorted row.
+        transposed_.resize(weights.size());
+        const auto n = static_cast<std::int64_t>(rows());
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t i = 0; i < n; ++i)
+            for (std::uint64_t e = adjacency.offsets[i]; e < adjacency.offsets[i + 1]; ++e) {
+                const std::uint32_t j = adjacency.neighbours[e];
+                const auto first = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[j]);
+                const auto last = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[j + 1]);
+                transposed_[e] = weights[std::lower_bound(first, last, static_cast<std::uint32_t>(i)) -
+                                         adjacency.neighbours.begin()];
+            }
+    }
+}
+
+double NormalOperator::weight(std::uint64_t entry, std::uint64_t row) const {
+    return weights_.empty() ? 1.0 / static_cast<double>(adjacency_.offsets[row + 1] - adjacency_.offsets[row])
+                            : weights_[entry];
+}
+
+double NormalOperator::transposed_weight(std::uint64_t entry) const {
+    if (!transposed_.empty()) return transposed_[entry];
+    const std::uint32_t j = adjacency_.neighbours[entry];
+    return 1.0 / static_cast<double>(adjacency_.offsets[j + 1] - adjacency_.offsets[j]);
+}
+
+void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y) const {
+    const auto n = static_cast<std::int64_t>(rows());
+    scratch_.resize(3 * n);
+    y.resize(3 * n);
+    double* t = scratch_.data();
+    const std::uint64_t* offsets = adjacency_.offsets.data();
+    const std::uint32_t* neighbours = adjacency_.neighbours.data();
+#pragma omp parallel
+    {
+#pragma omp for schedule(dynamic, 2048)
+        for (std::int64_t i = 0; i < n; ++i) {
+            double s[3] = {0, 0, 0};
+            if (offsets[i + 1] > offsets[i]) {
+                for (std::uint64_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+                    const double w = weight(e, i);
+                    const double* q = &p[3 * static_cast<std::uint64_t>(neighbours[e])];
+                    s[0] -= w * q[0];
+                    s[1] -= w * q[1];
+                    s[2] -= w * q[2];
+                }
+                for (int c = 0; c < 3; ++c) s[c] += p[3 * i + c];
+            }
+            for (int c = 0; c < 3; ++c) t[3 * i + c] = s[c];
+        }
+#pragma omp for schedule(dynamic, 2048)
+        for (std::int64_t a = 0; a < n; ++a) {
+            double s[3] = {0, 0, 0};
+            if (offsets[a + 1] > offsets[a]) {
+                for (int c = 0; c < 3; ++c) s[c] = t[3 * a + c];
+                for (std::uint64_t e = offsets[a]; e < offsets[a + 1]; ++e) {
+                    const double w = transposed_weight(e);
+                    const double* q = &t[3 * static_cast<std::uint64_t>(neighbours[e])];
+                    s[0] -= w * q[0];
+                    s[1] -= w * q[1];
+                    s[2] -= w * q[2];
+                }
+            }
+            double z[3] = {0, 0, 0};
+            for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
+                const std::uint32_t f = incident_faces_[k];
+                for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c) {
+                    const double* q = &p[3 * static_cast<std::uint64_t>(mesh_.face_indices[c])];
+                    z[0] += q[0];
+                    z[1] += q[1];
+                    z[2] += q[2];
+                }
+            }
+            const double f2 = !feature_.empty() && feature_[a] ? omega2_ : 0.0;
+            for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
+        }
+    }
+}
+
+std::vector<double> NormalOperator::diagonal() const {
+    const auto n = static_cast<std::int64_t>(rows());
+    std::vector<double> d(n);
+#pragma omp parallel for schedule(dynamic, 2048)
+    for (std::int64_t a = 0; a < n; ++a) {
+        const std::uint64_t begin = adjacency_.offsets[a], end = adjacency_.offsets[a + 1];
+        double sum = end > begin ? 1.0 : 0.0;  // (L_aa)^2
+        for (std::uint64_t e = begin; e < end; ++e) sum += transposed_weight(e) * transposed_weight(e);
+        for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
+            const std::uint32_t f = incident_faces_[k];
+            for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
+                sum += mesh_.face_indices[c] == static_cast<std::uint32_t>(a) ? lambda2_ : 0.0;
+        }
+        if (!feature_.empty() && feature_[a]) sum += omega2_;
+        d[a] = sum;
+    }
+    return d;
+}
+
+std::vector<double> NormalOperator::data_term(const std::vector<double>& data) const {
+    const auto n = static_cast<std::int64_t>(rows());
+    std::vector<double> b(3 * n);
+#pragma omp parallel for schedule(dynamic, 2048)
+    for (std::int64_t a = 0; a < n; ++a) {
+        double z[3] = {0, 0, 0};
+        for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
+            const std::uint32_t f = incident_faces_[k];
+            for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
+                for (int d = 0; d < 3; ++d) z[d] += data[3 * static_cast<std::uint64_t>(mesh_.face_indices[c]) + d];
+        }
+        const double f2 = !feature_.empty() && feature_[a] ? omega2_ : 0.0;
+        for (int d = 0; d < 3; ++d) b[3 * a + d] = lambda2_ * z[d] + f2 * data[3 * a + d];
+    }
+    return b;
+}
+
+}  // namespace gls
