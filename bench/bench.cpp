@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/huge_pages.h"
 #include "io/ply.h"
 #include "solve/gls.h"
 #include "tools/compare.h"
@@ -94,6 +95,7 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    gls::reexec_with_huge_pages(argv);
     if (argc == 6 && std::string(argv[1]) == "--child") {
         const auto kind = std::string(argv[2]) == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
         const Figures f = run(argv[3], argv[4], kind, std::strtod(argv[5], nullptr));

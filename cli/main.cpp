@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "huge_pages.h"
 #include "io/ply.h"
 #include "solve/gls.h"
 #include "tools/compare.h"
@@ -338,6 +339,7 @@ int run_compare(Arguments& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    gls::reexec_with_huge_pages(argv);
     try {
         if (argc < 2) throw UsageError("no command given");
         const std::string command = argv[1];

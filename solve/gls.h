@@ -135,12 +135,15 @@ public:
 
 private:
     double weight(std::uint64_t entry, std::uint64_t row) const;
+    // z = (Z^T Z v)_a
+    void barycenter_term(std::uint64_t a, const double* v, double z[3]) const;
     double transposed_weight(std::uint64_t entry) const;
 
     const Mesh& mesh_;
     const Adjacency& adjacency_;
     const std::vector<double>& weights_;
     std::vector<double> transposed_;             // w_ji at entry (i, j); empty when uniform
+    bool ring_only_ = true;                      // all faces are triangles with distinct corners
     std::vector<std::uint64_t> incidence_offsets_;
     std::vector<std::uint32_t> incident_faces_;  // one entry per corner occurrence
     std::vector<std::uint8_t> feature_;

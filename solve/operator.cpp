@@ -12,7 +12,14 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
                                double feature_weight)
     : mesh_(mesh), adjacency_(adjacency), weights_(weights), feature_(feature),
       lambda2_(barycenter_weight * barycenter_weight), omega2_(feature_weight * feature_weight) {
-    detail::vertex_faces(mesh, incidence_offsets_, incident_faces_);
+    // On triangles with distinct corners (Z^T Z)_ab is the number of faces on edge ab and
+    // (Z^T Z)_aa the number of faces at a, so the 1-ring lists serve the barycenter term too.
+    for (std::uint64_t f = 0; f < mesh.face_count() && ring_only_; ++f) {
+        const std::uint64_t c = mesh.face_offsets[f];
+        const std::uint32_t* t = &mesh.face_indices[c];
+        ring_only_ = mesh.face_offsets[f + 1] - c == 3 && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
+    }
+    if (!ring_only_) detail::vertex_faces(mesh, incidence_offsets_, incident_faces_);
     if (!weights.empty()) {
         // w_ji stored at entry (i, j), found in j's sorted row.
         transposed_.resize(weights.size());
@@ -38,6 +45,33 @@ double NormalOperator::transposed_weight(std::uint64_t entry) const {
     if (!transposed_.empty()) return transposed_[entry];
     const std::uint32_t j = adjacency_.neighbours[entry];
     return 1.0 / static_cast<double>(adjacency_.offsets[j + 1] - adjacency_.offsets[j]);
+}
+
+void NormalOperator::barycenter_term(std::uint64_t a, const double* v, double z[3]) const {
+    z[0] = z[1] = z[2] = 0;
+    if (ring_only_) {
+        std::uint64_t sides = 0;
+        for (std::uint64_t e = adjacency_.offsets[a]; e < adjacency_.offsets[a + 1]; ++e) {
+            const double count = adjacency_.edge_faces[e];
+            const double* q = v + 3 * static_cast<std::uint64_t>(adjacency_.neighbours[e]);
+            z[0] += count * q[0];
+            z[1] += count * q[1];
+            z[2] += count * q[2];
+            sides += adjacency_.edge_faces[e];
+        }
+        const double faces = 0.5 * static_cast<double>(sides);
+        for (int c = 0; c < 3; ++c) z[c] += faces * v[3 * a + c];
+        return;
+    }
+    for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
+        const std::uint32_t f = incident_faces_[k];
+        for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c) {
+            const double* q = v + 3 * static_cast<std::uint64_t>(mesh_.face_indices[c]);
+            z[0] += q[0];
+            z[1] += q[1];
+            z[2] += q[2];
+        }
+    }
 }
 
 void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y) const {
@@ -77,16 +111,8 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
                     s[2] -= w * q[2];
                 }
             }
-            double z[3] = {0, 0, 0};
-            for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
-                const std::uint32_t f = incident_faces_[k];
-                for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c) {
-                    const double* q = &p[3 * static_cast<std::uint64_t>(mesh_.face_indices[c])];
-                    z[0] += q[0];
-                    z[1] += q[1];
-                    z[2] += q[2];
-                }
-            }
+            double z[3];
+            barycenter_term(a, p.data(), z);
             const double f2 = !feature_.empty() && feature_[a] ? omega2_ : 0.0;
             for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
         }
@@ -101,10 +127,16 @@ std::vector<double> NormalOperator::diagonal() const {
         const std::uint64_t begin = adjacency_.offsets[a], end = adjacency_.offsets[a + 1];
         double sum = end > begin ? 1.0 : 0.0;  // (L_aa)^2
         for (std::uint64_t e = begin; e < end; ++e) sum += transposed_weight(e) * transposed_weight(e);
-        for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
-            const std::uint32_t f = incident_faces_[k];
-            for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
-                sum += mesh_.face_indices[c] == static_cast<std::uint32_t>(a) ? lambda2_ : 0.0;
+        if (ring_only_) {
+            std::uint64_t sides = 0;
+            for (std::uint64_t e = begin; e < end; ++e) sides += adjacency_.edge_faces[e];
+            sum += lambda2_ * 0.5 * static_cast<double>(sides);
+        } else {
+            for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
+                const std::uint32_t f = incident_faces_[k];
+                for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
+                    sum += mesh_.face_indices[c] == static_cast<std::uint32_t>(a) ? lambda2_ : 0.0;
+            }
         }
         if (!feature_.empty() && feature_[a]) sum += omega2_;
         d[a] = sum;
@@ -117,12 +149,8 @@ std::vector<double> NormalOperator::data_term(const std::vector<double>& data) c
     std::vector<double> b(3 * n);
 #pragma omp parallel for schedule(dynamic, 2048)
     for (std::int64_t a = 0; a < n; ++a) {
-        double z[3] = {0, 0, 0};
-        for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
-            const std::uint32_t f = incident_faces_[k];
-            for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
-                for (int d = 0; d < 3; ++d) z[d] += data[3 * static_cast<std::uint64_t>(mesh_.face_indices[c]) + d];
-        }
+        double z[3];
+        barycenter_term(a, data.data(), z);
         const double f2 = !feature_.empty() && feature_[a] ? omega2_ : 0.0;
         for (int d = 0; d < 3; ++d) b[3 * a + d] = lambda2_ * z[d] + f2 * data[3 * a + d];
     }
