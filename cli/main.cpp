@@ -62,7 +62,8 @@ Options (defaults are the paper's):
   --weights W        uniform (default) | cotangent | edge : umbrella weights, normalised to 1
   --solver S         cg (default, Jacobi-preconditioned conjugate gradients) | direct
                      (sparse Cholesky: exact, slow and memory-hungry on big scans)
-  --tolerance T      CG relative residual to stop at (default 1e-7)
+  --tolerance T      CG relative residual to stop at (default 1e-9: within
+                     1e-4 mean edge lengths of the direct solve on real scans)
   --max-iterations N CG iteration cap (default 10000)
   --no-boundary      do not smooth open boundaries as curves first (they then move like
                      interior vertices and are pulled inwards)

@@ -39,7 +39,8 @@ struct SmoothOptions {
     double feature_weight = 5.0;      ///< omega: 5 almost interpolates feature vertices, 1 lets them drift
     LaplacianWeights weights = LaplacianWeights::uniform;
     SolverKind solver = SolverKind::conjugate_gradient;
-    double tolerance = 1e-7;          ///< CG stop: |b - M X'|_F <= tolerance * |b|_F (positions centred)
+    double tolerance = 1e-9;          ///< CG stop: |b - M X'|_F <= tolerance * |b|_F (positions centred);
+                                      ///< 1e-9 keeps real scans within 1e-5..4e-5 h of the direct solve
     std::int64_t max_iterations = 10000;  ///< CG iteration cap; reaching it is reported, not thrown
     bool smooth_boundaries = true;    ///< smooth open boundary loops as curves first, then fix them
 };

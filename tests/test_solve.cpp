@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <fstream>
 
 #include "meshes.h"
 #include "solve/gls.h"
@@ -297,7 +298,7 @@ TEST(Gls, CgAgreesWithDirectSolveOnNoisyShapes) {
         const double h = gls::mean_edge_length(meshes.noisy);
         EXPECT_LT(max_vertex_distance(cg.positions, direct.positions) / h, 1e-4)
             << "shape " << int(c.shape) << " vertices " << c.vertices << " lambda " << c.lambda;
-        EXPECT_LE(cg.residual, 1e-7);
+        EXPECT_LE(cg.residual, SmoothOptions{}.tolerance);
     }
 }
 
@@ -442,6 +443,30 @@ TEST(Features, FindsCubeEdgesAndNothingOnASphere) {
     std::uint64_t on_sphere = 0;
     for (auto f : sphere_features) on_sphere += f;
     EXPECT_LT(on_sphere, sphere.noisy.vertex_count() / 200);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(RealScans, CgAgreesWithDirectSolve) {
+    const std::vector<std::string> names = {"bunny_zipper_res2.ply", "raw_bunny_bun000.ply", "dragon_vrip_res3.ply",
+                                            "photogrammetry_seaVase.ply", "lucy_partial_scan.ply"};
+    int found = 0;
+    for (const auto& name : names) {
+        const std::string path = std::string(GLS_SHARED_DATA) + "/" + name;
+        if (!std::ifstream(path)) continue;
+        ++found;
+        const Mesh mesh = gls::extract_mesh(gls::read_ply(path), path);
+        const double h = gls::mean_edge_length(mesh);
+        for (double lambda : {0.05, 0.01}) {
+            const auto direct = gls::smooth(mesh, {}, with(lambda));
+            const auto cg = gls::smooth(mesh, {}, with(lambda, gls::SolverKind::conjugate_gradient));
+            EXPECT_LT(max_vertex_distance(cg.positions, direct.positions) / h, 1e-4) << name << " lambda " << lambda;
+            for (double p : cg.positions) ASSERT_TRUE(std::isfinite(p)) << name;
+        }
+    }
+    if (found == 0) GTEST_SKIP() << "shared data not present in " << GLS_SHARED_DATA;
 }
 
 }  // namespace
