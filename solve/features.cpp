@@ -103,8 +103,19 @@ std::vector<std::uint8_t> detect_features(const Mesh& mesh, const FeatureOptions
             }
         }
     }
+    // The tests mark a band as wide as their radius; keep its crest: candidates whose finest
+    // surface variation is the largest in their 1-ring.
+    std::vector<double> score(n, -1.0);
     for (std::size_t p = 0; p < cloud->size(); ++p)
-        feature[vertex_of_point[p]] = varied[p] || sharp[p];
+        if (varied[p] || sharp[p]) score[vertex_of_point[p]] = std::max(0.0f, finest[p].curvature);
+    const Adjacency adjacency = build_adjacency(mesh);
+    for (std::uint64_t v = 0; v < n; ++v) {
+        if (score[v] < 0) continue;
+        bool crest = true;
+        for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1] && crest; ++e)
+            crest = score[adjacency.neighbours[e]] <= score[v];
+        feature[v] = crest;
+    }
     return feature;
 }
 

@@ -79,7 +79,9 @@ struct FeatureOptions {
     double surface_variation = 0.05;  ///< sigma threshold (0 flat .. 1/3 isotropic)
     double normal_cone_degrees = 40;  ///< sharp edge if neighbourhood normals open wider than this
 };
-/// Returns a per-vertex feature mask (vertices in no face are never features).
+/// A vertex that passes either test is a feature if its surface variation is the largest in
+/// its 1-ring (the crest of the band the tests mark). Returns a per-vertex mask (vertices in
+/// no face are never features).
 std::vector<std::uint8_t> detect_features(const Mesh& mesh, const FeatureOptions& options = {});
 
 /// Mean length of the mesh's distinct edges (0 for a mesh without edges).

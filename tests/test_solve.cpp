@@ -424,25 +424,47 @@ TEST(Features, FindsCubeEdgesAndNothingOnASphere) {
     o.shape = gls::SynthShape::cube;
     const auto cube = gls::make_synthetic(o);
     const auto cube_features = gls::detect_features(cube.noisy);
-    std::uint64_t near_edge = 0, found = 0, found_near_edge = 0;
-    // The detector looks 4 mean edge lengths around each vertex (FeatureOptions::radius).
-    const double band = (gls::FeatureOptions{}.radius + 1) * cube.mean_edge_length;
+    const double h = cube.mean_edge_length;
+    // Distance of a clean vertex from the nearest cube edge (where two coordinates are +-1).
+    auto edge_distance = [&](std::uint64_t v) {
+        double d[3];
+        for (int c = 0; c < 3; ++c) d[c] = 1 - std::fabs(cube.clean.positions[3 * v + c]);
+        std::sort(d, d + 3);
+        return std::hypot(d[0], d[1]);
+    };
+    std::vector<std::uint64_t> features;
+    std::uint64_t found_on_crease = 0;
+    for (std::uint64_t v = 0; v < cube.clean.vertex_count(); ++v)
+        if (cube_features[v]) {
+            features.push_back(v);
+            found_on_crease += edge_distance(v) < 2 * h;
+        }
+    // Crease vertices with a feature vertex within 3 mean edge lengths.
+    std::uint64_t crease = 0, covered = 0;
     for (std::uint64_t v = 0; v < cube.clean.vertex_count(); ++v) {
-        int extreme = 0;
-        for (int c = 0; c < 3; ++c) extreme += std::fabs(std::fabs(cube.clean.positions[3 * v + c]) - 1) < band;
-        const bool on_edge = extreme >= 2;
-        near_edge += on_edge;
-        found += cube_features[v];
-        found_near_edge += cube_features[v] && on_edge;
+        if (edge_distance(v) > 0.5 * h) continue;
+        ++crease;
+        for (std::uint64_t f : features) {
+            double d2 = 0;
+            for (int c = 0; c < 3; ++c) d2 += std::pow(cube.clean.positions[3 * v + c] - cube.clean.positions[3 * f + c], 2);
+            if (d2 < 9 * h * h) {
+                ++covered;
+                break;
+            }
+        }
     }
-    EXPECT_GT(found_near_edge, 0.5 * near_edge) << "most edge vertices are found";
-    EXPECT_GT(found_near_edge, 0.9 * found) << "and few others";
+    const std::uint64_t found = features.size(), crease_found = covered;
+    EXPECT_GT(covered, 0.8 * crease) << "the feature vertices follow all of every edge";
+    EXPECT_GT(found_on_crease, 0.9 * found) << "and lie on the edges, within 2 mean edge lengths";
     o.shape = gls::SynthShape::sphere;
     const auto sphere = gls::make_synthetic(o);
     const auto sphere_features = gls::detect_features(sphere.noisy);
     std::uint64_t on_sphere = 0;
     for (auto f : sphere_features) on_sphere += f;
     EXPECT_LT(on_sphere, sphere.noisy.vertex_count() / 200);
+    std::printf("cube: %llu crease vertices, %llu covered, %llu features in all; sphere: %llu features\n",
+                (unsigned long long)crease, (unsigned long long)crease_found, (unsigned long long)found,
+                (unsigned long long)on_sphere);
 }
 
 }  // namespace
