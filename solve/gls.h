@@ -48,7 +48,8 @@ struct SmoothOptions {
 /// Per-vertex flags; an empty vector means "none".
 struct Constraints {
     std::vector<std::uint8_t> feature;  ///< feature vertices (soft, weight omega)
-    std::vector<std::uint8_t> fixed;    ///< hard constraints: these keep their input positions
+    std::vector<std::uint8_t> fixed;    ///< hard constraints: held, eliminated from the unknowns
+    std::vector<double> fixed_positions;  ///< 3n: where fixed vertices are held; empty = their input positions
 };
 
 struct SmoothResult {
@@ -88,6 +89,21 @@ std::vector<std::uint8_t> detect_features(const Mesh& mesh, const FeatureOptions
 double mean_edge_length(const Mesh& mesh);
 
 // --- Building blocks, exposed for patch solvers and tests --------------------------------
+
+struct Adjacency;
+
+/// The first step of smooth(): open boundary loops (sides used by one face) smoothed as curves
+/// by a 1-D GLS, with curve ends and junctions held. `positions` (3n) are the input's except on
+/// the boundary; `boundary` marks boundary vertices (all zero, positions empty if none).
+struct BoundaryCurves {
+    std::vector<double> positions;
+    std::vector<std::uint8_t> boundary;
+    std::uint64_t vertices = 0;
+    std::uint64_t curves = 0;
+    std::int64_t iterations = 0;
+};
+BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
+                                      const SmoothOptions& options);
 
 /// Square sparse matrix in compressed rows, columns sorted within each row.
 struct SparseMatrix {

@@ -55,15 +55,13 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
 
 }  // namespace
 
-SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {
-    const std::uint64_t n = mesh.vertex_count();
-    if (!(options.barycenter_weight >= 0) || !std::isfinite(options.barycenter_weight))
-        throw Error("lambda (barycenter weight) must be a finite number >= 0");
-    if (!(options.feature_weight >= 0) || !std::isfinite(options.feature_weight))
-        throw Error("omega (feature weight) must be a finite number >= 0");
-    if (!constraints.feature.empty() && constraints.feature.size() != n) throw Error("feature mask size != vertex count");
-    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw Error("fixed mask size != vertex count");
+namespace {
 
+// The surface solve: every vertex flagged in `constraints.fixed` is held (at
+// `constraints.fixed_positions` if given), the rest solved.
+SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
+                           const SmoothOptions& options) {
+    const std::uint64_t n = mesh.vertex_count();
     SmoothResult result;
     // Centre the data: the solution is translation-equivariant, and the relative residual then
     // measures error against the scan's size, not its distance from the origin.
@@ -77,69 +75,109 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
             }
             center[c] = 0.5 * (lo + hi);
         }
-    std::vector<double> centred(3 * n);
-    for (std::uint64_t v = 0; v < n; ++v)
-        for (int c = 0; c < 3; ++c) centred[3 * v + c] = mesh.positions[3 * v + c] - center[c];
-
-    const Adjacency adjacency = build_adjacency(mesh);
+    const std::vector<double>& held_at = constraints.fixed_positions.empty() ? mesh.positions : constraints.fixed_positions;
+    std::vector<double> centred(3 * n), fixed_values(3 * n);
     std::vector<std::uint8_t> fixed(n, 0);
     for (std::uint64_t v = 0; v < n; ++v) {
-        const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
-        fixed[v] = isolated || (!constraints.fixed.empty() && constraints.fixed[v]);
-        result.fixed_vertices += fixed[v];
-        result.feature_vertices += !constraints.feature.empty() && constraints.feature[v] && !fixed[v];
-    }
-
-    const std::vector<std::uint8_t> hard = fixed;
-    std::vector<double> fixed_values = centred;
-    if (options.smooth_boundaries) {
-        const Mesh curves = boundary_curves(mesh, adjacency);
-        if (curves.face_count() > 0) {
-            const Adjacency curve_adjacency = build_adjacency(curves);
-            // Curve ends and junctions (curve degree != 2) are held where they are.
-            std::vector<std::uint8_t> curve_fixed = fixed;
-            for (std::uint64_t v = 0; v < n; ++v) {
-                const std::uint64_t degree = curve_adjacency.offsets[v + 1] - curve_adjacency.offsets[v];
-                if (degree != 0 && degree != 2) curve_fixed[v] = 1;
-                if (degree != 0) ++result.boundary_vertices;
-            }
-            const Stage stage = solve_stage(curves, curve_adjacency, LaplacianWeights::uniform, centred, centred,
-                                            constraints.feature, curve_fixed, options, result);
-            fixed_values = stage.positions;
-            for (std::uint64_t v = 0; v < n; ++v)
-                if (curve_adjacency.offsets[v + 1] > curve_adjacency.offsets[v] && !fixed[v]) fixed[v] = 1;
-            // Count curves as connected components of the boundary graph.
-            std::vector<std::uint8_t> seen(n, 0);
-            std::vector<std::uint32_t> stack;
-            for (std::uint64_t v = 0; v < n; ++v) {
-                if (seen[v] || curve_adjacency.offsets[v + 1] == curve_adjacency.offsets[v]) continue;
-                ++result.boundary_curves;
-                stack.assign(1, static_cast<std::uint32_t>(v));
-                seen[v] = 1;
-                while (!stack.empty()) {
-                    const std::uint32_t a = stack.back();
-                    stack.pop_back();
-                    for (std::uint64_t e = curve_adjacency.offsets[a]; e < curve_adjacency.offsets[a + 1]; ++e)
-                        if (!seen[curve_adjacency.neighbours[e]]) {
-                            seen[curve_adjacency.neighbours[e]] = 1;
-                            stack.push_back(curve_adjacency.neighbours[e]);
-                        }
-                }
-            }
+        fixed[v] = !constraints.fixed.empty() && constraints.fixed[v];
+        for (int c = 0; c < 3; ++c) {
+            centred[3 * v + c] = mesh.positions[3 * v + c] - center[c];
+            fixed_values[3 * v + c] = (fixed[v] ? held_at[3 * v + c] : mesh.positions[3 * v + c]) - center[c];
         }
+        const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
+        result.fixed_vertices += fixed[v] || isolated;
+        result.feature_vertices += !constraints.feature.empty() && constraints.feature[v] && !fixed[v] && !isolated;
     }
-
     const Stage surface = solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature,
                                       fixed, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
     result.positions = surface.positions;
-    for (std::uint64_t v = 0; v < n; ++v)
-        for (int c = 0; c < 3; ++c) result.positions[3 * v + c] += center[c];
-    // Fixed and isolated vertices keep their input bits (centring may change the last ulp).
-    for (std::uint64_t v = 0; v < n; ++v)
-        if (hard[v])
-            for (int c = 0; c < 3; ++c) result.positions[3 * v + c] = mesh.positions[3 * v + c];
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
+        // Held and isolated vertices keep their bits exactly (centring may change the last ulp).
+        for (int c = 0; c < 3; ++c)
+            result.positions[3 * v + c] =
+                fixed[v] ? held_at[3 * v + c] : isolated ? mesh.positions[3 * v + c] : result.positions[3 * v + c] + center[c];
+    }
+    return result;
+}
+
+void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {
+    const std::uint64_t n = mesh.vertex_count();
+    if (!(options.barycenter_weight >= 0) || !std::isfinite(options.barycenter_weight))
+        throw Error("lambda (barycenter weight) must be a finite number >= 0");
+    if (!(options.feature_weight >= 0) || !std::isfinite(options.feature_weight))
+        throw Error("omega (feature weight) must be a finite number >= 0");
+    if (!constraints.feature.empty() && constraints.feature.size() != n) throw Error("feature mask size != vertex count");
+    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw Error("fixed mask size != vertex count");
+    if (!constraints.fixed_positions.empty() && constraints.fixed_positions.size() != 3 * n)
+        throw Error("fixed positions size != 3 * vertex count");
+}
+
+}  // namespace
+
+BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
+                                      const SmoothOptions& options) {
+    validate(mesh, constraints, options);
+    const std::uint64_t n = mesh.vertex_count();
+    BoundaryCurves result;
+    result.boundary.assign(n, 0);
+    const Mesh curves = boundary_curves(mesh, adjacency);
+    if (curves.face_count() == 0) return result;
+    const Adjacency curve_adjacency = build_adjacency(curves);
+    // Curve ends and junctions (curve degree != 2) are held where they are.
+    Constraints curve_constraints;
+    curve_constraints.feature = constraints.feature;
+    curve_constraints.fixed = constraints.fixed.empty() ? std::vector<std::uint8_t>(n, 0) : constraints.fixed;
+    curve_constraints.fixed_positions = constraints.fixed_positions;
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const std::uint64_t degree = curve_adjacency.offsets[v + 1] - curve_adjacency.offsets[v];
+        if (degree != 0 && degree != 2) curve_constraints.fixed[v] = 1;
+        result.boundary[v] = degree != 0;
+        result.vertices += degree != 0;
+    }
+    SmoothOptions curve_options = options;
+    curve_options.weights = LaplacianWeights::uniform;
+    curve_options.smooth_boundaries = false;
+    SmoothResult curve = solve_surface(curves, curve_adjacency, curve_constraints, curve_options);
+    result.positions = std::move(curve.positions);
+    result.iterations = curve.iterations;
+    // Curves are the connected components of the boundary graph.
+    std::vector<std::uint8_t> seen(n, 0);
+    std::vector<std::uint32_t> stack;
+    for (std::uint64_t v = 0; v < n; ++v) {
+        if (seen[v] || !result.boundary[v]) continue;
+        ++result.curves;
+        stack.assign(1, static_cast<std::uint32_t>(v));
+        seen[v] = 1;
+        while (!stack.empty()) {
+            const std::uint32_t a = stack.back();
+            stack.pop_back();
+            for (std::uint64_t e = curve_adjacency.offsets[a]; e < curve_adjacency.offsets[a + 1]; ++e)
+                if (!seen[curve_adjacency.neighbours[e]]) {
+                    seen[curve_adjacency.neighbours[e]] = 1;
+                    stack.push_back(curve_adjacency.neighbours[e]);
+                }
+        }
+    }
+    return result;
+}
+
+SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {
+    validate(mesh, constraints, options);
+    const Adjacency adjacency = build_adjacency(mesh);
+    if (!options.smooth_boundaries) return solve_surface(mesh, adjacency, constraints, options);
+    BoundaryCurves boundary = smooth_boundary_curves(mesh, adjacency, constraints, options);
+    if (boundary.vertices == 0) return solve_surface(mesh, adjacency, constraints, options);
+    Constraints surface = constraints;
+    if (surface.fixed.empty()) surface.fixed.assign(mesh.vertex_count(), 0);
+    for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) surface.fixed[v] |= boundary.boundary[v];
+    surface.fixed_positions = std::move(boundary.positions);
+    SmoothResult result = solve_surface(mesh, adjacency, surface, options);
+    result.boundary_vertices = boundary.vertices;
+    result.boundary_curves = boundary.curves;
+    result.fixed_vertices -= boundary.vertices;
     return result;
 }
 
