@@ -42,17 +42,25 @@ add_library(gls_solve STATIC solve/assemble.cpp solve/operator.cpp solve/cg.cpp 
 target_link_libraries(gls_solve PUBLIC gls_io OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
 target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 
+# partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).
+add_library(gls_partition STATIC partition/partition.cpp)
+target_link_libraries(gls_partition PUBLIC gls_io PRIVATE OpenVDB::openvdb)
+
+# stream: the patch driver over partition and solve.
+add_library(gls_stream STATIC stream/patches.cpp)
+target_link_libraries(gls_stream PUBLIC gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
+
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
 add_library(gls_tools STATIC tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)
 target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb OpenMP::OpenMP_CXX)
 
 add_executable(gls cli/main.cpp)
-target_link_libraries(gls PRIVATE gls_solve gls_tools)
+target_link_libraries(gls PRIVATE gls_stream gls_solve gls_tools)
 target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 add_executable(gls_bench bench/bench.cpp)
-target_link_libraries(gls_bench PRIVATE gls_solve gls_tools)
+target_link_libraries(gls_bench PRIVATE gls_stream gls_solve gls_tools)
 
 enable_testing()
 add_subdirectory(tests)

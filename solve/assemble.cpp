@@ -44,8 +44,6 @@ double distance(const double* a, const double* b) {
 
 }  // namespace
 
-namespace detail {
-
 void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::vector<std::uint32_t>& faces) {
     const std::uint64_t n = mesh.vertex_count();
     if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())
@@ -59,8 +57,6 @@ void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::ve
         for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
             faces[cursor[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
 }
-
-}  // namespace detail
 
 namespace {
 
@@ -249,7 +245,7 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const st
 
     std::vector<std::uint64_t> face_offsets_of_vertex;
     std::vector<std::uint32_t> faces_of_vertex;
-    detail::vertex_faces(mesh, face_offsets_of_vertex, faces_of_vertex);
+    vertex_faces(mesh, face_offsets_of_vertex, faces_of_vertex);
     std::vector<double> face_sum(3 * mesh.face_count(), 0.0);
 #pragma omp parallel for schedule(dynamic, 4096)
     for (std::int64_t f = 0; f < static_cast<std::int64_t>(mesh.face_count()); ++f)

@@ -123,6 +123,10 @@ struct Adjacency {
 /// Uses only the faces of `mesh`.
 Adjacency build_adjacency(const Mesh& mesh);
 
+/// Vertex -> incident faces: `faces[offsets[v] .. offsets[v+1])`, ascending, one entry per
+/// corner occurrence (a face listing a vertex twice appears twice, next to itself).
+void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::vector<std::uint32_t>& faces);
+
 /// Normalised umbrella weights w_ij, one per adjacency entry (sum_j w_ij = 1 in each row),
 /// from `positions` (3n). Uniform weights return an empty vector: w_ij = 1 / deg(i) needs no
 /// storage. Rows whose cotangent or edge weights degenerate fall back to uniform.

@@ -19,7 +19,7 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
         const std::uint32_t* t = &mesh.face_indices[c];
         ring_only_ = mesh.face_offsets[f + 1] - c == 3 && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
     }
-    if (!ring_only_) detail::vertex_faces(mesh, incidence_offsets_, incident_faces_);
+    if (!ring_only_) vertex_faces(mesh, incidence_offsets_, incident_faces_);
     if (!weights.empty()) {
         // w_ji stored at entry (i, j), found in j's sorted row.
         transposed_.resize(weights.size());

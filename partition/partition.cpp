@@ -1,0 +1,133 @@
+// Sparse-grid vertex counts and recursive coordinate bisection; OpenVDB stays in this file.
+#include "partition.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+#include <openvdb/openvdb.h>
+
+#include "io/ply.h"
+
+namespace gls {
+
+struct SpatialPartition::Grids {
+    openvdb::Int64Grid::Ptr counts;
+    openvdb::Int32Grid::Ptr patches;
+    double lo[3];
+    double voxel;
+    std::uint64_t patch_vertices;
+
+    openvdb::Coord coord(const double* p) const {
+        return openvdb::Coord(static_cast<int>(std::floor((p[0] - lo[0]) / voxel)),
+                              static_cast<int>(std::floor((p[1] - lo[1]) / voxel)),
+                              static_cast<int>(std::floor((p[2] - lo[2]) / voxel)));
+    }
+};
+
+namespace {
+
+struct Voxel {
+    openvdb::Coord at;
+    std::int64_t count;
+};
+
+// Splits voxels[first, last) into `parts` patches numbered from `next`.
+void bisect(std::vector<Voxel>& voxels, std::size_t first, std::size_t last, std::uint32_t parts,
+            std::uint32_t& next, openvdb::Int32Grid::Accessor& out) {
+    if (parts <= 1 || last - first <= 1) {
+        for (std::size_t i = first; i < last; ++i) out.setValue(voxels[i].at, static_cast<std::int32_t>(next));
+        ++next;
+        return;
+    }
+    openvdb::Coord lo = voxels[first].at, hi = lo;
+    for (std::size_t i = first; i < last; ++i) {
+        lo.minComponent(voxels[i].at);
+        hi.maxComponent(voxels[i].at);
+    }
+    const openvdb::Coord extent = hi - lo;
+    const int axis = extent[0] >= extent[1] && extent[0] >= extent[2] ? 0 : extent[1] >= extent[2] ? 1 : 2;
+    std::sort(voxels.begin() + first, voxels.begin() + last, [axis](const Voxel& a, const Voxel& b) {
+        if (a.at[axis] != b.at[axis]) return a.at[axis] < b.at[axis];
+        return a.at < b.at;
+    });
+    std::int64_t total = 0;
+    for (std::size_t i = first; i < last; ++i) total += voxels[i].count;
+    const std::uint32_t left_parts = parts / 2;
+    const double left_share = static_cast<double>(left_parts) / parts;
+    std::int64_t running = 0;
+    std::size_t cut = first;
+    while (cut < last - 1 && static_cast<double>(running + voxels[cut].count) <= left_share * total)
+        running += voxels[cut++].count;
+    if (cut == first) cut = first + 1;
+    bisect(voxels, first, cut, left_parts, next, out);
+    bisect(voxels, cut, last, parts - left_parts, next, out);
+}
+
+}  // namespace
+
+SpatialPartition::SpatialPartition(const double lo[3], const double hi[3], std::uint64_t vertex_count,
+                                   std::uint64_t patch_vertices)
+    : grids_(std::make_unique<Grids>()) {
+    openvdb::initialize();
+    if (patch_vertices == 0) throw Error("patch size must be at least 1 vertex");
+    double diagonal2 = 0;
+    for (int c = 0; c < 3; ++c) {
+        grids_->lo[c] = lo[c];
+        diagonal2 += (hi[c] - lo[c]) * (hi[c] - lo[c]);
+    }
+    // Aim at about 1/64 of a patch per occupied voxel, taking the surface area as about the
+    // squared diagonal; the split works for any ratio, this only sets its granularity.
+    const double per_voxel = std::max(1.0, static_cast<double>(patch_vertices) / 64.0);
+    const double voxel = std::sqrt(diagonal2 * per_voxel / static_cast<double>(std::max<std::uint64_t>(1, vertex_count)));
+    grids_->voxel = voxel > 0 && std::isfinite(voxel) ? voxel : 1.0;
+    // Coordinates must fit OpenVDB's 32-bit voxel indices.
+    grids_->voxel = std::max(grids_->voxel, std::sqrt(diagonal2) / 1e9);
+    grids_->patch_vertices = patch_vertices;
+    grids_->counts = openvdb::Int64Grid::create(0);
+    grids_->patches = openvdb::Int32Grid::create(-1);
+}
+
+SpatialPartition::~SpatialPartition() = default;
+SpatialPartition::SpatialPartition(SpatialPartition&&) noexcept = default;
+SpatialPartition& SpatialPartition::operator=(SpatialPartition&&) noexcept = default;
+
+double SpatialPartition::voxel_size() const { return grids_->voxel; }
+
+void SpatialPartition::count(const double* positions, std::uint64_t n) {
+    auto accessor = grids_->counts->getAccessor();
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const openvdb::Coord at = grids_->coord(positions + 3 * v);
+        accessor.setValue(at, accessor.getValue(at) + 1);
+    }
+}
+
+std::uint32_t SpatialPartition::split() {
+    std::vector<Voxel> voxels;
+    std::int64_t total = 0;
+    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) {
+        voxels.push_back({it.getCoord(), *it});
+        total += *it;
+    }
+    if (voxels.empty()) return 0;
+    std::sort(voxels.begin(), voxels.end(), [](const Voxel& a, const Voxel& b) { return a.at < b.at; });
+    const auto parts = static_cast<std::uint32_t>(
+        std::max<std::int64_t>(1, (total + static_cast<std::int64_t>(grids_->patch_vertices) - 1) /
+                                      static_cast<std::int64_t>(grids_->patch_vertices)));
+    std::uint32_t next = 0;
+    auto accessor = grids_->patches->getAccessor();
+    bisect(voxels, 0, voxels.size(), parts, next, accessor);
+    return next;
+}
+
+void SpatialPartition::assign(const double* positions, std::uint64_t n, std::uint32_t* patches) const {
+    auto accessor = grids_->patches->getConstAccessor();
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const std::int32_t patch = accessor.getValue(grids_->coord(positions + 3 * v));
+        if (patch < 0) throw Error("partition: position outside the counted voxels");
+        patches[v] = static_cast<std::uint32_t>(patch);
+    }
+}
+
+}  // namespace gls

@@ -1,0 +1,140 @@
+// The patch driver against the exact in-core solve: many small patches, boundaries, features
+// and fixed vertices crossing patches, small lambda with Schwarz passes, determinism.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "meshes.h"
+#include "solve/gls.h"
+#include "stream/stream.h"
+#include "tools/synth.h"
+
+namespace {
+
+double max_distance_h(const gls::Mesh& mesh, const std::vector<double>& a, const std::vector<double>& b) {
+    double worst = 0;
+    for (std::size_t v = 0; 3 * v < a.size(); ++v)
+        worst = std::max(worst, std::sqrt(std::pow(a[3 * v] - b[3 * v], 2) + std::pow(a[3 * v + 1] - b[3 * v + 1], 2) +
+                                          std::pow(a[3 * v + 2] - b[3 * v + 2], 2)));
+    return worst / gls::mean_edge_length(mesh);
+}
+
+gls::SmoothResult exact(const gls::Mesh& mesh, const gls::Constraints& constraints, double lambda) {
+    gls::SmoothOptions options;
+    options.barycenter_weight = lambda;
+    options.solver = gls::SolverKind::direct;
+    return gls::smooth(mesh, constraints, options);
+}
+
+gls::PatchOptions patched(double lambda, std::uint64_t patch_vertices, int passes = 1) {
+    gls::PatchOptions options;
+    options.smooth.barycenter_weight = lambda;
+    options.patch_vertices = patch_vertices;
+    options.passes = passes;
+    return options;
+}
+
+gls::SynthMeshes synthetic(gls::SynthShape shape, std::uint64_t vertices) {
+    gls::SynthOptions o;
+    o.shape = shape;
+    o.vertices = vertices;
+    o.noise = 0.3;
+    return gls::make_synthetic(o);
+}
+
+TEST(Patches, AgreeWithTheExactSolveAtDefaultSettings) {
+    for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sheet, gls::SynthShape::cube}) {
+        const auto meshes = synthetic(shape, 60000);
+        const auto reference = exact(meshes.noisy, {}, 0.05);
+        gls::PatchReport report;
+        const auto result = gls::smooth_patches(meshes.noisy, {}, patched(0.05, 1500), &report);
+        EXPECT_GE(report.patches, 32u);
+        const double error = max_distance_h(meshes.noisy, result.positions, reference.positions);
+        EXPECT_LT(error, 1e-4) << "shape " << int(shape) << ", " << report.patches << " patches, " << report.halo_rings << " rings";
+        std::printf("shape %d: %llu patches, %d rings, max error %.2e h\n", int(shape),
+                    static_cast<unsigned long long>(report.patches), report.halo_rings, error);
+        EXPECT_EQ(result.boundary_vertices, reference.boundary_vertices);
+    }
+}
+
+TEST(Patches, SmallLambdaConvergesWithSchwarzPasses) {
+    const auto meshes = synthetic(gls::SynthShape::torus, 60000);
+    const auto reference = exact(meshes.noisy, {}, 0.01);
+    gls::PatchReport report;
+    const auto one = gls::smooth_patches(meshes.noisy, {}, patched(0.01, 1500, 1), &report);
+    const auto two = gls::smooth_patches(meshes.noisy, {}, patched(0.01, 1500, 2), &report);
+    EXPECT_GE(report.patches, 32u);
+    const double error_one = max_distance_h(meshes.noisy, one.positions, reference.positions);
+    const double error_two = max_distance_h(meshes.noisy, two.positions, reference.positions);
+    EXPECT_LT(error_one, 1e-4) << "default halo at lambda 0.01";
+    EXPECT_LT(error_two, 1e-4) << "two passes";
+    EXPECT_LE(error_two, error_one);
+    // A halo far too small for one pass still converges with passes.
+    gls::PatchOptions thin = patched(0.01, 1500, 1);
+    thin.halo_rings = 6;
+    const double thin1 = max_distance_h(meshes.noisy, gls::smooth_patches(meshes.noisy, {}, thin).positions, reference.positions);
+    thin.passes = 6;
+    const double thin6 = max_distance_h(meshes.noisy, gls::smooth_patches(meshes.noisy, {}, thin).positions, reference.positions);
+    EXPECT_LT(thin6, 0.1 * thin1) << thin1 << " -> " << thin6;
+    std::printf("lambda 0.01: default halo %.2e h, 2 passes %.2e h; 6 rings: 1 pass %.2e h, 6 passes %.2e h\n",
+                error_one, error_two, thin1, thin6);
+}
+
+TEST(Patches, FeaturesFixedVerticesAndAbsurdlySmallPatches) {
+    const auto meshes = synthetic(gls::SynthShape::sheet, 6000);
+    const std::uint64_t n = meshes.noisy.vertex_count();
+    gls::Constraints constraints;
+    constraints.feature.assign(n, 0);
+    constraints.fixed.assign(n, 0);
+    for (std::uint64_t v = 0; v < n; v += 37) constraints.feature[v] = 1;
+    for (std::uint64_t v = 5; v < n; v += 101) constraints.fixed[v] = 1;
+    const auto reference = exact(meshes.noisy, constraints, 0.05);
+    gls::PatchReport report;
+    const auto result = gls::smooth_patches(meshes.noisy, constraints, patched(0.05, 40), &report);
+    EXPECT_GE(report.patches, 100u);
+    EXPECT_LT(max_distance_h(meshes.noisy, result.positions, reference.positions), 1e-4) << report.patches << " patches";
+    for (std::uint64_t v = 0; v < n; ++v) {
+        if (!constraints.fixed[v]) continue;
+        for (int c = 0; c < 3; ++c) EXPECT_EQ(result.positions[3 * v + c], meshes.noisy.positions[3 * v + c]);
+    }
+}
+
+TEST(Patches, NonManifoldInput) {
+    const gls::Mesh mesh = test_meshes::non_manifold();
+    const auto reference = exact(mesh, {}, 0.1);
+    const auto result = gls::smooth_patches(mesh, {}, patched(0.1, 2));
+    EXPECT_LT(max_distance_h(mesh, result.positions, reference.positions), 1e-4);
+}
+
+TEST(Patches, IdenticalForAnyThreadCount) {
+    const auto meshes = synthetic(gls::SynthShape::eight, 30000);
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    const auto serial = gls::smooth_patches(meshes.noisy, {}, patched(0.05, 2000));
+    omp_set_num_threads(std::max(2, threads));
+    const auto parallel = gls::smooth_patches(meshes.noisy, {}, patched(0.05, 2000));
+    omp_set_num_threads(threads);
+    EXPECT_EQ(serial.positions, parallel.positions);
+}
+
+TEST(Patches, RealScansAgreeWithTheExactSolve) {
+    int found = 0;
+    for (const std::string name : {"bunny_zipper_res2.ply", "raw_bunny_bun000.ply", "dragon_vrip_res3.ply"}) {
+        const std::string path = std::string(GLS_SHARED_DATA) + "/" + name;
+        if (!std::ifstream(path)) continue;
+        ++found;
+        const gls::Mesh mesh = gls::extract_mesh(gls::read_ply(path), path);
+        const auto reference = exact(mesh, {}, 0.05);
+        gls::PatchReport report;
+        const auto result = gls::smooth_patches(mesh, {}, patched(0.05, mesh.vertex_count() / 40), &report);
+        EXPECT_GE(report.patches, 32u);
+        const double error = max_distance_h(mesh, result.positions, reference.positions);
+        EXPECT_LT(error, 1e-4) << name;
+        std::printf("%s: %llu patches, max error %.2e h\n", name.c_str(), static_cast<unsigned long long>(report.patches), error);
+    }
+    if (found == 0) GTEST_SKIP() << "shared data not present in " << GLS_SHARED_DATA;
+}
+
+}  // namespace
