@@ -1,5 +1,6 @@
 // gls command-line tool: a thin layer over the io, solve and tools libraries.
 #include <omp.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -10,12 +11,14 @@
 #include <iostream>
 #include <map>
 #include <new>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "huge_pages.h"
 #include "io/ply.h"
 #include "solve/gls.h"
+#include "stream/stream.h"
 #include "tools/compare.h"
 #include "tools/synth.h"
 
@@ -69,7 +72,17 @@ Options (defaults are the paper's):
                      interior vertices and are pulled inwards)
   --threads N        worker threads (default: all cores)
   --ascii | --binary output encoding (default: the input's; --binary = little endian)
-  --in-core          solve the whole mesh as one system (the only mode in this version)
+  --in-core          solve the whole mesh as one system (the default)
+  --out-of-core      solve in overlapping patches with held rims, in parallel, blended back
+                     (partition of unity). This version still reads the whole mesh into
+                     memory; the patches bound the solver's working set, not the input's.
+  --patch-vertices N core vertices per patch (default 100000)
+  --halo-rings R     halo width in rings (default ceil(4.8 / sqrt(lambda)): 22 at lambda
+                     0.05, 48 at 0.01, for about 1e-4 mean edge lengths in one pass)
+  --passes K         additive Schwarz passes: rims from the previous blended result
+                     (default 1; more passes converge to the global solution for any halo)
+  --report FILE      write the run's figures as JSON (vertices, faces, patches, halo_rings,
+                     passes, iterations, residual, seconds per phase, peak_rss_bytes)
   --quiet            no progress and no summary line on stderr
 )";
 
@@ -190,9 +203,10 @@ const char* format_name(gls::PlyFormat format) {
 
 int run_smooth(Arguments& args) {
     std::vector<std::string> files;
-    gls::SmoothOptions options;
-    std::string features = "none", fixed_file;
-    bool quiet = false;
+    gls::PatchOptions patching;
+    gls::SmoothOptions& options = patching.smooth;
+    std::string features = "none", fixed_file, report_file;
+    bool quiet = false, out_of_core = false;
     int format = -1;
     while (!args.empty()) {
         const std::string a = args.next();
@@ -223,8 +237,21 @@ int run_smooth(Arguments& args) {
             omp_set_num_threads(static_cast<int>(threads));
         } else if (a == "--ascii") format = static_cast<int>(gls::PlyFormat::ascii);
         else if (a == "--binary") format = static_cast<int>(gls::PlyFormat::binary_little_endian);
-        else if (a == "--in-core") {
-        } else if (a == "--no-boundary") options.smooth_boundaries = false;
+        else if (a == "--in-core") out_of_core = false;
+        else if (a == "--out-of-core") out_of_core = true;
+        else if (a == "--patch-vertices") {
+            patching.patch_vertices = parse_count(a, args.value(a));
+            if (patching.patch_vertices == 0) throw UsageError("--patch-vertices must be at least 1");
+        } else if (a == "--halo-rings") {
+            const std::uint64_t rings = parse_count(a, args.value(a));
+            if (rings < 1 || rings > 100000) throw UsageError("--halo-rings must be between 1 and 100000");
+            patching.halo_rings = static_cast<int>(rings);
+        } else if (a == "--passes") {
+            const std::uint64_t passes = parse_count(a, args.value(a));
+            if (passes < 1 || passes > 1000) throw UsageError("--passes must be between 1 and 1000");
+            patching.passes = static_cast<int>(passes);
+        } else if (a == "--report") report_file = args.value(a);
+        else if (a == "--no-boundary") options.smooth_boundaries = false;
         else if (a == "--quiet" || a == "-q") quiet = true;
         else if (a.size() > 1 && a[0] == '-') throw UsageError("smooth: unknown option '" + a + "'");
         else files.push_back(a);
@@ -258,13 +285,46 @@ int run_smooth(Arguments& args) {
     }
     if (!fixed_file.empty()) constraints.fixed = read_index_file(fixed_file, mesh.vertex_count());
 
-    progress.phase("smoothing");
-    const gls::SmoothResult result = gls::smooth(mesh, constraints, options);
-    progress.phase("solved: " + std::to_string(result.iterations) + " iterations");
+    const double read_seconds = progress.seconds();
+    progress.phase(out_of_core ? "smoothing in patches" : "smoothing");
+    gls::PatchReport patches;
+    const gls::SmoothResult result = out_of_core ? gls::smooth_patches(mesh, constraints, patching, &patches)
+                                                 : gls::smooth(mesh, constraints, options);
+    const double smooth_seconds = progress.seconds() - read_seconds;
+    if (out_of_core)
+        progress.phase("solved " + std::to_string(patches.patches) + " patches of " +
+                       std::to_string(patching.patch_vertices) + " vertices, halo " +
+                       std::to_string(patches.halo_rings) + " rings, " + std::to_string(patches.passes) +
+                       " passes, up to " + std::to_string(patches.max_iterations) + " iterations");
+    else
+        progress.phase("solved: " + std::to_string(result.iterations) + " iterations");
     gls::store_positions(ply, mesh, result.positions);
     const gls::PlyFormat out_format = format < 0 ? ply.format : static_cast<gls::PlyFormat>(format);
     progress.phase("writing " + std::string(out == "-" ? "<stdout>" : out));
     gls::write_ply(ply, out, out_format);
+    if (!report_file.empty()) {
+        struct rusage usage {};
+        getrusage(RUSAGE_SELF, &usage);
+        std::ostringstream json;
+        json << "{\"vertices\":" << mesh.vertex_count() << ",\"faces\":" << mesh.face_count()
+             << ",\"feature_vertices\":" << result.feature_vertices << ",\"boundary_vertices\":" << result.boundary_vertices
+             << ",\"mode\":\"" << (out_of_core ? "patches" : "in-core") << "\",\"patches\":" << (out_of_core ? patches.patches : 1)
+             << ",\"halo_rings\":" << (out_of_core ? patches.halo_rings : 0) << ",\"passes\":" << (out_of_core ? patches.passes : 1)
+             << ",\"iterations\":{\"max\":" << result.iterations << ",\"mean\":"
+             << (out_of_core ? patches.mean_iterations : static_cast<double>(result.iterations)) << "}"
+             << ",\"residual\":" << result.residual << ",\"seconds\":{\"read\":" << read_seconds;
+        if (out_of_core)
+            json << ",\"partition\":" << patches.partition_seconds << ",\"solve\":" << patches.solve_seconds
+                 << ",\"blend\":" << patches.blend_seconds;
+        else
+            json << ",\"assemble\":" << result.assemble_seconds << ",\"solve\":" << result.solve_seconds;
+        json << ",\"smooth\":" << smooth_seconds << ",\"write\":" << progress.seconds() - read_seconds - smooth_seconds
+             << ",\"total\":" << progress.seconds() << "},\"peak_rss_bytes\":" << usage.ru_maxrss * 1024LL << "}\n";
+        gls::OutputFile report(report_file);
+        const std::string text = json.str();
+        report.write(text.data(), text.size());
+        report.commit();
+    }
     if (!quiet) {
         char line[512];
         std::snprintf(line, sizeof line,
