@@ -1,6 +1,9 @@
-// gls_bench: end-to-end figures for the in-core solvers side by side on one synthetic scan.
-// Each solver runs in its own child process so that its peak resident memory is its own.
-//   gls_bench [--vertices N] [--lambda L] [--solvers cg,direct] [--shape torus] [--runs R]
+// gls_bench: end-to-end figures (read, smooth, write) for the in-core CG solve, the patch
+// solve and the direct solve, side by side on one synthetic noisy scan. Every run is its own
+// process (fork + exec), so its peak resident memory is its own; times are medians.
+//   gls_bench [--vertices N] [--shape torus] [--modes cg,patches,direct] [--lambdas 0.05,0.01]
+//             [--threads 2,1] [--runs 3] [--patch-vertices 100000] [--dir /tmp]
+#include <omp.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,45 +13,63 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "cli/huge_pages.h"
 #include "io/ply.h"
 #include "solve/gls.h"
+#include "stream/stream.h"
 #include "tools/compare.h"
 #include "tools/synth.h"
 
 namespace {
 
-double now() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 struct Figures {
-    double read = 0, assemble = 0, solve = 0, write = 0, total = 0;
+    double read = 0, prepare = 0, solve = 0, write = 0, total = 0;
     long long iterations = 0;
     double residual = 0;
     long peak_kib = 0;
 };
 
-Figures run(const std::string& in, const std::string& out, gls::SolverKind solver, double lambda) {
+struct Run {
+    std::string mode;
+    double lambda;
+    int threads;
+    std::uint64_t patch_vertices;
+};
+
+Figures run_here(const Run& run, const std::string& in, const std::string& out) {
+    omp_set_num_threads(run.threads);
     Figures f;
     const double t0 = now();
     gls::PlyFile ply = gls::read_ply(in);
     const gls::Mesh mesh = gls::extract_mesh(ply, in);
     const double t1 = now();
-    gls::SmoothOptions options;
-    options.barycenter_weight = lambda;
-    options.solver = solver;
-    const gls::SmoothResult result = gls::smooth(mesh, {}, options);
+    gls::PatchOptions options;
+    options.smooth.barycenter_weight = run.lambda;
+    options.patch_vertices = run.patch_vertices;
+    gls::SmoothResult result;
+    if (run.mode == "patches") {
+        gls::PatchReport report;
+        result = gls::smooth_patches(mesh, {}, options, &report);
+        f.prepare = report.partition_seconds;
+        f.solve = report.solve_seconds + report.blend_seconds;
+    } else {
+        options.smooth.solver = run.mode == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
+        result = gls::smooth(mesh, {}, options.smooth);
+        f.prepare = result.assemble_seconds;
+        f.solve = result.solve_seconds;
+    }
     const double t2 = now();
     gls::store_positions(ply, mesh, result.positions);
     gls::write_ply(ply, out, ply.format);
     const double t3 = now();
     f.read = t1 - t0;
-    f.assemble = result.assemble_seconds;
-    f.solve = result.solve_seconds;
     f.write = t3 - t2;
     f.total = t3 - t0;
     f.iterations = result.iterations;
@@ -56,20 +77,19 @@ Figures run(const std::string& in, const std::string& out, gls::SolverKind solve
     return f;
 }
 
-// Runs `run` in a fresh child process (fork + exec: OpenMP's thread pool does not survive a
-// bare fork) and returns its figures with the child's own peak RSS.
-Figures isolated(const char* self, const std::string& in, const std::string& out, gls::SolverKind solver,
-                 double lambda) {
+// Runs one configuration in a fresh process: OpenMP's threads do not survive a bare fork.
+Figures run_child(const char* self, const Run& run, const std::string& in, const std::string& out) {
     int pipe_fd[2];
     if (pipe(pipe_fd) != 0) std::exit(1);
-    const std::string kind = solver == gls::SolverKind::direct ? "direct" : "cg";
-    const std::string lambda_text = std::to_string(lambda);
+    const std::string lambda = std::to_string(run.lambda), threads = std::to_string(run.threads),
+                      patch = std::to_string(run.patch_vertices);
     const pid_t child = fork();
     if (child == 0) {
         dup2(pipe_fd[1], 1);
         close(pipe_fd[0]);
         close(pipe_fd[1]);
-        execl(self, self, "--child", kind.c_str(), in.c_str(), out.c_str(), lambda_text.c_str(), static_cast<char*>(nullptr));
+        execl(self, self, "--child", run.mode.c_str(), lambda.c_str(), threads.c_str(), patch.c_str(), in.c_str(),
+              out.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
     close(pipe_fd[1]);
@@ -80,7 +100,7 @@ Figures isolated(const char* self, const std::string& in, const std::string& out
     struct rusage usage {};
     wait4(child, &status, 0, &usage);
     if (!got || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-        std::fprintf(stderr, "gls_bench: %s run failed\n", kind.c_str());
+        std::fprintf(stderr, "gls_bench: %s run failed\n", run.mode.c_str());
         std::exit(1);
     }
     f.peak_kib = usage.ru_maxrss;
@@ -92,36 +112,45 @@ double median(std::vector<double> v) {
     return v.empty() ? 0 : v[v.size() / 2];
 }
 
+template <typename T>
+std::vector<T> list(const std::string& text, T (*parse)(const std::string&)) {
+    std::vector<T> out;
+    std::stringstream in(text);
+    for (std::string item; std::getline(in, item, ',');)
+        if (!item.empty()) out.push_back(parse(item));
+    return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     gls::reexec_with_huge_pages(argv);
-    if (argc == 6 && std::string(argv[1]) == "--child") {
-        const auto kind = std::string(argv[2]) == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
-        const Figures f = run(argv[3], argv[4], kind, std::strtod(argv[5], nullptr));
+    if (argc == 8 && std::string(argv[1]) == "--child") {
+        const Run run{argv[2], std::strtod(argv[3], nullptr), std::atoi(argv[4]), std::strtoull(argv[5], nullptr, 10)};
+        const Figures f = run_here(run, argv[6], argv[7]);
         return write(1, &f, sizeof f) == sizeof f ? 0 : 1;
     }
-    std::uint64_t vertices = 1000000;
-    double lambda = 0.05;
-    std::string solvers = "cg,direct", shape = "torus", dir = "/tmp";
+    std::uint64_t vertices = 1000000, patch_vertices = 100000;
+    std::string shape = "torus", modes = "cg,patches,direct", lambdas = "0.05", threads = "2", dir = "/tmp";
     int runs = 3;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        auto value = [&]() -> std::string {
-            if (i + 1 >= argc) {
-                std::fprintf(stderr, "gls_bench: %s needs a value\n", a.c_str());
-                std::exit(2);
-            }
-            return argv[++i];
-        };
-        if (a == "--vertices") vertices = std::strtoull(value().c_str(), nullptr, 10);
-        else if (a == "--lambda") lambda = std::strtod(value().c_str(), nullptr);
-        else if (a == "--solvers") solvers = value();
-        else if (a == "--shape") shape = value();
-        else if (a == "--runs") runs = std::max(1, std::atoi(value().c_str()));
-        else if (a == "--dir") dir = value();
+        if (i + 1 >= argc) {
+            std::fprintf(stderr, "usage: gls_bench [--vertices N] [--shape S] [--modes cg,patches,direct] "
+                                 "[--lambdas L,...] [--threads T,...] [--runs R] [--patch-vertices N] [--dir D]\n");
+            return 2;
+        }
+        const std::string value = argv[++i];
+        if (a == "--vertices") vertices = std::strtoull(value.c_str(), nullptr, 10);
+        else if (a == "--shape") shape = value;
+        else if (a == "--modes") modes = value;
+        else if (a == "--lambdas") lambdas = value;
+        else if (a == "--threads") threads = value;
+        else if (a == "--runs") runs = std::max(1, std::atoi(value.c_str()));
+        else if (a == "--patch-vertices") patch_vertices = std::strtoull(value.c_str(), nullptr, 10);
+        else if (a == "--dir") dir = value;
         else {
-            std::fprintf(stderr, "usage: gls_bench [--vertices N] [--lambda L] [--solvers cg,direct] [--shape S] [--runs R] [--dir D]\n");
+            std::fprintf(stderr, "gls_bench: unknown option %s\n", a.c_str());
             return 2;
         }
     }
@@ -134,48 +163,62 @@ int main(int argc, char** argv) {
     const gls::SynthReport report = gls::write_synthetic(synth, noisy, clean);
     char host[256] = "?";
     gethostname(host, sizeof host);
-    std::printf("gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, lambda %g, %ld cores, host %s\n", shape.c_str(),
-                static_cast<unsigned long long>(report.vertices), static_cast<unsigned long long>(report.faces), lambda,
-                sysconf(_SC_NPROCESSORS_ONLN), host);
+    std::printf("gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, %ld cores, host %s, patches of %llu\n",
+                shape.c_str(), static_cast<unsigned long long>(report.vertices),
+                static_cast<unsigned long long>(report.faces), sysconf(_SC_NPROCESSORS_ONLN), host,
+                static_cast<unsigned long long>(patch_vertices));
+    std::printf("%-8s %7s %3s %4s %7s %8s %8s %7s %8s %6s %9s %9s\n", "mode", "lambda", "thr", "runs", "read_s",
+                "prepare", "solve_s", "write_s", "total_s", "iters", "residual", "peak_MiB");
     std::fflush(stdout);
-    std::printf("%-7s %5s %8s %9s %8s %8s %9s %6s %9s %9s\n", "solver", "runs", "read_s", "assemble", "solve_s",
-                "write_s", "total_s", "iters", "residual", "peak_MiB");
-    std::vector<std::string> outputs;
-    for (const std::string name : {"cg", "direct"}) {
-        if (solvers.find(name) == std::string::npos) continue;
-        const auto kind = name == "cg" ? gls::SolverKind::conjugate_gradient : gls::SolverKind::direct;
-        const std::string out = base + "_" + name + ".ply";
-        const int count = kind == gls::SolverKind::direct ? 1 : runs;
-        std::vector<double> read, assemble, solve, write, total;
-        Figures last;
-        long peak = 0;
-        for (int r = 0; r < count; ++r) {
-            last = isolated(argv[0], noisy, out, kind, lambda);
-            read.push_back(last.read);
-            assemble.push_back(last.assemble);
-            solve.push_back(last.solve);
-            write.push_back(last.write);
-            total.push_back(last.total);
-            peak = std::max(peak, last.peak_kib);
-        }
-        std::printf("%-7s %5d %8.3f %9.3f %8.3f %8.3f %9.3f %6lld %9.2e %9.1f\n", name.c_str(), count, median(read),
-                    median(assemble), median(solve), median(write), median(total), last.iterations, last.residual,
-                    peak / 1024.0);
-        std::fflush(stdout);
-        outputs.push_back(out);
+    const auto lambda_list = list<double>(lambdas, [](const std::string& s) { return std::strtod(s.c_str(), nullptr); });
+    const auto thread_list = list<int>(threads, [](const std::string& s) { return std::atoi(s.c_str()); });
+    std::map<std::string, std::string> outputs;  // "mode lambda threads" -> file
+    for (const std::string mode : {"cg", "patches", "direct"}) {
+        if (modes.find(mode) == std::string::npos) continue;
+        for (double lambda : lambda_list)
+            for (int thread_count : thread_list) {
+                // The direct solve is the slow reference: once, at the first thread count.
+                if (mode == "direct" && thread_count != thread_list.front()) continue;
+                const Run run{mode, lambda, thread_count, patch_vertices};
+                char key[128];
+                std::snprintf(key, sizeof key, "%s %g %d", mode.c_str(), lambda, thread_count);
+                const std::string out = base + "_" + std::to_string(outputs.size()) + ".ply";
+                const int count = mode == "direct" ? 1 : runs;
+                std::vector<double> read, prepare, solve, write, total;
+                Figures last;
+                long peak = 0;
+                for (int r = 0; r < count; ++r) {
+                    last = run_child(argv[0], run, noisy, out);
+                    read.push_back(last.read);
+                    prepare.push_back(last.prepare);
+                    solve.push_back(last.solve);
+                    write.push_back(last.write);
+                    total.push_back(last.total);
+                    peak = std::max(peak, last.peak_kib);
+                }
+                std::printf("%-8s %7g %3d %4d %7.3f %8.3f %8.3f %7.3f %8.3f %6lld %9.2e %9.1f\n", mode.c_str(), lambda,
+                            thread_count, count, median(read), median(prepare), median(solve), median(write),
+                            median(total), last.iterations, last.residual, peak / 1024.0);
+                std::fflush(stdout);
+                outputs[key] = out;
+            }
     }
     const gls::Mesh truth = gls::extract_mesh(gls::read_ply(clean), clean);
-    for (const auto& out : outputs) {
-        const gls::Mesh result = gls::extract_mesh(gls::read_ply(out), out);
-        std::printf("%s vs clean: %s\n", out.c_str(), gls::to_json(gls::compare_meshes(result, truth)).c_str());
+    for (const auto& [key, file] : outputs) {
+        const gls::Mesh result = gls::extract_mesh(gls::read_ply(file), file);
+        const gls::Comparison c = gls::compare_meshes(result, truth);
+        std::printf("%-18s vs ground truth: rms %.4f h, normals %.3f deg, volume %+.5f %%", key.c_str(), c.rms_h,
+                    c.normal_angle_degrees, c.volume_change_percent);
+        char direct_key[64];
+        const double lambda = std::strtod(key.substr(key.find(' ') + 1).c_str(), nullptr);
+        std::snprintf(direct_key, sizeof direct_key, "direct %g %d", lambda, thread_list.front());
+        if (outputs.count(direct_key) && key != direct_key) {
+            const gls::Mesh direct = gls::extract_mesh(gls::read_ply(outputs[direct_key]), outputs[direct_key]);
+            std::printf("; vs direct: max %.2e h (float output)", gls::compare_meshes(result, direct).max_h);
+        }
+        std::printf("\n");
     }
-    if (outputs.size() == 2) {
-        const gls::Mesh a = gls::extract_mesh(gls::read_ply(outputs[0]), outputs[0]);
-        const gls::Mesh b = gls::extract_mesh(gls::read_ply(outputs[1]), outputs[1]);
-        const gls::Comparison c = gls::compare_meshes(a, b);
-        std::printf("cg vs direct: max %.3g h, rms %.3g h\n", c.max_h, c.rms_h);
-    }
-    for (const auto& f : outputs) std::remove(f.c_str());
+    for (const auto& entry : outputs) std::remove(entry.second.c_str());
     std::remove(noisy.c_str());
     std::remove(clean.c_str());
     return 0;
