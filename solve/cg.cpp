@@ -65,15 +65,18 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     // |b_U - M_UK x_K|: the right-hand side of the system with the fixed vertices eliminated.
     for (std::int64_t i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) p[3 * i + c] = is_free(i) ? 0.0 : x[3 * i + c];
+    // |b - q|^2 over the free rows.
+    auto free_distance2 = [&](const std::vector<double>& q_) {
+        return blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+            Sums s{0, 0, 0, 0};
+            for (std::int64_t i = lo; i < hi; ++i)
+                if (is_free(i))
+                    for (int c = 0; c < 3; ++c) s[0] += (b[3 * i + c] - q_[3 * i + c]) * (b[3 * i + c] - q_[3 * i + c]);
+            return s;
+        })[0];
+    };
     op.apply(p, q);
-    const Sums bb = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
-        Sums s{0, 0, 0, 0};
-        for (std::int64_t i = lo; i < hi; ++i)
-            if (is_free(i))
-                for (int c = 0; c < 3; ++c) s[0] += (b[3 * i + c] - q[3 * i + c]) * (b[3 * i + c] - q[3 * i + c]);
-        return s;
-    });
-    const double b_norm = std::sqrt(bb[0]);
+    const double b_norm = std::sqrt(free_distance2(q));
     // r = b - M x on the free rows, p = D^-1 r; sums: r.z per column and |r|^2.
     op.apply(x, q);
     Sums rz_rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
@@ -134,14 +137,7 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     report.iterations = k;
     // Report the true residual, not the recurrence's.
     op.apply(x, q);
-    const Sums rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
-        Sums s{0, 0, 0, 0};
-        for (std::int64_t i = lo; i < hi; ++i)
-            if (is_free(i))
-                for (int c = 0; c < 3; ++c) s[0] += (b[3 * i + c] - q[3 * i + c]) * (b[3 * i + c] - q[3 * i + c]);
-        return s;
-    });
-    report.residual = relative(rr[0]);
+    report.residual = relative(free_distance2(q));
     return report;
 }
 

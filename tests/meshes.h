@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "io/ply.h"
+#include "tools/synth.h"
 
 namespace test_meshes {
 
@@ -80,6 +81,15 @@ inline gls::Mesh non_manifold() {
                  3, 0, 0,    4, 0, 0.1,  3.5, 1, 0,   3.5, 0.3, 0.8},            // tetra 8-11
                 {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}, {1, 5, 6}, {1, 6, 6},
                  {8, 10, 9}, {8, 9, 11}, {9, 10, 11}, {10, 8, 11}});
+}
+
+/// A synthetic noisy scan with its ground truth.
+inline gls::SynthMeshes synthetic(gls::SynthShape shape, std::uint64_t vertices, double noise = 0.3) {
+    gls::SynthOptions o;
+    o.shape = shape;
+    o.vertices = vertices;
+    o.noise = noise;
+    return gls::make_synthetic(o);
 }
 
 }  // namespace test_meshes

@@ -303,11 +303,7 @@ TEST(Gls, CgAgreesWithDirectSolveOnNoisyShapes) {
 }
 
 TEST(Gls, ClosedNoisySphereKeepsItsVolume) {
-    gls::SynthOptions o;
-    o.shape = gls::SynthShape::sphere;
-    o.vertices = 50000;
-    o.noise = 0.3;
-    const auto meshes = gls::make_synthetic(o);
+    const auto meshes = test_meshes::synthetic(gls::SynthShape::sphere, 50000);
     const auto result = gls::smooth(meshes.noisy, {}, with(0.05, gls::SolverKind::conjugate_gradient));
     const double clean = gls::signed_volume(meshes.clean);
     const double noisy = gls::signed_volume(meshes.noisy);
@@ -340,11 +336,7 @@ double boundary_pull_in(const gls::SynthMeshes& meshes, const std::vector<double
 }
 
 TEST(Gls, OpenSheetBoundaryDoesNotPullIn) {
-    gls::SynthOptions o;
-    o.shape = gls::SynthShape::sheet;
-    o.vertices = 20000;
-    o.noise = 0.3;
-    const auto meshes = gls::make_synthetic(o);
+    const auto meshes = test_meshes::synthetic(gls::SynthShape::sheet, 20000);
     SmoothOptions options = with(0.05, gls::SolverKind::conjugate_gradient);
     const auto kept = gls::smooth(meshes.noisy, {}, options);
     EXPECT_GT(kept.boundary_vertices, 0u);
@@ -358,10 +350,7 @@ TEST(Gls, OpenSheetBoundaryDoesNotPullIn) {
 }
 
 TEST(Gls, FeatureVerticesStayWithinTheirOmegaWeightedTolerance) {
-    gls::SynthOptions o;
-    o.vertices = 20000;
-    o.noise = 0.3;
-    const auto meshes = gls::make_synthetic(o);
+    const auto meshes = test_meshes::synthetic(gls::SynthShape::torus, 20000);
     gls::Constraints constraints;
     constraints.feature.assign(meshes.noisy.vertex_count(), 0);
     for (std::uint64_t v = 0; v < meshes.noisy.vertex_count(); v += 97) constraints.feature[v] = 1;

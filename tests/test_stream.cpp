@@ -36,13 +36,7 @@ gls::PatchOptions patched(double lambda, std::uint64_t patch_vertices, int passe
     return options;
 }
 
-gls::SynthMeshes synthetic(gls::SynthShape shape, std::uint64_t vertices) {
-    gls::SynthOptions o;
-    o.shape = shape;
-    o.vertices = vertices;
-    o.noise = 0.3;
-    return gls::make_synthetic(o);
-}
+using test_meshes::synthetic;
 
 TEST(Patches, AgreeWithTheExactSolveAtDefaultSettings) {
     for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sheet, gls::SynthShape::cube}) {
