@@ -401,6 +401,7 @@ int run_compare(Arguments& args) {
 
 int main(int argc, char** argv) {
     gls::reexec_with_huge_pages(argv);
+    gls::remove_temporaries_on_signals();
     try {
         if (argc < 2) throw UsageError("no command given");
         const std::string command = argv[1];

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <csignal>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -554,7 +556,8 @@ std::size_t scalar_offset(const PlyElement& element, std::size_t property, std::
 
 std::size_t ply_type_size(PlyType type) {
     static const std::size_t sizes[] = {1, 1, 2, 2, 4, 4, 4, 8};
-    return sizes[static_cast<std::size_t>(type)];
+    const auto index = static_cast<std::size_t>(type);
+    return index < 8 ? sizes[index] : 0;
 }
 
 bool PlyElement::has_lists() const {
@@ -627,6 +630,45 @@ std::vector<std::uint8_t> serialize_ply(const PlyFile& ply, PlyFormat format) {
     return out;
 }
 
+namespace {
+
+// Temporary output paths for the signal handler: fixed storage, so the handler only reads
+// memory and calls unlink(), which is async-signal-safe.
+constexpr int max_temporaries = 64;
+char temporaries[max_temporaries][4096];
+std::atomic<bool> temporary_used[max_temporaries];
+
+int register_temporary(const std::string& path) {
+    if (path.size() >= sizeof temporaries[0]) return -1;
+    for (int i = 0; i < max_temporaries; ++i) {
+        bool expected = false;
+        if (temporary_used[i].compare_exchange_strong(expected, true)) {
+            std::memcpy(temporaries[i], path.c_str(), path.size() + 1);
+            return i;
+        }
+    }
+    return -1;
+}
+
+void unregister_temporary(int slot) {
+    if (slot >= 0) temporary_used[slot] = false;
+}
+
+extern "C" void remove_temporaries_and_die(int signal_number) {
+    for (int i = 0; i < max_temporaries; ++i)
+        if (temporary_used[i]) ::unlink(temporaries[i]);
+    std::signal(signal_number, SIG_DFL);
+    std::raise(signal_number);
+}
+
+}  // namespace
+
+void remove_temporaries_on_signals() {
+    for (int signal_number : {SIGINT, SIGTERM, SIGHUP}) std::signal(signal_number, remove_temporaries_and_die);
+    // Past a file-size limit, writes then fail with EFBIG and take the normal error path.
+    std::signal(SIGXFSZ, SIG_IGN);
+}
+
 OutputFile::OutputFile(const std::string& path) : path_(path) {
     if (path == "-") {
         file_ = stdout;
@@ -634,8 +676,12 @@ OutputFile::OutputFile(const std::string& path) : path_(path) {
     }
     std::random_device entropy;
     temporary_ = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(entropy());
+    slot_ = register_temporary(temporary_);
     file_ = std::fopen(temporary_.c_str(), "wb");
-    if (!file_) throw Error(path + ": cannot create: " + std::strerror(errno));
+    if (!file_) {
+        unregister_temporary(slot_);
+        throw Error(path + ": cannot create: " + std::strerror(errno));
+    }
 }
 
 OutputFile::~OutputFile() {
@@ -643,6 +689,7 @@ OutputFile::~OutputFile() {
         std::fclose(file_);
         std::remove(temporary_.c_str());
     }
+    unregister_temporary(slot_);
 }
 
 void OutputFile::write(const void* data, std::size_t size) {
@@ -656,11 +703,13 @@ void OutputFile::commit() {
     if (file_ == stdout) return;
     const int closed = std::fclose(file_);
     file_ = nullptr;
-    if (closed != 0 || std::rename(temporary_.c_str(), path_.c_str()) != 0) {
-        const std::string reason = std::strerror(errno);
-        std::remove(temporary_.c_str());
-        throw Error(name + ": cannot finish the output: " + reason);
-    }
+    const bool renamed = closed == 0 && std::rename(temporary_.c_str(), path_.c_str()) == 0;
+    const std::string reason = std::strerror(errno);
+    if (!renamed) std::remove(temporary_.c_str());
+    // Only now: a signal before the rename must still remove the temporary.
+    unregister_temporary(slot_);
+    slot_ = -1;
+    if (!renamed) throw Error(name + ": cannot finish the output: " + reason);
 }
 
 void write_ply(const PlyFile& ply, const std::string& path, PlyFormat format) {

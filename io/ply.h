@@ -104,7 +104,15 @@ private:
     std::string path_;
     std::string temporary_;
     std::FILE* file_ = nullptr;
+    int slot_ = -1;  // in the signal handler's list of temporaries
 };
+
+/// Makes SIGINT, SIGTERM and SIGHUP remove the temporary files of every OutputFile still
+/// open before the process dies of the signal, and ignores SIGXFSZ so that a file-size limit
+/// is an ordinary write error (for command-line programs; the library never
+/// installs handlers by itself). A SIGKILL cannot be caught: the finished output then simply
+/// does not exist, and a `OUT.tmp-*` file may remain.
+void remove_temporaries_on_signals();
 
 /// Polygon mesh as plain arrays: what the solver stages exchange.
 struct Mesh {

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -189,6 +190,31 @@ TEST_F(Cli, StreamsAndEndToEndFigures) {
     run = cli("smooth " + path("noisy.ply") + " " + path("ascii.ply") + " --ascii --quiet");
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(read(path("ascii.ply")).rfind("ply\nformat ascii 1.0\n", 0), 0u);
+}
+
+}  // namespace
+
+namespace {
+
+TEST_F(Cli, InterruptedRunLeavesNoOutputAndNoTemporary) {
+    Outcome run = cli("synth torus --vertices 1500000 --noise 0.2 --out " + path("big.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    for (int signal_number : {SIGINT, SIGTERM}) {
+        const std::string command = std::string(GLS_BINARY) + " smooth " + path("big.ply") + " " + path("out.ply") +
+                                    " --quiet & pid=$!; sleep 0.4; kill -" + std::to_string(signal_number) +
+                                    " $pid; wait $pid; echo $? > " + path("status.txt");
+        ASSERT_EQ(std::system(command.c_str()), 0);
+        EXPECT_EQ(std::stoi(read(path("status.txt"))), 128 + signal_number) << "killed by the signal";
+        std::remove(path("status.txt").c_str());
+        expect_no_output("out.ply");
+    }
+    // Killed while writing its output: the same.
+    const std::string writing = "ulimit -f 20000; " + std::string(GLS_BINARY) + " smooth " + path("big.ply") + " " +
+                                path("out.ply") + " --quiet --ascii 2>" + path("err.txt") + "; echo $? > " +
+                                path("status.txt");
+    ASSERT_EQ(std::system(("bash -c '" + writing + "'").c_str()), 0);
+    EXPECT_NE(std::stoi(read(path("status.txt"))), 0) << "the file-size limit stops it";
+    expect_no_output("out.ply");
 }
 
 }  // namespace
