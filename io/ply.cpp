@@ -664,7 +664,9 @@ extern "C" void remove_temporaries_and_die(int signal_number) {
 }  // namespace
 
 void remove_temporaries_on_signals() {
-    for (int signal_number : {SIGINT, SIGTERM, SIGHUP}) std::signal(signal_number, remove_temporaries_and_die);
+    // A signal ignored at start (nohup, background jobs of a script) stays ignored.
+    for (int signal_number : {SIGINT, SIGTERM, SIGHUP})
+        if (std::signal(signal_number, remove_temporaries_and_die) == SIG_IGN) std::signal(signal_number, SIG_IGN);
     // Past a file-size limit, writes then fail with EFBIG and take the normal error path.
     std::signal(SIGXFSZ, SIG_IGN);
 }

@@ -109,9 +109,9 @@ private:
 
 /// Makes SIGINT, SIGTERM and SIGHUP remove the temporary files of every OutputFile still
 /// open before the process dies of the signal, and ignores SIGXFSZ so that a file-size limit
-/// is an ordinary write error (for command-line programs; the library never
-/// installs handlers by itself). A SIGKILL cannot be caught: the finished output then simply
-/// does not exist, and a `OUT.tmp-*` file may remain.
+/// is an ordinary write error. For command-line programs: the library never installs
+/// handlers by itself. Signals ignored at start (nohup) stay ignored. A SIGKILL cannot be
+/// caught: the finished output then simply does not exist, and an `OUT.tmp-*` may remain.
 void remove_temporaries_on_signals();
 
 /// Polygon mesh as plain arrays: what the solver stages exchange.

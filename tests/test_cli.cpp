@@ -199,9 +199,10 @@ namespace {
 TEST_F(Cli, InterruptedRunLeavesNoOutputAndNoTemporary) {
     Outcome run = cli("synth torus --vertices 1500000 --noise 0.2 --out " + path("big.ply"));
     ASSERT_EQ(run.code, 0) << run.err;
-    for (int signal_number : {SIGINT, SIGTERM}) {
+    // SIGINT is ignored by background jobs of a non-interactive shell, and gls keeps it so.
+    for (int signal_number : {SIGTERM, SIGHUP}) {
         const std::string command = std::string(GLS_BINARY) + " smooth " + path("big.ply") + " " + path("out.ply") +
-                                    " --quiet & pid=$!; sleep 0.4; kill -" + std::to_string(signal_number) +
+                                    " --quiet & pid=$!; sleep 1; kill -" + std::to_string(signal_number) +
                                     " $pid; wait $pid; echo $? > " + path("status.txt");
         ASSERT_EQ(std::system(command.c_str()), 0);
         EXPECT_EQ(std::stoi(read(path("status.txt"))), 128 + signal_number) << "killed by the signal";
