@@ -62,5 +62,14 @@ set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR
 add_executable(gls_bench bench/bench.cpp)
 target_link_libraries(gls_bench PRIVATE gls_stream gls_solve gls_tools)
 
+# Fuzzing the PLY reader: clang only, see tests/fuzz/README.
+option(GLS_FUZZ "Build the libFuzzer target fuzz_ply (needs clang)" OFF)
+if(GLS_FUZZ)
+  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp io/ply.cpp)
+  target_include_directories(fuzz_ply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+  target_link_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()
+
 enable_testing()
 add_subdirectory(tests)
