@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "bad_inputs.h"
 #include "io/ply.h"
 #include "tools/synth.h"
 
@@ -64,10 +65,6 @@ protected:
     fs::path dir_;
 };
 
-const std::string good_header =
-    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
-    "element face 2\nproperty list uchar int vertex_indices\nend_header\n";
-
 TEST_F(Cli, HelpVersionAndUsageErrors) {
     EXPECT_EQ(cli("--help").code, 0);
     EXPECT_NE(cli("--help").out.find("gls smooth"), std::string::npos);
@@ -88,26 +85,12 @@ TEST_F(Cli, HelpVersionAndUsageErrors) {
 }
 
 TEST_F(Cli, BadInputExitsOneNamesTheFileAndLeavesNoOutput) {
-    struct Case {
-        std::string name, bytes, expected;
-    };
-    const std::vector<Case> cases = {
-        {"notply.ply", "solid cube\nfacet normal 0 0 1\n", "not a PLY file"},
-        {"truncated.ply",
-         "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-         "property float z\nend_header\n0123456789ab",
-         "declares 3 records"},
-        {"index.ply", good_header + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 7\n", "refers to vertex 7"},
-        {"nan.ply", good_header + "0 0 0\n1 nan 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n", "NaN coordinate"},
-        {"count.ply", good_header + "0 0 0\n1 0 0\n", "more than the file can hold"},
-        {"short.ply", good_header + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2\n", "file ends early"},
-    };
-    for (const auto& c : cases) {
+    for (const auto& c : bad_inputs::cases()) {
         write(c.name, c.bytes);
         const Outcome run = cli("smooth " + path(c.name) + " " + path("out.ply"));
         EXPECT_EQ(run.code, 1) << c.name;
         EXPECT_NE(run.err.find(path(c.name)), std::string::npos) << run.err;
-        EXPECT_NE(run.err.find(c.expected), std::string::npos) << run.err;
+        EXPECT_NE(run.err.find(c.expected), std::string::npos) << c.name << ": " << run.err;
         EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << "one line: " << run.err;
         expect_no_output("out.ply");
     }

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 
+#include "bad_inputs.h"
 #include "io/ply.h"
 
 namespace {
@@ -179,42 +180,12 @@ std::string error_of(const std::string& text) {
     return "";
 }
 
-const std::string header3 =
-    "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-    "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
-
 TEST(Ply, ErrorsNameTheFileAndTheProblem) {
-    struct Case {
-        std::string text, expected;
-    };
-    const std::vector<Case> cases = {
-        {"", "empty file"},
-        {"solid stl\n", "not a PLY file"},
-        {"ply\nformat ascii 1.0\nelement vertex 1\n", "no end_header"},
-        {"ply\nformat foo 1.0\nend_header\n", "unknown format 'foo'"},
-        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float16 x\nend_header\n", "unknown type 'float16'"},
-        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float x\nend_header\n", "declared twice"},
-        {"ply\nformat ascii 1.0\nelement vertex 99999999999999999999999\nend_header\n", "overflows 64 bits"},
-        {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n", "no 'z' property"},
-        {header3 + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n", "refers to vertex 3"},
-        {header3 + "0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n", "refers to vertex -1"},
-        {header3 + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "has 2 corners"},
-        {header3 + "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n", "vertex 1 has a NaN coordinate"},
-        {header3 + "0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n", "infinite coordinate"},
-        {header3 + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n", "cannot read 'zero' as float"},
-        {header3 + "0 0 0\n1 0 0\n", "file ends early"},
-        {"ply\nformat binary_little_endian 1.0\nelement vertex 1000000\nproperty float x\nproperty float y\n"
-         "property float z\nend_header\n0123456789ab",
-         "declares 1000000 records but the file holds only 1"},
-        {"ply\nformat binary_little_endian 1.0\nelement vertex 18446744073709551615\nproperty double x\n"
-         "end_header\n",
-         "truncated body or count larger than the file"},
-        {"ply\nformat ascii 1.0\ncomment " + std::string(1u << 21, 'a') + "\nend_header\n", "longer than 1 MB"},
-    };
-    for (const auto& c : cases) {
-        const std::string message = error_of(c.text);
-        EXPECT_NE(message.find("bad.ply"), std::string::npos) << message;
-        EXPECT_NE(message.find(c.expected), std::string::npos) << "expected '" << c.expected << "', got '" << message << "'";
+    for (const auto& c : bad_inputs::cases()) {
+        const std::string message = error_of(c.bytes);
+        EXPECT_NE(message.find("bad.ply"), std::string::npos) << c.name << ": " << message;
+        EXPECT_NE(message.find(c.expected), std::string::npos)
+            << c.name << ": expected '" << c.expected << "', got '" << message << "'";
     }
 }
 

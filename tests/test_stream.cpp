@@ -132,3 +132,43 @@ TEST(Patches, RealScansAgreeWithTheExactSolve) {
 }
 
 }  // namespace
+
+namespace {
+
+// Valid but hard input: every solver path must finish with finite positions.
+TEST(HardInput, DegenerateButValidMeshesSmoothWithoutNaN) {
+    using test_meshes::from;
+    std::vector<std::pair<std::string, gls::Mesh>> meshes;
+    meshes.push_back({"duplicate vertices", from({0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 1, 1, 0}, {{0, 1, 2}, {1, 4, 3}})});
+    meshes.push_back({"zero-area and repeated faces",
+                      from({0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0}, {{0, 1, 2}, {0, 1, 3}, {0, 1, 3}, {1, 2, 3}})});
+    meshes.push_back({"valence 1 (a face with a repeated corner)", from({0, 0, 0, 1, 0, 0, 0, 1, 0}, {{0, 1, 1}, {0, 1, 2}})});
+    {
+        std::vector<double> p = {0, 0, 0.1};
+        std::vector<std::vector<std::uint32_t>> faces;
+        for (int k = 0; k < 500; ++k) {
+            p.push_back(std::cos(2 * M_PI * k / 500));
+            p.push_back(std::sin(2 * M_PI * k / 500));
+            p.push_back(0.01 * (k % 3));
+            faces.push_back({0, static_cast<std::uint32_t>(1 + k), static_cast<std::uint32_t>(1 + (k + 1) % 500)});
+        }
+        meshes.push_back({"valence 500", from(p, faces)});
+    }
+    meshes.push_back({"lone vertex", from({1, 2, 3}, {})});
+    meshes.push_back({"vertices without faces", from({1, 2, 3, 4, 5, 6}, {})});
+    meshes.push_back({"one face", test_meshes::triangle()});
+    meshes.push_back({"only boundary", test_meshes::strip(5)});
+    meshes.push_back({"empty", from({}, {})});
+    for (const auto& [name, mesh] : meshes)
+        for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent, gls::LaplacianWeights::edge_length})
+            for (int mode = 0; mode < 3; ++mode) {
+                gls::PatchOptions options = patched(0.05, 2);
+                options.smooth.weights = weights;
+                options.smooth.solver = mode == 1 ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
+                const auto result = mode == 2 ? gls::smooth_patches(mesh, {}, options) : gls::smooth(mesh, {}, options.smooth);
+                ASSERT_EQ(result.positions.size(), mesh.positions.size()) << name;
+                for (double p : result.positions) ASSERT_TRUE(std::isfinite(p)) << name << " mode " << mode;
+            }
+}
+
+}  // namespace
