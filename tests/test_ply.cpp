@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -206,6 +207,37 @@ TEST(Ply, RealScanRoundTripsByteForByte) {
     const gls::Mesh mesh = gls::extract_mesh(ply, path);
     EXPECT_EQ(mesh.vertex_count(), 8171u);
     EXPECT_EQ(mesh.face_count(), 16301u);
+}
+
+}  // namespace
+
+namespace {
+
+// Writes the fuzzer's seed corpus (tests/fuzz/README) while checking every seed: the valid
+// files in all three encodings parse, every broken one is refused.
+TEST(Ply, SeedCorpusForTheFuzzer) {
+    namespace fs = std::filesystem;
+    const fs::path dir = GLS_FUZZ_CORPUS;
+    fs::create_directories(dir);
+    auto save = [&](const std::string& name, const std::string& bytes) {
+        std::ofstream(dir / name, std::ios::binary) << bytes;
+    };
+    const char* names[] = {"valid_ascii.ply", "valid_le.ply", "valid_be.ply"};
+    for (int f = 0; f < 3; ++f) {
+        const auto bytes = gls::serialize_ply(every_type_file(), formats[f]);
+        EXPECT_NO_THROW(gls::parse_ply(bytes.data(), bytes.size(), names[f]));
+        save(names[f], std::string(bytes.begin(), bytes.end()));
+    }
+    for (const auto& c : bad_inputs::cases()) {
+        if (c.bytes.size() > 4096) continue;  // the fuzzer's input limit
+        EXPECT_THROW(gls::extract_mesh(gls::parse_ply(reinterpret_cast<const std::uint8_t*>(c.bytes.data()),
+                                                      c.bytes.size(), c.name),
+                                       c.name),
+                     gls::Error)
+            << c.name;
+        save(c.name, c.bytes);
+    }
+    EXPECT_GE(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 20);
 }
 
 }  // namespace
