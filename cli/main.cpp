@@ -155,7 +155,22 @@ public:
     explicit Progress(bool quiet) : enabled_(!quiet && ::isatty(2)) {}
     void phase(const std::string& what) const {
         if (!enabled_) return;
-        std::fprintf(stderr, "gls: %7.2f s  %s\n", seconds(), what.c_str());
+        if (in_line_) std::fputc('\n', stderr);
+        in_line_ = false;
+        phase_start_ = seconds();
+        std::fprintf(stderr, "gls: %7.2f s  %s\n", phase_start_, what.c_str());
+    }
+    /// A line redrawn in place with the share done, the rate and the time left; at most 5 a second.
+    void fraction(const char* stage, double done) const {
+        if (!enabled_) return;
+        const double now = seconds();
+        if (now - last_draw_ < 0.2 && done < 1) return;
+        last_draw_ = now;
+        const double spent = now - phase_start_;
+        const double left = done > 0 ? spent * (1 - done) / done : 0;
+        std::fprintf(stderr, "\rgls: %7.2f s  %s %5.1f%%, %.1f%%/s, about %.0f s left   ", now, stage, 100 * done,
+                     spent > 0 ? 100 * done / spent : 0.0, left);
+        in_line_ = true;
     }
     double seconds() const {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -163,6 +178,8 @@ public:
 
 private:
     bool enabled_;
+    mutable bool in_line_ = false;
+    mutable double phase_start_ = 0, last_draw_ = -1;
     std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
@@ -286,6 +303,7 @@ int run_smooth(Arguments& args) {
     if (!fixed_file.empty()) constraints.fixed = read_index_file(fixed_file, mesh.vertex_count());
 
     const double read_seconds = progress.seconds();
+    options.progress = [&progress](const char* stage, double done) { progress.fraction(stage, done); };
     progress.phase(out_of_core ? "smoothing in patches" : "smoothing");
     gls::PatchReport patches;
     const gls::SmoothResult result = out_of_core ? gls::smooth_patches(mesh, constraints, patching, &patches)

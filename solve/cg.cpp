@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 
 #include "gls.h"
 
@@ -53,7 +54,8 @@ void multiply(const SparseMatrix& matrix, const std::vector<double>& x, std::vec
 }
 
 SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
-                     std::vector<double>& x, double tolerance, std::int64_t max_iterations) {
+                     std::vector<double>& x, double tolerance, std::int64_t max_iterations,
+                     const std::function<void(const char*, double)>& progress) {
     const auto n = static_cast<std::int64_t>(op.rows());
     SolveReport report;
     if (n == 0) return report;
@@ -99,6 +101,7 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     }
     auto relative = [&](double rr) { return std::sqrt(rr) / b_norm; };
     report.residual = relative(rz_rr[3]);
+    const double first_residual = report.residual;
     std::int64_t k = 0;
     while (k < max_iterations && report.residual > tolerance) {
         op.apply(p, q);
@@ -130,6 +133,11 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
         rz_rr = next;
         report.residual = relative(rz_rr[3]);
         if (report.residual <= tolerance) break;
+        if (progress && k % 8 == 0) {
+            // The residual falls about geometrically: report the share of the decades done.
+            const double start = std::log(std::max(first_residual, tolerance * 1.0000001));
+            progress("conjugate gradients", std::clamp((start - std::log(report.residual)) / (start - std::log(tolerance)), 0.0, 1.0));
+        }
 #pragma omp parallel for schedule(dynamic, 2048)
         for (std::int64_t i = 0; i < n; ++i)
             for (int c = 0; c < 3; ++c) p[3 * i + c] = inverse_diagonal[i] * r[3 * i + c] + beta[c] * p[3 * i + c];

@@ -43,6 +43,9 @@ struct SmoothOptions {
                                       ///< 1e-9 keeps real scans within 1e-5..4e-5 h of the direct solve
     std::int64_t max_iterations = 10000;  ///< CG iteration cap; reaching it is reported, not thrown
     bool smooth_boundaries = true;    ///< smooth open boundary loops as curves first, then fix them
+    /// Called now and then during long solves with the stage running and how far it is
+    /// (0..1), one call at a time; empty = silent.
+    std::function<void(const char* stage, double fraction)> progress;
 };
 
 /// Per-vertex flags; an empty vector means "none".
@@ -200,7 +203,8 @@ struct SolveReport {
 /// = 0). `b` is op.data_term(x); `x` (3n) holds the start on entry, with fixed vertices at
 /// their held positions, and the solution on return. Deterministic for any thread count.
 SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
-                     std::vector<double>& x, double tolerance, std::int64_t max_iterations);
+                     std::vector<double>& x, double tolerance, std::int64_t max_iterations,
+                     const std::function<void(const char*, double)>& progress = {});
 
 /// Sparse Cholesky (supernodal, CHOLMOD) of an assembled system; throws gls::Error if the
 /// matrix is not positive definite. `x` receives 3 * rows values.

@@ -47,7 +47,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         totals.assemble_seconds += seconds_since(start);
         start = std::chrono::steady_clock::now();
         stage.positions = fixed_values;
-        stage.report = solve_cg(op, b, held, stage.positions, options.tolerance, options.max_iterations);
+        stage.report = solve_cg(op, b, held, stage.positions, options.tolerance, options.max_iterations, options.progress);
     }
     totals.solve_seconds += seconds_since(start);
     return stage;

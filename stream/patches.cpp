@@ -177,6 +177,9 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
     }
     stats.partition_seconds = seconds_since(start);
 
+    SmoothOptions patch_options = options.smooth;
+    patch_options.progress = nullptr;  // progress is counted in patches here
+    std::uint64_t patches_done = 0;
     std::int64_t iteration_sum = 0;
     for (int pass = 0; pass < options.passes; ++pass) {
         start = std::chrono::steady_clock::now();
@@ -186,8 +189,15 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
             Scratch scratch(n);
 #pragma omp for schedule(dynamic, 1)
             for (std::int64_t p = 0; p < static_cast<std::int64_t>(patches); ++p)
+            {
                 solved[p] = solve_patch(mesh, adjacency, face_offsets, faces, cores[p], held, constraints.feature,
-                                        current, rings, blend_rings, options.smooth, scratch);
+                                        current, rings, blend_rings, patch_options, scratch);
+                if (options.smooth.progress) {
+#pragma omp critical(gls_patch_progress)
+                    options.smooth.progress("patches", static_cast<double>(++patches_done) /
+                                                           (static_cast<double>(patches) * options.passes));
+                }
+            }
         }
         stats.solve_seconds += seconds_since(start);
         start = std::chrono::steady_clock::now();
