@@ -87,9 +87,9 @@ std::int64_t load_integer(const std::uint8_t* p, PlyType type) {
 }
 
 void store_value(std::uint8_t* p, PlyType type, double value) {
-    auto integer = [&](auto lo, auto hi) {
-        const double clamped = std::min<double>(std::max<double>(std::round(value), lo), hi);
-        return clamped;
+    // Rounded and clamped to the type's range (NaN as 0), so the cast below is defined.
+    auto integer = [&](double lo, double hi) {
+        return std::isnan(value) ? 0.0 : std::min(std::max(std::round(value), lo), hi);
     };
     switch (type) {
     case PlyType::int8: { auto v = static_cast<std::int8_t>(integer(-128, 127)); std::memcpy(p, &v, 1); break; }
