@@ -130,16 +130,17 @@ Adjacency build_adjacency(const Mesh& mesh) {
     offsets[n] = out;
     neighbours.resize(out);
     adjacency.edge_faces.assign(out, 0);
-    auto entry = [&](std::uint32_t a, std::uint32_t b) {
-        const auto first = neighbours.begin() + static_cast<std::int64_t>(offsets[a]);
-        const auto last = neighbours.begin() + static_cast<std::int64_t>(offsets[a + 1]);
-        return std::lower_bound(first, last, b) - neighbours.begin();
-    };
     for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {
-        ++adjacency.edge_faces[entry(a, b)];
-        ++adjacency.edge_faces[entry(b, a)];
+        ++adjacency.edge_faces[adjacency.entry(a, b)];
+        ++adjacency.edge_faces[adjacency.entry(b, a)];
     });
     return adjacency;
+}
+
+std::uint64_t Adjacency::entry(std::uint32_t a, std::uint32_t b) const {
+    const auto first = neighbours.begin() + static_cast<std::int64_t>(offsets[a]);
+    const auto last = neighbours.begin() + static_cast<std::int64_t>(offsets[a + 1]);
+    return static_cast<std::uint64_t>(std::lower_bound(first, last, b) - neighbours.begin());
 }
 
 std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double>& positions,
@@ -153,11 +154,6 @@ std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double
             for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e)
                 w[e] = 1.0 / std::max(distance(x + 3 * v, x + 3 * adjacency.neighbours[e]), 1e-300);
     } else {
-        auto entry = [&](std::uint32_t a, std::uint32_t b) {
-            const auto first = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[a]);
-            const auto last = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[a + 1]);
-            return std::lower_bound(first, last, b) - adjacency.neighbours.begin();
-        };
         // Polygons are fanned from their first corner for the angles.
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
             const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
@@ -177,8 +173,8 @@ std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double
                     const double cross = std::sqrt(cx * cx + cy * cy + cz * cz);
                     if (cross <= 0) continue;
                     const double cot = dot / cross;
-                    w[entry(a, b)] += cot;
-                    w[entry(b, a)] += cot;
+                    w[adjacency.entry(a, b)] += cot;
+                    w[adjacency.entry(b, a)] += cot;
                 }
             }
         }

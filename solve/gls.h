@@ -122,6 +122,9 @@ struct Adjacency {
     std::vector<std::uint64_t> offsets;
     std::vector<std::uint32_t> neighbours;
     std::vector<std::uint32_t> edge_faces;
+
+    /// Index of neighbour `b` in `a`'s row (b must be a neighbour of a).
+    std::uint64_t entry(std::uint32_t a, std::uint32_t b) const;
 };
 /// Uses only the faces of `mesh`.
 Adjacency build_adjacency(const Mesh& mesh);

@@ -26,13 +26,8 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
         const auto n = static_cast<std::int64_t>(rows());
 #pragma omp parallel for schedule(dynamic, 4096)
         for (std::int64_t i = 0; i < n; ++i)
-            for (std::uint64_t e = adjacency.offsets[i]; e < adjacency.offsets[i + 1]; ++e) {
-                const std::uint32_t j = adjacency.neighbours[e];
-                const auto first = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[j]);
-                const auto last = adjacency.neighbours.begin() + static_cast<std::int64_t>(adjacency.offsets[j + 1]);
-                transposed_[e] = weights[std::lower_bound(first, last, static_cast<std::uint32_t>(i)) -
-                                         adjacency.neighbours.begin()];
-            }
+            for (std::uint64_t e = adjacency.offsets[i]; e < adjacency.offsets[i + 1]; ++e)
+                transposed_[e] = weights[adjacency.entry(adjacency.neighbours[e], static_cast<std::uint32_t>(i))];
     }
 }
 
