@@ -13,8 +13,10 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <random>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace gls {
@@ -117,7 +119,9 @@ struct HeaderResult {
     std::size_t body_offset = 0;
 };
 
-HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
+// Parses the header at the start of `bytes`. If they end before end_header and `at_end` is
+// false, returns body_offset 0: the caller should retry with more bytes.
+HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std::string& name, bool at_end) {
     HeaderResult result;
     PlyFile& ply = result.ply;
     std::size_t pos = 0;
@@ -129,6 +133,7 @@ HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std
     for (;;) {
         ++line_number;
         if (pos >= size) {
+            if (!at_end) return HeaderResult{};
             if (line_number == 1) throw Error(name + ": empty file, not a PLY file");
             throw Error(name + ": header has no end_header line");
         }
@@ -136,6 +141,7 @@ HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std
         const auto* eol = static_cast<const std::uint8_t*>(std::memchr(bytes + pos, '\n', limit - pos));
         if (!eol) {
             if (limit - pos > max_header_line) fail("line longer than 1 MB");
+            if (!at_end) return HeaderResult{};
             throw Error(name + ": header has no end_header line");
         }
         std::string line(reinterpret_cast<const char*>(bytes + pos), eol - (bytes + pos));
@@ -214,91 +220,165 @@ HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std
 // ---------------------------------------------------------------------------------------
 // Body
 
-void decode_binary(PlyFile& ply, const std::uint8_t* bytes, std::size_t size, std::size_t pos,
-                   const std::string& name) {
-    const bool swap = (ply.format == PlyFormat::binary_big_endian) == host_is_little_endian();
-    for (auto& element : ply.elements) {
-        const std::size_t remaining = size - pos;
-        if (!element.has_lists()) {
-            const std::size_t record = element.record_size();
-            if (record > 0 && element.count > remaining / record)
-                throw Error(name + ": element '" + element.name + "' declares " + std::to_string(element.count) +
-                            " records but the file holds only " + std::to_string(remaining / record) +
-                            " (truncated body or count larger than the file)");
-            const std::size_t bytes_used = record * element.count;
-            element.data.assign(bytes + pos, bytes + pos + bytes_used);
-            if (swap) {
-                std::uint8_t* p = element.data.data();
-                for (std::uint64_t r = 0; r < element.count; ++r)
-                    for (const auto& property : element.properties) {
-                        const std::size_t s = ply_type_size(property.type);
-                        byteswap(p, s);
-                        p += s;
-                    }
-            }
-            pos += bytes_used;
-            continue;
+// Sequential input bytes: all in memory, or a window over a file that is refilled on demand,
+// so a reader never needs more than its largest request in memory.
+class ByteInput {
+public:
+    ByteInput(const std::uint8_t* bytes, std::size_t size) : data_(bytes), size_(size), known_(size) {}
+    ByteInput(std::FILE* file, std::uint64_t known_size) : file_(file), known_(known_size) {}
+
+    /// Makes at least `n` bytes readable at data() unless the input ends first; returns how
+    /// many are readable (< n only at the end). Pointers into data() are invalidated.
+    std::size_t want(std::size_t n) {
+        if (size_ - pos_ >= n || !file_ || at_end_) return std::min(n, size_ - pos_);
+        const std::size_t kept = size_ - pos_;
+        if (buffer_.size() < std::max(n, min_window)) buffer_.resize(std::max(n, min_window));
+        std::memmove(buffer_.data(), buffer_.data() + pos_, kept);
+        size_ = kept;
+        pos_ = 0;
+        while (size_ < n && !at_end_) {
+            const std::size_t got = std::fread(buffer_.data() + size_, 1, buffer_.size() - size_, file_);
+            size_ += got;
+            if (got == 0) at_end_ = true;
         }
+        if (std::ferror(file_)) throw Error("read error: " + std::string(std::strerror(errno)));
+        data_ = buffer_.data();
+        return std::min(n, size_);
+    }
+    const std::uint8_t* data() const { return data_ + pos_; }
+    void advance(std::size_t n) {
+        pos_ += n;
+        consumed_ += n;
+    }
+    /// Copies the next `n` bytes to `out`, straight from the file past the window; returns
+    /// how many there were.
+    std::size_t read(std::uint8_t* out, std::size_t n) {
+        std::size_t done = std::min(n, size_ - pos_);
+        std::memcpy(out, data(), done);
+        advance(done);
+        if (done < n && file_ && !at_end_) {
+            const std::size_t got = std::fread(out + done, 1, n - done, file_);
+            if (std::ferror(file_)) throw Error("read error: " + std::string(std::strerror(errno)));
+            if (got < n - done) at_end_ = true;
+            consumed_ += got;
+            done += got;
+        }
+        return done;
+    }
+    /// Bytes left if the total size is known, else the largest value.
+    std::uint64_t remaining() const {
+        return known_ == std::numeric_limits<std::uint64_t>::max() ? known_ : known_ - std::min(known_, consumed_);
+    }
+
+private:
+    static constexpr std::size_t min_window = 4u << 20;
+    std::FILE* file_ = nullptr;
+    std::vector<std::uint8_t> buffer_;
+    const std::uint8_t* data_ = nullptr;
+    std::size_t size_ = 0, pos_ = 0;
+    std::uint64_t consumed_ = 0, known_;
+    bool at_end_ = false;
+};
+
+bool swapped(PlyFormat format) {
+    return format != PlyFormat::ascii && (format == PlyFormat::binary_big_endian) == host_is_little_endian();
+}
+
+std::string declares(const std::string& name, const PlyElement& element) {
+    return name + ": element '" + element.name + "' declares " + std::to_string(element.count) + " records";
+}
+
+// Appends records [first, first + count) of `element` to `out`.
+void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t count, bool swap, ByteInput& in,
+                   std::vector<std::uint8_t>& out, const std::string& name) {
+    if (!element.has_lists()) {
+        const std::size_t record = element.record_size();
+        const std::uint64_t remaining = in.remaining();
+        if (first == 0 && record > 0 && element.count > remaining / record)
+            throw Error(declares(name, element) + " but the file holds only " + std::to_string(remaining / record) +
+                        " (truncated body or count larger than the file)");
+        const std::size_t old = out.size();
+        out.resize(old + record * count);
+        const std::size_t got = in.read(out.data() + old, record * count);
+        if (got < record * count)
+            throw Error(where(name, element, first + got / std::max<std::size_t>(1, record)) + "truncated body");
+        if (swap)
+            for (std::uint8_t* p = out.data() + old; p < out.data() + out.size();)
+                for (const auto& property : element.properties) {
+                    const std::size_t s = ply_type_size(property.type);
+                    byteswap(p, s);
+                    p += s;
+                }
+        return;
+    }
+    if (first == 0) {
         std::size_t minimum = 0;
         for (const auto& property : element.properties)
             minimum += ply_type_size(property.is_list ? property.count_type : property.type);
-        if (minimum > 0 && element.count > remaining / minimum)
-            throw Error(name + ": element '" + element.name + "' declares " + std::to_string(element.count) +
-                        " records, more than the file can hold (truncated body or count larger than the file)");
-        element.data.resize(remaining);
-        std::uint8_t* out = element.data.data();
-        for (std::uint64_t r = 0; r < element.count; ++r) {
-            for (const auto& property : element.properties) {
-                if (!property.is_list) {
-                    const std::size_t s = ply_type_size(property.type);
-                    if (size - pos < s) throw Error(where(name, element, r) + "truncated body");
-                    std::memcpy(out, bytes + pos, s);
-                    if (swap) byteswap(out, s);
-                    out += s;
-                    pos += s;
-                    continue;
-                }
-                const std::size_t cs = ply_type_size(property.count_type);
-                if (size - pos < cs) throw Error(where(name, element, r) + "truncated body");
-                std::memcpy(out, bytes + pos, cs);
-                if (swap) byteswap(out, cs);
-                const std::int64_t n = load_integer(out, property.count_type);
-                if (n < 0) throw Error(where(name, element, r) + "negative list length " + std::to_string(n));
-                out += cs;
-                pos += cs;
-                const std::size_t is = ply_type_size(property.type);
-                if (static_cast<std::uint64_t>(n) > (size - pos) / is)
-                    throw Error(where(name, element, r) + "truncated body");
-                std::memcpy(out, bytes + pos, n * is);
-                if (swap)
-                    for (std::int64_t k = 0; k < n; ++k) byteswap(out + k * is, is);
-                out += n * is;
-                pos += n * is;
+        if (minimum > 0 && element.count > in.remaining() / minimum)
+            throw Error(declares(name, element) +
+                        ", more than the file can hold (truncated body or count larger than the file)");
+    }
+    for (std::uint64_t r = first; r < first + count; ++r) {
+        for (const auto& property : element.properties) {
+            auto take = [&](std::size_t size) {
+                if (in.want(size) < size) throw Error(where(name, element, r) + "truncated body");
+                const std::size_t old = out.size();
+                out.insert(out.end(), in.data(), in.data() + size);
+                in.advance(size);
+                return out.data() + old;
+            };
+            if (!property.is_list) {
+                std::uint8_t* value = take(ply_type_size(property.type));
+                if (swap) byteswap(value, ply_type_size(property.type));
+                continue;
             }
+            const std::size_t cs = ply_type_size(property.count_type);
+            std::uint8_t* length = take(cs);
+            if (swap) byteswap(length, cs);
+            const std::int64_t n = load_integer(length, property.count_type);
+            if (n < 0) throw Error(where(name, element, r) + "negative list length " + std::to_string(n));
+            const std::size_t is = ply_type_size(property.type);
+            if (static_cast<std::uint64_t>(n) > in.remaining() / is) throw Error(where(name, element, r) + "truncated body");
+            std::uint8_t* items = take(n * is);
+            if (swap)
+                for (std::int64_t k = 0; k < n; ++k) byteswap(items + k * is, is);
         }
-        element.data.resize(out - element.data.data());
-        element.data.shrink_to_fit();
     }
 }
 
 class AsciiTokens {
 public:
-    AsciiTokens(const std::uint8_t* bytes, std::size_t size, std::size_t pos)
-        : p_(reinterpret_cast<const char*>(bytes) + pos), end_(reinterpret_cast<const char*>(bytes) + size) {}
-    // Next whitespace-separated token; false at end of input.
+    explicit AsciiTokens(ByteInput& in) : in_(in) {}
+    // Next whitespace-separated token, valid until the next call; false at end of input.
     bool next(const char*& first, const char*& last) {
-        while (p_ < end_ && (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) ++p_;
-        if (p_ == end_) return false;
-        first = p_;
-        while (p_ < end_ && *p_ != ' ' && *p_ != '\n' && *p_ != '\r' && *p_ != '\t') ++p_;
-        last = p_;
-        return true;
+        for (;;) {
+            const std::size_t available = in_.want(window);
+            if (available == 0) return false;
+            const char* p = reinterpret_cast<const char*>(in_.data());
+            std::size_t i = 0;
+            while (i < available && space(p[i])) ++i;
+            in_.advance(i);
+            if (i < available) break;
+        }
+        for (std::size_t size = window;; size *= 2) {
+            const std::size_t available = in_.want(size);
+            const char* p = reinterpret_cast<const char*>(in_.data());
+            std::size_t i = 0;
+            while (i < available && !space(p[i])) ++i;
+            if (i == available && available == size) continue;  // the token may go on
+            first = p;
+            last = p + i;
+            in_.advance(i);
+            return true;
+        }
     }
-    std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
+    std::uint64_t remaining() const { return in_.remaining(); }
 
 private:
-    const char* p_;
-    const char* end_;
+    static constexpr std::size_t window = 256;
+    static bool space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
+    ByteInput& in_;
 };
 
 template <typename T>
@@ -332,43 +412,50 @@ bool parse_ascii_value(const char* first, const char* last, PlyType type, std::u
     return true;
 }
 
-void decode_ascii(PlyFile& ply, const std::uint8_t* bytes, std::size_t size, std::size_t pos,
-                  const std::string& name) {
-    AsciiTokens tokens(bytes, size, pos);
-    for (auto& element : ply.elements) {
-        // Every record needs at least two bytes per property (a digit and a separator):
-        // refuse impossible counts before allocating for them.
-        const std::size_t per_record = std::max<std::size_t>(1, 2 * element.properties.size());
-        if (element.count > tokens.remaining() / per_record + 1)
-            throw Error(name + ": element '" + element.name + "' declares " + std::to_string(element.count) +
-                        " records, more than the file can hold (truncated body or count larger than the file)");
-        if (!element.has_lists()) element.data.reserve(element.record_size() * element.count);
-        std::uint8_t buffer[8];
-        const char* first;
-        const char* last;
-        for (std::uint64_t r = 0; r < element.count; ++r) {
-            for (const auto& property : element.properties) {
-                auto value = [&](PlyType type, const char* what) {
-                    if (!tokens.next(first, last))
-                        throw Error(where(name, element, r) + "file ends early (expected " + what + ")");
-                    if (!parse_ascii_value(first, last, type, buffer))
-                        throw Error(where(name, element, r) + "cannot read '" +
-                                    std::string(first, std::min<std::size_t>(last - first, 40)) + "' as " +
-                                    default_spelling(type) + " (property '" + property.name + "')");
-                    element.data.insert(element.data.end(), buffer, buffer + ply_type_size(type));
-                };
-                if (!property.is_list) {
-                    value(property.type, "a value");
-                    continue;
-                }
-                value(property.count_type, "a list length");
-                const std::int64_t n = load_integer(element.data.data() + element.data.size() -
-                                                        ply_type_size(property.count_type),
-                                                    property.count_type);
-                if (n < 0) throw Error(where(name, element, r) + "negative list length");
-                for (std::int64_t k = 0; k < n; ++k) value(property.type, "a list item");
+// Appends records [first, first + count) of `element` to `out`.
+void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::uint64_t count, AsciiTokens& tokens,
+                  std::vector<std::uint8_t>& out, const std::string& name) {
+    // Every record needs at least two bytes per property (a digit and a separator):
+    // refuse impossible counts before allocating for them.
+    const std::size_t per_record = std::max<std::size_t>(1, 2 * element.properties.size());
+    if (first_record == 0 && element.count > tokens.remaining() / per_record + 1)
+        throw Error(declares(name, element) + ", more than the file can hold (truncated body or count larger than the file)");
+    if (!element.has_lists()) out.reserve(out.size() + element.record_size() * count);
+    std::uint8_t buffer[8];
+    const char* first;
+    const char* last;
+    for (std::uint64_t r = first_record; r < first_record + count; ++r) {
+        for (const auto& property : element.properties) {
+            auto value = [&](PlyType type, const char* what) {
+                if (!tokens.next(first, last))
+                    throw Error(where(name, element, r) + "file ends early (expected " + what + ")");
+                if (!parse_ascii_value(first, last, type, buffer))
+                    throw Error(where(name, element, r) + "cannot read '" +
+                                std::string(first, std::min<std::size_t>(last - first, 40)) + "' as " +
+                                default_spelling(type) + " (property '" + property.name + "')");
+                out.insert(out.end(), buffer, buffer + ply_type_size(type));
+            };
+            if (!property.is_list) {
+                value(property.type, "a value");
+                continue;
             }
+            value(property.count_type, "a list length");
+            const std::int64_t n = load_integer(out.data() + out.size() - ply_type_size(property.count_type),
+                                                property.count_type);
+            if (n < 0) throw Error(where(name, element, r) + "negative list length");
+            for (std::int64_t k = 0; k < n; ++k) value(property.type, "a list item");
         }
+    }
+}
+
+// Reads the header from `in` and leaves `in` at the first body byte.
+PlyFile read_header(ByteInput& in, const std::string& name) {
+    for (std::size_t size = 64u << 10;; size *= 2) {
+        const std::size_t available = in.want(size);
+        HeaderResult header = parse_header(in.data(), available, name, available < size);
+        if (header.body_offset == 0) continue;  // the header goes on past what was read
+        in.advance(header.body_offset);
+        return std::move(header.ply);
     }
 }
 
@@ -582,37 +669,117 @@ std::int64_t PlyFile::find(const std::string& element_name) const {
     return -1;
 }
 
+namespace {
+
+// Decodes the next `count` records of element `e` of `ply` from `in`, appending to `out`.
+void decode_records(const PlyFile& ply, std::size_t e, std::uint64_t first, std::uint64_t count, ByteInput& in,
+                    std::vector<std::uint8_t>& out, const std::string& name) {
+    if (ply.format == PlyFormat::ascii) {
+        AsciiTokens tokens(in);
+        decode_ascii(ply.elements[e], first, count, tokens, out, name);
+    } else {
+        decode_binary(ply.elements[e], first, count, swapped(ply.format), in, out, name);
+    }
+}
+
+PlyFile decode_all(ByteInput& in, const std::string& name) {
+    PlyFile ply = read_header(in, name);
+    for (std::size_t e = 0; e < ply.elements.size(); ++e) {
+        std::vector<std::uint8_t> data;
+        decode_records(ply, e, 0, ply.elements[e].count, in, data, name);
+        ply.elements[e].data = std::move(data);
+    }
+    return ply;
+}
+
+std::FILE* open_input(const std::string& path, const std::string& name, std::uint64_t& size) {
+    size = std::numeric_limits<std::uint64_t>::max();
+    if (path == "-") return stdin;
+    std::FILE* file = std::fopen(path.c_str(), "rb");
+    if (!file) throw Error(name + ": cannot open: " + std::strerror(errno));
+    struct stat info {};
+    if (::fstat(::fileno(file), &info) == 0 && S_ISREG(info.st_mode)) size = static_cast<std::uint64_t>(info.st_size);
+    return file;
+}
+
+std::string input_name(const std::string& path) { return path == "-" ? std::string("<stdin>") : path; }
+
+}  // namespace
+
 PlyFile parse_ply(const std::uint8_t* bytes, std::size_t size, const std::string& name) {
-    HeaderResult header = parse_header(bytes, size, name);
-    if (header.ply.format == PlyFormat::ascii)
-        decode_ascii(header.ply, bytes, size, header.body_offset, name);
-    else
-        decode_binary(header.ply, bytes, size, header.body_offset, name);
-    return std::move(header.ply);
+    ByteInput in(bytes, size);
+    return decode_all(in, name);
 }
 
 PlyFile read_ply(const std::string& path) {
-    const std::string name = path == "-" ? std::string("<stdin>") : path;
-    FILE* file = path == "-" ? stdin : std::fopen(path.c_str(), "rb");
-    if (!file) throw Error(name + ": cannot open: " + std::strerror(errno));
-    std::vector<std::uint8_t> bytes;
-    if (path != "-" && std::fseek(file, 0, SEEK_END) == 0) {
-        const long length = std::ftell(file);
-        std::rewind(file);
-        if (length > 0) bytes.reserve(static_cast<std::size_t>(length));
+    PlyReader reader(path);
+    PlyFile ply = reader.header();
+    PlyElement chunk;
+    for (std::size_t e = 0; e < ply.elements.size(); ++e) {
+        reader.read(chunk, ply.elements[e].count);
+        ply.elements[e].data = std::move(chunk.data);
     }
-    constexpr std::size_t chunk = 16u << 20;
-    for (;;) {
-        const std::size_t old = bytes.size();
-        bytes.resize(old + chunk);
-        const std::size_t got = std::fread(bytes.data() + old, 1, chunk, file);
-        bytes.resize(old + got);
-        if (got < chunk) break;
+    return ply;
+}
+
+struct PlyReader::State {
+    std::string name;
+    std::FILE* file = nullptr;
+    std::unique_ptr<ByteInput> in;
+    PlyFile header;
+    std::size_t element = 0;
+    std::uint64_t record = 0;
+};
+
+PlyReader::PlyReader(const std::string& path) : state_(std::make_unique<State>()) {
+    state_->name = input_name(path);
+    std::uint64_t size;
+    state_->file = open_input(path, state_->name, size);
+    try {
+        state_->in = std::make_unique<ByteInput>(state_->file, size);
+        state_->header = read_header(*state_->in, state_->name);
+    } catch (const Error& e) {
+        if (state_->file != stdin) std::fclose(state_->file);
+        const std::string what = e.what();
+        throw Error(what.rfind("read error", 0) == 0 ? state_->name + ": " + what : what);
     }
-    const bool failed = std::ferror(file) != 0;
-    if (file != stdin) std::fclose(file);
-    if (failed) throw Error(name + ": read error");
-    return parse_ply(bytes.data(), bytes.size(), name);
+    skip_empty();
+}
+
+PlyReader::~PlyReader() {
+    if (state_ && state_->file && state_->file != stdin) std::fclose(state_->file);
+}
+
+const PlyFile& PlyReader::header() const { return state_->header; }
+const std::string& PlyReader::name() const { return state_->name; }
+
+void PlyReader::skip_empty() {
+    while (state_->element < state_->header.elements.size() &&
+           state_->record == state_->header.elements[state_->element].count) {
+        ++state_->element;
+        state_->record = 0;
+    }
+}
+
+std::int64_t PlyReader::read(PlyElement& chunk, std::uint64_t max_records) {
+    State& s = *state_;
+    if (s.element >= s.header.elements.size()) return -1;
+    const std::size_t e = s.element;
+    const PlyElement& element = s.header.elements[e];
+    const std::uint64_t count = std::min(std::max<std::uint64_t>(max_records, 1), element.count - s.record);
+    chunk.name = element.name;
+    chunk.properties = element.properties;
+    chunk.data.clear();
+    try {
+        decode_records(s.header, e, s.record, count, *s.in, chunk.data, s.name);
+    } catch (const Error& error) {
+        const std::string what = error.what();
+        throw Error(what.rfind("read error", 0) == 0 ? s.name + ": " + what : what);
+    }
+    chunk.count = count;
+    s.record += count;
+    skip_empty();
+    return static_cast<std::int64_t>(e);
 }
 
 std::vector<std::uint8_t> encode_element(const PlyElement& element, PlyFormat format) {

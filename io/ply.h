@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -72,6 +73,30 @@ struct PlyFile {
 /// and the header line or element record that is wrong (truncated body, count larger than
 /// the file, unknown type, garbage in ASCII, ...).
 PlyFile read_ply(const std::string& path);
+/// Reads a PLY file as a stream of chunks of records, in file order, for files larger than
+/// memory: the header first, then up to N records at a time. Errors as read_ply's.
+class PlyReader {
+public:
+    /// Opens `path` ("-" = standard input) and reads its header.
+    explicit PlyReader(const std::string& path);
+    ~PlyReader();
+    PlyReader(const PlyReader&) = delete;
+    PlyReader& operator=(const PlyReader&) = delete;
+    /// The elements with their declared counts and properties, and no records.
+    const PlyFile& header() const;
+    /// The name used in messages ("<stdin>" for standard input).
+    const std::string& name() const;
+    /// Reads the next min(max_records, left) records (at least 1) of the current element
+    /// into `chunk` (its name, properties, count and data are replaced) and returns the
+    /// element's index in header().elements; -1 when every element has been read.
+    std::int64_t read(PlyElement& chunk, std::uint64_t max_records);
+
+private:
+    void skip_empty();
+    struct State;
+    std::unique_ptr<State> state_;
+};
+
 /// Parses PLY bytes already in memory; `name` is used in error messages.
 PlyFile parse_ply(const std::uint8_t* bytes, std::size_t size, const std::string& name);
 

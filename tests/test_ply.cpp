@@ -7,6 +7,8 @@
 #include <fstream>
 #include <limits>
 
+#include <unistd.h>
+
 #include "bad_inputs.h"
 #include "io/ply.h"
 
@@ -117,6 +119,28 @@ TEST(Ply, RoundTripIsBitExactInEveryFormat) {
             EXPECT_EQ(gls::serialize_ply(back, format), bytes);
         }
     }
+}
+
+// The streaming reader, one record at a time, gives what the whole-file reader gives.
+TEST(Ply, StreamingReaderMatchesWholeFileReader) {
+    const PlyFile original = every_type_file();
+    const auto path = std::filesystem::temp_directory_path() / ("gls-stream-" + std::to_string(::getpid()) + ".ply");
+    for (PlyFormat format : formats) {
+        gls::write_ply(original, path.string(), format);
+        const PlyFile whole = gls::read_ply(path.string());
+        for (std::uint64_t chunk_records : {1ull, 2ull, 1000ull}) {
+            gls::PlyReader reader(path.string());
+            ASSERT_EQ(reader.header().elements.size(), 3u);
+            std::vector<std::vector<std::uint8_t>> data(3);
+            PlyElement chunk;
+            for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
+                EXPECT_LE(chunk.count, chunk_records);
+                data[e].insert(data[e].end(), chunk.data.begin(), chunk.data.end());
+            }
+            for (std::size_t e = 0; e < 3; ++e) EXPECT_EQ(data[e], whole.elements[e].data) << "element " << e;
+        }
+    }
+    std::filesystem::remove(path);
 }
 
 TEST(Ply, KeepsCommentsObjInfoAndSpellings) {
