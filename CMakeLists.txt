@@ -47,7 +47,7 @@ add_library(gls_partition STATIC partition/partition.cpp)
 target_link_libraries(gls_partition PUBLIC gls_io PRIVATE OpenVDB::openvdb)
 
 # stream: the patch driver over partition and solve.
-add_library(gls_stream STATIC stream/patches.cpp)
+add_library(gls_stream STATIC stream/patches.cpp stream/outofcore.cpp)
 target_link_libraries(gls_stream PUBLIC gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.

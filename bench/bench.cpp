@@ -55,7 +55,7 @@ Figures run_here(const Run& run, const std::string& in, const std::string& out) 
     options.patch_vertices = run.patch_vertices;
     gls::SmoothResult result;
     if (run.mode == "patches") {
-        gls::PatchReport report;
+        gls::StreamReport report;
         result = gls::smooth_patches(mesh, {}, options, &report);
         f.prepare = report.partition_seconds;
         f.solve = report.solve_seconds + report.blend_seconds;

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <new>
 #include <sstream>
@@ -72,11 +73,17 @@ Options (defaults are the paper's):
                      interior vertices and are pulled inwards)
   --threads N        worker threads (default: all cores)
   --ascii | --binary output encoding (default: the input's; --binary = little endian)
-  --in-core          solve the whole mesh as one system (the default)
-  --out-of-core      solve in overlapping patches with held rims, in parallel, blended back
-                     (partition of unity). This version still reads the whole mesh into
-                     memory; the patches bound the solver's working set, not the input's.
-  --patch-vertices N core vertices per patch (default 100000)
+  --memory-budget SIZE  resident memory to stay within, e.g. 512M, 8G (default: a quarter
+                     of physical memory). Scans whose in-core solve would need more are
+                     smoothed out of core.
+  --in-core          solve the whole mesh as one system, whatever its size
+  --out-of-core      stream the scan through spill files: overlapping patches with held rims,
+                     solved in parallel and blended back (partition of unity); memory stays
+                     within --memory-budget for any input size
+  --tmp DIR          where out-of-core spill files go (default $TMPDIR or /tmp); a fresh
+                     directory inside it is removed at the end
+  --keep-work        keep that directory (its path is printed)
+  --patch-vertices N core vertices per patch (default: from the budget, at most 100000)
   --halo-rings R     halo width in rings (default ceil(4.8 / sqrt(lambda)): 22 at lambda
                      0.05, 48 at 0.01, for about 1e-4 mean edge lengths in one pass)
   --passes K         additive Schwarz passes: rims from the previous blended result
@@ -184,10 +191,11 @@ private:
 };
 
 // Reads a vertex index list: one 0-based index per line, blank lines and '#' comments allowed.
-std::vector<std::uint8_t> read_index_file(const std::string& path, std::uint64_t vertices) {
+// Indices are checked against `vertices` when it is known (not UINT64_MAX).
+std::vector<std::uint64_t> read_index_file(const std::string& path, std::uint64_t vertices) {
     std::ifstream in(path);
     if (!in) throw gls::Error(path + ": cannot open: " + std::strerror(errno));
-    std::vector<std::uint8_t> mask(vertices, 0);
+    std::vector<std::uint64_t> indices;
     std::string line;
     for (std::uint64_t number = 1; std::getline(in, line); ++number) {
         const auto hash = line.find('#');
@@ -204,9 +212,33 @@ std::vector<std::uint8_t> read_index_file(const std::string& path, std::uint64_t
         if (index < 0 || static_cast<std::uint64_t>(index) >= vertices)
             throw gls::Error(path + ": line " + std::to_string(number) + ": vertex " + word + " is outside 0.." +
                              std::to_string(vertices ? vertices - 1 : 0));
-        mask[index] = 1;
+        indices.push_back(static_cast<std::uint64_t>(index));
     }
+    return indices;
+}
+
+std::vector<std::uint8_t> mask_of(const std::vector<std::uint64_t>& indices, std::uint64_t vertices) {
+    std::vector<std::uint8_t> mask(vertices, 0);
+    for (std::uint64_t v : indices) mask[v] = 1;
     return mask;
+}
+
+// "512M", "8G", "1.5G", "100000000": bytes.
+std::uint64_t parse_size(const std::string& option, const std::string& text) {
+    char* end = nullptr;
+    const double value = std::strtod(text.c_str(), &end);
+    double scale = 1;
+    const std::string unit = end ? std::string(end) : "";
+    if (unit == "K" || unit == "k" || unit == "KiB") scale = 1024.0;
+    else if (unit == "M" || unit == "m" || unit == "MiB") scale = 1024.0 * 1024;
+    else if (unit == "G" || unit == "g" || unit == "GiB") scale = 1024.0 * 1024 * 1024;
+    else if (unit == "T" || unit == "t" || unit == "TiB") scale = 1024.0 * 1024 * 1024 * 1024;
+    else if (!unit.empty()) throw UsageError(option + ": '" + text + "' is not a size like 512M or 8G");
+    if (text.empty() || end == text.c_str() || !(value > 0) || !std::isfinite(value))
+        throw UsageError(option + ": '" + text + "' is not a size like 512M or 8G");
+    const double bytes = value * scale;
+    if (bytes < 16.0 * 1024 * 1024) throw UsageError(option + ": at least 16M is needed");
+    return static_cast<std::uint64_t>(bytes);
 }
 
 const char* format_name(gls::PlyFormat format) {
@@ -218,12 +250,33 @@ const char* format_name(gls::PlyFormat format) {
     return "?";
 }
 
+// Appends the peak resident memory, closes the JSON object and writes it atomically.
+void write_report(const std::string& path, std::ostringstream& json) {
+    struct rusage usage {};
+    getrusage(RUSAGE_SELF, &usage);
+    json << ",\"peak_rss_bytes\":" << usage.ru_maxrss * 1024LL << "}\n";
+    gls::OutputFile report(path);
+    const std::string text = json.str();
+    report.write(text.data(), text.size());
+    report.commit();
+}
+
+void warn_unconverged(const gls::SmoothOptions& options, double residual) {
+    if (options.solver == gls::SolverKind::conjugate_gradient && residual > options.tolerance)
+        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations with residual %.2e above --tolerance %.2e\n",
+                     residual, options.tolerance);
+}
+
+enum class Mode { automatic, in_core, out_of_core };
+
 int run_smooth(Arguments& args) {
     std::vector<std::string> files;
     gls::PatchOptions patching;
     gls::SmoothOptions& options = patching.smooth;
-    std::string features = "none", fixed_file, report_file;
-    bool quiet = false, out_of_core = false;
+    std::string features = "none", fixed_file, report_file, tmp_directory;
+    bool quiet = false, keep_work = false;
+    Mode mode = Mode::automatic;
+    std::uint64_t memory_budget = 0;
     int format = -1;
     while (!args.empty()) {
         const std::string a = args.next();
@@ -254,8 +307,11 @@ int run_smooth(Arguments& args) {
             omp_set_num_threads(static_cast<int>(threads));
         } else if (a == "--ascii") format = static_cast<int>(gls::PlyFormat::ascii);
         else if (a == "--binary") format = static_cast<int>(gls::PlyFormat::binary_little_endian);
-        else if (a == "--in-core") out_of_core = false;
-        else if (a == "--out-of-core") out_of_core = true;
+        else if (a == "--in-core") mode = Mode::in_core;
+        else if (a == "--out-of-core") mode = Mode::out_of_core;
+        else if (a == "--memory-budget") memory_budget = parse_size(a, args.value(a));
+        else if (a == "--tmp") tmp_directory = args.value(a);
+        else if (a == "--keep-work") keep_work = true;
         else if (a == "--patch-vertices") {
             patching.patch_vertices = parse_count(a, args.value(a));
             if (patching.patch_vertices == 0) throw UsageError("--patch-vertices must be at least 1");
@@ -283,8 +339,92 @@ int run_smooth(Arguments& args) {
     const std::string& in = files[0];
     const std::string& out = files[1];
     const std::string in_name = in == "-" ? "<stdin>" : in;
+    const std::uint64_t budget = memory_budget ? memory_budget : gls::default_memory_budget();
+
+    // Standard input is spooled when the mode depends on its size or it is streamed.
+    std::string input = in;
+    struct Spool {
+        std::string path;
+        ~Spool() {
+            if (!path.empty()) std::remove(path.c_str());
+        }
+    } spool;
+    if (in == "-" && mode != Mode::in_core) {
+        const char* tmp = std::getenv("TMPDIR");
+        const std::string directory = !tmp_directory.empty() ? tmp_directory : tmp && *tmp ? tmp : "/tmp";
+        spool.path = directory + "/gls-stdin-" + std::to_string(::getpid()) + ".ply";
+        progress.phase("spooling <stdin> to " + spool.path);
+        gls::spool_stdin(spool.path);
+        input = spool.path;
+    }
+    std::uint64_t vertex_count = std::numeric_limits<std::uint64_t>::max();
+    bool out_of_core = mode == Mode::out_of_core;
+    if (mode != Mode::in_core) {
+        const gls::PlyReader reader(input);
+        const gls::PlyFile& header = reader.header();
+        const auto v = header.find("vertex"), f = header.find("face");
+        if (v < 0) throw gls::Error(in_name + ": no 'vertex' element");
+        vertex_count = header.elements[v].count;
+        const std::uint64_t faces = f >= 0 ? header.elements[f].count : 0;
+        if (mode == Mode::automatic) out_of_core = gls::in_core_bytes(vertex_count, faces) > budget;
+        if (out_of_core) progress.phase("out of core: " + std::to_string(vertex_count) + " vertices, budget " +
+                                        std::to_string(budget >> 20) + " MiB");
+    }
+    if (out_of_core && features == "auto")
+        throw UsageError("--features auto needs the whole mesh in memory (--in-core); give features as FILE or prop:NAME");
+    options.progress = [&progress](const char* stage, double done) { progress.fraction(stage, done); };
+    if (out_of_core) {
+        gls::StreamOptions stream;
+        stream.patches = patching;
+        stream.memory_budget = budget;
+        stream.work_directory = tmp_directory;
+        stream.keep_work = keep_work;
+        stream.output_format = format;
+        if (features.rfind("prop:", 0) == 0) stream.feature_property = features.substr(5);
+        else if (features != "none") stream.feature_vertices = read_index_file(features, vertex_count);
+        if (!fixed_file.empty()) stream.fixed_vertices = read_index_file(fixed_file, vertex_count);
+        std::string stage;
+        stream.progress = [&](const char* now, double done) {
+            if (stage != now) {
+                stage = now;
+                progress.phase(stage);
+            }
+            progress.fraction(now, done);
+        };
+        const gls::StreamReport r = gls::smooth_stream(input, out, stream);
+        progress.phase("done");
+        if (!report_file.empty()) {
+            std::ostringstream json;
+            json << "{\"vertices\":" << r.vertices << ",\"faces\":" << r.faces << ",\"feature_vertices\":" << r.feature_vertices
+                 << ",\"boundary_vertices\":" << r.boundary_vertices << ",\"mode\":\"out-of-core\",\"patches\":" << r.patches
+                 << ",\"patch_vertices\":" << r.patch_vertices << ",\"max_region_vertices\":" << r.max_region_vertices
+                 << ",\"halo_rings\":" << r.halo_rings << ",\"passes\":" << r.passes << ",\"iterations\":{\"max\":"
+                 << r.max_iterations << ",\"mean\":" << r.mean_iterations << "},\"residual\":" << r.max_residual
+                 << ",\"truncated_vertices\":" << r.truncated_vertices << ",\"memory_budget_bytes\":" << r.memory_budget
+                 << ",\"seconds\":{\"read\":" << r.read_seconds << ",\"partition\":" << r.partition_seconds
+                 << ",\"boundary\":" << r.boundary_seconds << ",\"solve\":" << r.solve_seconds << ",\"blend\":" << r.blend_seconds
+                 << ",\"write\":" << r.write_seconds << ",\"total\":" << progress.seconds() << "}";
+            if (!r.work_directory.empty()) json << ",\"work_directory\":\"" << r.work_directory << "\"";
+            write_report(report_file, json);
+        }
+        if (!quiet) {
+            std::fprintf(stderr,
+                         "gls: %llu vertices, %llu faces, out of core in %llu patches (halo %d rings, %d passes), up to %lld "
+                         "iterations, residual %.2e, %.2f s\n",
+                         static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
+                         static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
+                         static_cast<long long>(r.max_iterations), r.max_residual, progress.seconds());
+            if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());
+        }
+        if (r.truncated_vertices > 0)
+            std::fprintf(stderr, "gls: warning: %llu halo vertices had edges longer than the halo allowed for and were held\n",
+                         static_cast<unsigned long long>(r.truncated_vertices));
+        warn_unconverged(options, r.max_residual);
+        return 0;
+    }
+
     progress.phase("reading " + in_name);
-    gls::PlyFile ply = gls::read_ply(in);
+    gls::PlyFile ply = gls::read_ply(input);
     const gls::Mesh mesh = gls::extract_mesh(ply, in_name);
     progress.phase("read " + std::to_string(mesh.vertex_count()) + " vertices, " +
                    std::to_string(mesh.face_count()) + " faces (" + format_name(ply.format) + ")");
@@ -298,50 +438,31 @@ int run_smooth(Arguments& args) {
         constraints.feature.resize(values.size());
         for (std::size_t v = 0; v < values.size(); ++v) constraints.feature[v] = values[v] != 0;
     } else if (features != "none") {
-        constraints.feature = read_index_file(features, mesh.vertex_count());
+        constraints.feature = mask_of(read_index_file(features, mesh.vertex_count()), mesh.vertex_count());
     }
-    if (!fixed_file.empty()) constraints.fixed = read_index_file(fixed_file, mesh.vertex_count());
+    if (!fixed_file.empty())
+        constraints.fixed = mask_of(read_index_file(fixed_file, mesh.vertex_count()), mesh.vertex_count());
 
     const double read_seconds = progress.seconds();
-    options.progress = [&progress](const char* stage, double done) { progress.fraction(stage, done); };
-    progress.phase(out_of_core ? "smoothing in patches" : "smoothing");
-    gls::PatchReport patches;
-    const gls::SmoothResult result = out_of_core ? gls::smooth_patches(mesh, constraints, patching, &patches)
-                                                 : gls::smooth(mesh, constraints, options);
+    progress.phase("smoothing");
+    const gls::SmoothResult result = gls::smooth(mesh, constraints, options);
     const double smooth_seconds = progress.seconds() - read_seconds;
-    if (out_of_core)
-        progress.phase("solved " + std::to_string(patches.patches) + " patches of " +
-                       std::to_string(patching.patch_vertices) + " vertices, halo " +
-                       std::to_string(patches.halo_rings) + " rings, " + std::to_string(patches.passes) +
-                       " passes, up to " + std::to_string(patches.max_iterations) + " iterations");
-    else
-        progress.phase("solved: " + std::to_string(result.iterations) + " iterations");
+    progress.phase("solved: " + std::to_string(result.iterations) + " iterations");
     gls::store_positions(ply, mesh, result.positions);
     const gls::PlyFormat out_format = format < 0 ? ply.format : static_cast<gls::PlyFormat>(format);
     progress.phase("writing " + std::string(out == "-" ? "<stdout>" : out));
     gls::write_ply(ply, out, out_format);
     if (!report_file.empty()) {
-        struct rusage usage {};
-        getrusage(RUSAGE_SELF, &usage);
         std::ostringstream json;
         json << "{\"vertices\":" << mesh.vertex_count() << ",\"faces\":" << mesh.face_count()
              << ",\"feature_vertices\":" << result.feature_vertices << ",\"boundary_vertices\":" << result.boundary_vertices
-             << ",\"mode\":\"" << (out_of_core ? "patches" : "in-core") << "\",\"patches\":" << (out_of_core ? patches.patches : 1)
-             << ",\"halo_rings\":" << (out_of_core ? patches.halo_rings : 0) << ",\"passes\":" << (out_of_core ? patches.passes : 1)
-             << ",\"iterations\":{\"max\":" << result.iterations << ",\"mean\":"
-             << (out_of_core ? patches.mean_iterations : static_cast<double>(result.iterations)) << "}"
-             << ",\"residual\":" << result.residual << ",\"seconds\":{\"read\":" << read_seconds;
-        if (out_of_core)
-            json << ",\"partition\":" << patches.partition_seconds << ",\"solve\":" << patches.solve_seconds
-                 << ",\"blend\":" << patches.blend_seconds;
-        else
-            json << ",\"assemble\":" << result.assemble_seconds << ",\"solve\":" << result.solve_seconds;
-        json << ",\"smooth\":" << smooth_seconds << ",\"write\":" << progress.seconds() - read_seconds - smooth_seconds
-             << ",\"total\":" << progress.seconds() << "},\"peak_rss_bytes\":" << usage.ru_maxrss * 1024LL << "}\n";
-        gls::OutputFile report(report_file);
-        const std::string text = json.str();
-        report.write(text.data(), text.size());
-        report.commit();
+             << ",\"mode\":\"in-core\",\"patches\":1,\"halo_rings\":0,\"passes\":1,\"iterations\":{\"max\":"
+             << result.iterations << ",\"mean\":" << result.iterations << "},\"residual\":" << result.residual
+             << ",\"memory_budget_bytes\":" << budget << ",\"seconds\":{\"read\":" << read_seconds
+             << ",\"assemble\":" << result.assemble_seconds << ",\"solve\":" << result.solve_seconds
+             << ",\"smooth\":" << smooth_seconds << ",\"write\":" << progress.seconds() - read_seconds - smooth_seconds
+             << ",\"total\":" << progress.seconds() << "}";
+        write_report(report_file, json);
     }
     if (!quiet) {
         char line[512];
@@ -356,9 +477,7 @@ int run_smooth(Arguments& args) {
                       static_cast<long long>(result.iterations), result.residual, progress.seconds());
         std::fputs(line, stderr);
     }
-    if (options.solver == gls::SolverKind::conjugate_gradient && result.residual > options.tolerance)
-        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations with residual %.2e above --tolerance %.2e\n",
-                     result.residual, options.tolerance);
+    warn_unconverged(options, result.residual);
     return 0;
 }
 

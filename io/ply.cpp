@@ -881,6 +881,20 @@ void OutputFile::commit() {
     if (!renamed) throw Error(name + ": cannot finish the output: " + reason);
 }
 
+void spool_stdin(const std::string& path) {
+    std::FILE* out = std::fopen(path.c_str(), "wb");
+    if (!out) throw Error(path + ": cannot create: " + std::strerror(errno));
+    std::vector<std::uint8_t> buffer(1u << 20);
+    bool failed = false;
+    for (std::size_t got; !failed && (got = std::fread(buffer.data(), 1, buffer.size(), stdin)) > 0;)
+        failed = std::fwrite(buffer.data(), 1, got, out) != got;
+    const std::string reason = std::strerror(errno);
+    const bool read_failed = std::ferror(stdin) != 0;
+    failed = std::fclose(out) != 0 || failed;
+    if (read_failed) throw Error("<stdin>: read error: " + reason);
+    if (failed) throw Error(path + ": write error: " + reason);
+}
+
 void write_ply(const PlyFile& ply, const std::string& path, PlyFormat format) {
     OutputFile out(path);
     Sink sink([&](const std::uint8_t* p, std::size_t n) { out.write(p, n); });
@@ -888,9 +902,8 @@ void write_ply(const PlyFile& ply, const std::string& path, PlyFormat format) {
     out.commit();
 }
 
-Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
-    Mesh mesh;
-    const PlyElement& vertices = vertex_element(ply, name);
+void append_positions(const PlyElement& vertices, const std::string& name, std::uint64_t first,
+                      std::vector<double>& positions) {
     std::int64_t xyz[3] = {vertices.find("x"), vertices.find("y"), vertices.find("z")};
     for (int c = 0; c < 3; ++c) {
         if (xyz[c] < 0) throw Error(name + ": vertex element has no '" + std::string(1, "xyz"[c]) + "' property");
@@ -898,9 +911,9 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
             throw Error(name + ": vertex property '" + std::string(1, "xyz"[c]) + "' is a list");
     }
     const std::uint64_t n = vertices.count;
-    if (n >= std::numeric_limits<std::uint32_t>::max())
-        throw Error(name + ": " + std::to_string(n) + " vertices do not fit one in-core mesh (limit 2^32 - 1)");
-    mesh.positions.resize(3 * n);
+    const std::size_t old = positions.size();
+    positions.resize(old + 3 * n);
+    double* out = positions.data() + old;
     if (!vertices.has_lists()) {
         const auto offsets = property_offsets(vertices);
         const std::size_t stride = vertices.record_size();
@@ -912,24 +925,23 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
             at[c] = offsets[xyz[c]];
         }
         for (std::uint64_t v = 0; v < n; ++v)
-            for (int c = 0; c < 3; ++c) mesh.positions[3 * v + c] = load_value(data + v * stride + at[c], types[c]);
+            for (int c = 0; c < 3; ++c) out[3 * v + c] = load_value(data + v * stride + at[c], types[c]);
     } else {
         for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
             for (int c = 0; c < 3; ++c)
-                mesh.positions[3 * v + c] = load_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
-                                                       vertices.properties[xyz[c]].type);
+                out[3 * v + c] = load_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
+                                            vertices.properties[xyz[c]].type);
         });
     }
     for (std::uint64_t v = 0; v < n; ++v)
         for (int c = 0; c < 3; ++c)
-            if (!std::isfinite(mesh.positions[3 * v + c]))
-                throw Error(name + ": vertex " + std::to_string(v) + " has a " +
-                            (std::isnan(mesh.positions[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
+            if (!std::isfinite(out[3 * v + c]))
+                throw Error(name + ": vertex " + std::to_string(first + v) + " has a " +
+                            (std::isnan(out[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
+}
 
-    mesh.face_offsets.push_back(0);
-    const auto face_index = ply.find("face");
-    if (face_index < 0) return mesh;
-    const PlyElement& faces = ply.elements[static_cast<std::size_t>(face_index)];
+void append_faces(const PlyElement& faces, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
+                  Mesh& mesh) {
     std::int64_t list = faces.find("vertex_indices");
     if (list < 0) list = faces.find("vertex_index");
     if (list < 0)
@@ -938,8 +950,9 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
     if (list < 0 || !faces.properties[list].is_list) throw Error(name + ": face element has no vertex index list");
     const PlyProperty& indices = faces.properties[list];
     if (!is_integer(indices.type)) throw Error(name + ": face vertex indices are not of an integer type");
-    mesh.face_offsets.reserve(faces.count + 1);
-    mesh.face_indices.reserve(3 * faces.count);
+    if (mesh.face_offsets.empty()) mesh.face_offsets.push_back(0);
+    mesh.face_offsets.reserve(mesh.face_offsets.size() + faces.count);
+    mesh.face_indices.reserve(mesh.face_indices.size() + 3 * faces.count);
     const std::size_t item_size = ply_type_size(indices.type);
     std::uint64_t offset = 0;
     const std::uint8_t* data = faces.data.data();
@@ -954,13 +967,14 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
             offset += ply_type_size(p.count_type);
             if (static_cast<std::int64_t>(k) == list) {
                 if (corners < 3)
-                    throw Error(name + ": face " + std::to_string(f) + " has " + std::to_string(corners) +
+                    throw Error(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
                                 " corners (at least 3 needed)");
                 for (std::int64_t c = 0; c < corners; ++c) {
                     const std::int64_t index = load_integer(data + offset + c * item_size, indices.type);
-                    if (index < 0 || static_cast<std::uint64_t>(index) >= n)
-                        throw Error(name + ": face " + std::to_string(f) + " refers to vertex " + std::to_string(index) +
-                                    ", outside 0.." + std::to_string(n ? n - 1 : 0));
+                    if (index < 0 || static_cast<std::uint64_t>(index) >= vertex_count)
+                        throw Error(name + ": face " + std::to_string(first + f) + " refers to vertex " +
+                                    std::to_string(index) + ", outside 0.." +
+                                    std::to_string(vertex_count ? vertex_count - 1 : 0));
                     mesh.face_indices.push_back(static_cast<std::uint32_t>(index));
                 }
                 mesh.face_offsets.push_back(mesh.face_indices.size());
@@ -968,7 +982,56 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
             offset += corners * ply_type_size(p.type);
         }
     }
+}
+
+Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
+    Mesh mesh;
+    const PlyElement& vertices = vertex_element(ply, name);
+    const std::uint64_t n = vertices.count;
+    if (n >= std::numeric_limits<std::uint32_t>::max())
+        throw Error(name + ": " + std::to_string(n) + " vertices do not fit one in-core mesh (limit 2^32 - 1)");
+    append_positions(vertices, name, 0, mesh.positions);
+    mesh.face_offsets.push_back(0);
+    const auto face_index = ply.find("face");
+    if (face_index >= 0) append_faces(ply.elements[static_cast<std::size_t>(face_index)], name, 0, n, mesh);
     return mesh;
+}
+
+void add_face_normal(const double* const* corners, std::size_t count, double normal[3]) {
+    // Newell's method: the area-weighted normal of any planar or near-planar polygon.
+    for (std::size_t c = 0; c < count; ++c) {
+        const double* a = corners[c];
+        const double* b = corners[c + 1 < count ? c + 1 : 0];
+        normal[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        normal[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        normal[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+}
+
+void normalize_normals(double* normals, std::uint64_t n) {
+    for (std::uint64_t v = 0; v < n; ++v) {
+        double* nv = normals + 3 * v;
+        const double length = std::sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
+        for (int k = 0; k < 3; ++k) nv[k] = length > 0 ? nv[k] / length : 0.0;
+    }
+}
+
+bool has_normals(const PlyElement& vertices) {
+    return vertices.find("nx") >= 0 && vertices.find("ny") >= 0 && vertices.find("nz") >= 0;
+}
+
+void store_chunk_positions(PlyElement& vertices, const double* positions, const double* normals) {
+    const std::int64_t xyz[3] = {vertices.find("x"), vertices.find("y"), vertices.find("z")};
+    const std::int64_t normal[3] = {vertices.find("nx"), vertices.find("ny"), vertices.find("nz")};
+    for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
+        for (int c = 0; c < 3; ++c) {
+            store_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
+                        vertices.properties[xyz[c]].type, positions[3 * v + c]);
+            if (normals)
+                store_value(vertices.data.data() + scalar_offset(vertices, normal[c], start),
+                            vertices.properties[normal[c]].type, normals[3 * v + c]);
+        }
+    });
 }
 
 void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions) {
@@ -976,45 +1039,26 @@ void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& 
     if (index < 0) throw Error("store_positions: no vertex element");
     PlyElement& vertices = ply.elements[static_cast<std::size_t>(index)];
     if (positions.size() != 3 * vertices.count) throw Error("store_positions: position count does not match");
-    const std::int64_t xyz[3] = {vertices.find("x"), vertices.find("y"), vertices.find("z")};
-    const std::int64_t normal[3] = {vertices.find("nx"), vertices.find("ny"), vertices.find("nz")};
-    const bool has_normals = normal[0] >= 0 && normal[1] >= 0 && normal[2] >= 0;
     std::vector<double> normals;
-    if (has_normals) {
-        // Newell's method: the area-weighted normal of any planar or near-planar polygon.
+    if (has_normals(vertices)) {
         normals.assign(positions.size(), 0.0);
+        std::vector<const double*> corners;
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
             const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
+            corners.clear();
+            for (std::uint64_t c = begin; c < end; ++c) corners.push_back(&positions[3 * mesh.face_indices[c]]);
             double nf[3] = {0, 0, 0};
-            for (std::uint64_t c = begin; c < end; ++c) {
-                const double* a = &positions[3 * mesh.face_indices[c]];
-                const double* b = &positions[3 * mesh.face_indices[c + 1 < end ? c + 1 : begin]];
-                nf[0] += (a[1] - b[1]) * (a[2] + b[2]);
-                nf[1] += (a[2] - b[2]) * (a[0] + b[0]);
-                nf[2] += (a[0] - b[0]) * (a[1] + b[1]);
-            }
+            add_face_normal(corners.data(), corners.size(), nf);
             for (std::uint64_t c = begin; c < end; ++c)
                 for (int k = 0; k < 3; ++k) normals[3 * mesh.face_indices[c] + k] += nf[k];
         }
-        for (std::uint64_t v = 0; v < vertices.count; ++v) {
-            double* nv = &normals[3 * v];
-            const double length = std::sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
-            for (int k = 0; k < 3; ++k) nv[k] = length > 0 ? nv[k] / length : 0.0;
-        }
+        normalize_normals(normals.data(), vertices.count);
     }
-    for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
-        for (int c = 0; c < 3; ++c) {
-            store_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
-                        vertices.properties[xyz[c]].type, positions[3 * v + c]);
-            if (has_normals)
-                store_value(vertices.data.data() + scalar_offset(vertices, normal[c], start),
-                            vertices.properties[normal[c]].type, normals[3 * v + c]);
-        }
-    });
+    store_chunk_positions(vertices, positions.data(), normals.empty() ? nullptr : normals.data());
 }
 
-std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name, const std::string& name) {
-    const PlyElement& vertices = vertex_element(ply, name);
+std::vector<double> element_property(const PlyElement& vertices, const std::string& property_name,
+                                     const std::string& name) {
     const std::int64_t k = vertices.find(property_name);
     if (k < 0) throw Error(name + ": vertex element has no property '" + property_name + "'");
     if (vertices.properties[k].is_list) throw Error(name + ": vertex property '" + property_name + "' is a list");
@@ -1023,6 +1067,10 @@ std::vector<double> vertex_property(const PlyFile& ply, const std::string& prope
         values[v] = load_value(vertices.data.data() + scalar_offset(vertices, k, start), vertices.properties[k].type);
     });
     return values;
+}
+
+std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name, const std::string& name) {
+    return element_property(vertex_element(ply, name), property_name, name);
 }
 
 }  // namespace gls

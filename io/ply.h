@@ -139,6 +139,9 @@ private:
 /// caught: the finished output then simply does not exist, and an `OUT.tmp-*` may remain.
 void remove_temporaries_on_signals();
 
+/// Copies standard input to the file `path`, for input that must be read more than once.
+void spool_stdin(const std::string& path);
+
 /// Polygon mesh as plain arrays: what the solver stages exchange.
 struct Mesh {
     std::vector<double> positions;             ///< 3 * vertex_count, x y z interleaved
@@ -163,5 +166,29 @@ void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& 
 /// Reads a per-vertex property as doubles (e.g. a feature mask or confidence).
 std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name,
                                     const std::string& name);
+
+// The same operations on one chunk of records (a whole element, or a part read by
+// PlyReader), for stages that stream. `first` is the chunk's first record, for messages.
+
+/// Appends the chunk's x, y, z to `positions` (3 per record); same checks as extract_mesh.
+void append_positions(const PlyElement& vertices, const std::string& name, std::uint64_t first,
+                      std::vector<double>& positions);
+/// Appends the chunk's faces to `mesh.face_offsets` / `face_indices`; indices are checked
+/// against `vertex_count`.
+void append_faces(const PlyElement& faces, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
+                  Mesh& mesh);
+/// One scalar vertex property of the chunk as doubles.
+std::vector<double> element_property(const PlyElement& vertices, const std::string& property_name,
+                                     const std::string& name);
+/// True if the element has nx, ny and nz.
+bool has_normals(const PlyElement& vertices);
+/// Writes positions (3 per record) and, if not null, normals into the chunk's x, y, z and
+/// nx, ny, nz, converted to their declared types.
+void store_chunk_positions(PlyElement& vertices, const double* positions, const double* normals);
+/// Adds the area-weighted normal of the polygon `corners[0 .. count)` (Newell's method) to
+/// `normal`; store_positions sums these over each vertex's faces and normalises.
+void add_face_normal(const double* const* corners, std::size_t count, double normal[3]);
+/// Scales each of `n` 3-vectors to unit length (zero stays zero).
+void normalize_normals(double* normals, std::uint64_t n);
 
 }  // namespace gls

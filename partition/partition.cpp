@@ -15,6 +15,10 @@ namespace gls {
 struct SpatialPartition::Grids {
     openvdb::Int64Grid::Ptr counts;
     openvdb::Int32Grid::Ptr patches;
+    openvdb::Int32Grid::Ptr near_index;  // voxel -> its list in near_offsets
+    std::vector<std::uint64_t> near_offsets;
+    std::vector<std::uint32_t> near_patches;
+    std::uint32_t patch_count = 0;
     double lo[3];
     double voxel;
     std::uint64_t patch_vertices;
@@ -68,7 +72,7 @@ void bisect(std::vector<Voxel>& voxels, std::size_t first, std::size_t last, std
 }  // namespace
 
 SpatialPartition::SpatialPartition(const double lo[3], const double hi[3], std::uint64_t vertex_count,
-                                   std::uint64_t patch_vertices)
+                                   std::uint64_t patch_vertices, double min_voxel)
     : grids_(std::make_unique<Grids>()) {
     openvdb::initialize();
     if (patch_vertices == 0) throw Error("patch size must be at least 1 vertex");
@@ -82,6 +86,7 @@ SpatialPartition::SpatialPartition(const double lo[3], const double hi[3], std::
     const double per_voxel = std::max(1.0, static_cast<double>(patch_vertices) / 64.0);
     const double voxel = std::sqrt(diagonal2 * per_voxel / static_cast<double>(std::max<std::uint64_t>(1, vertex_count)));
     grids_->voxel = voxel > 0 && std::isfinite(voxel) ? voxel : 1.0;
+    if (min_voxel > 0 && std::isfinite(min_voxel)) grids_->voxel = std::max(grids_->voxel, min_voxel);
     // Coordinates must fit OpenVDB's 32-bit voxel indices.
     grids_->voxel = std::max(grids_->voxel, std::sqrt(diagonal2) / 1e9);
     grids_->patch_vertices = patch_vertices;
@@ -118,7 +123,58 @@ std::uint32_t SpatialPartition::split() {
     std::uint32_t next = 0;
     auto accessor = grids_->patches->getAccessor();
     bisect(voxels, 0, voxels.size(), parts, next, accessor);
+    grids_->patch_count = next;
     return next;
+}
+
+std::uint32_t SpatialPartition::patch_of(const double* position) const {
+    const std::int32_t patch = grids_->patches->getConstAccessor().getValue(grids_->coord(position));
+    if (patch < 0) throw Error("partition: position outside the counted voxels");
+    return static_cast<std::uint32_t>(patch);
+}
+
+std::vector<std::uint64_t> SpatialPartition::patch_sizes() const {
+    std::vector<std::uint64_t> sizes(grids_->patch_count, 0);
+    auto patches = grids_->patches->getConstAccessor();
+    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) sizes[patches.getValue(it.getCoord())] += *it;
+    return sizes;
+}
+
+void SpatialPartition::set_halo(double margin) {
+    const int reach = static_cast<int>(std::min(64.0, std::ceil(std::max(0.0, margin) / grids_->voxel)));
+    auto patches = grids_->patches->getConstAccessor();
+    grids_->near_index = openvdb::Int32Grid::create(-1);
+    auto index = grids_->near_index->getAccessor();
+    std::int32_t voxels = 0;
+    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) index.setValue(it.getCoord(), voxels++);
+    // (voxel, patch) pairs: every voxel receives the patch of every occupied voxel within reach.
+    std::vector<std::pair<std::int32_t, std::uint32_t>> pairs;
+    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) {
+        const openvdb::Coord at = it.getCoord();
+        const auto patch = static_cast<std::uint32_t>(patches.getValue(at));
+        for (int dx = -reach; dx <= reach; ++dx)
+            for (int dy = -reach; dy <= reach; ++dy)
+                for (int dz = -reach; dz <= reach; ++dz) {
+                    const std::int32_t other = index.getValue(at.offsetBy(dx, dy, dz));
+                    if (other >= 0) pairs.emplace_back(other, patch);
+                }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    grids_->near_offsets.assign(static_cast<std::size_t>(voxels) + 1, 0);
+    grids_->near_patches.resize(pairs.size());
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+        ++grids_->near_offsets[pairs[i].first + 1];
+        grids_->near_patches[i] = pairs[i].second;
+    }
+    for (std::int32_t v = 0; v < voxels; ++v) grids_->near_offsets[v + 1] += grids_->near_offsets[v];
+}
+
+std::pair<const std::uint32_t*, std::size_t> SpatialPartition::near(const double* position) const {
+    const std::int32_t voxel = grids_->near_index->getConstAccessor().getValue(grids_->coord(position));
+    if (voxel < 0) throw Error("partition: position outside the counted voxels");
+    const std::uint64_t begin = grids_->near_offsets[voxel], end = grids_->near_offsets[voxel + 1];
+    return {grids_->near_patches.data() + begin, static_cast<std::size_t>(end - begin)};
 }
 
 void SpatialPartition::assign(const double* positions, std::uint64_t n, std::uint32_t* patches) const {

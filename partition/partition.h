@@ -6,18 +6,26 @@
 // recursive coordinate bisection at count-weighted medians (M. Berger, S. Bokhari, "A
 // Partitioning Strategy for Nonuniform Problems on Multiprocessors", IEEE ToC 1987) into
 // ceil(vertices / N) patches. Two passes over the positions, so it works on a stream.
+//
+// For halos, each occupied voxel also lists the patches that have a voxel within a given
+// distance of it (a dilation of every patch by whole voxels), so a stream of positions can
+// be routed to every patch whose halo may contain them.
 #pragma once
 
 #include <cstdint>
 #include <memory>
+#include <utility>
+#include <vector>
 
 namespace gls {
 
 class SpatialPartition {
 public:
     /// `lo`/`hi`: bounding box of all positions; `vertex_count` of them; patches of about
-    /// `patch_vertices` (>= 1).
-    SpatialPartition(const double lo[3], const double hi[3], std::uint64_t vertex_count, std::uint64_t patch_vertices);
+    /// `patch_vertices` (>= 1). Voxels are at least `min_voxel` wide (model units), which
+    /// bounds the work of near() set up for halos of width up to 8 * min_voxel.
+    SpatialPartition(const double lo[3], const double hi[3], std::uint64_t vertex_count, std::uint64_t patch_vertices,
+                     double min_voxel = 0);
     ~SpatialPartition();
     SpatialPartition(SpatialPartition&&) noexcept;
     SpatialPartition& operator=(SpatialPartition&&) noexcept;
@@ -30,6 +38,17 @@ public:
     void assign(const double* positions, std::uint64_t n, std::uint32_t* patches) const;
     /// Edge length of the counting voxels, model units.
     double voxel_size() const;
+    /// Patch of one counted position (after split()).
+    std::uint32_t patch_of(const double* position) const;
+    /// Vertices counted in each patch (after split()).
+    std::vector<std::uint64_t> patch_sizes() const;
+    /// After split(): prepares near() for halos of width `margin` (model units).
+    void set_halo(double margin);
+    /// Ascending patches that may have a vertex within the halo width of `position` (one
+    /// that was counted), its own patch included: every patch with a voxel within
+    /// ceil(margin / voxel) voxels (Chebyshev) of the position's voxel. Valid until the
+    /// next call of set_halo.
+    std::pair<const std::uint32_t*, std::size_t> near(const double* position) const;
 
 private:
     struct Grids;

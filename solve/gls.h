@@ -107,6 +107,9 @@ struct BoundaryCurves {
 };
 BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
                                       const SmoothOptions& options);
+/// The same solve on curves given as 2-corner faces (e.g. only a scan's boundary vertices,
+/// gathered out of core); `constraints` refer to `curves`' vertices.
+BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options);
 
 /// Square sparse matrix in compressed rows, columns sorted within each row.
 struct SparseMatrix {

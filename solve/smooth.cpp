@@ -117,13 +117,11 @@ void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOpti
 
 }  // namespace
 
-BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
-                                      const SmoothOptions& options) {
-    validate(mesh, constraints, options);
-    const std::uint64_t n = mesh.vertex_count();
+BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options) {
+    validate(curves, constraints, options);
+    const std::uint64_t n = curves.vertex_count();
     BoundaryCurves result;
     result.boundary.assign(n, 0);
-    const Mesh curves = boundary_curves(mesh, adjacency);
     if (curves.face_count() == 0) return result;
     const Adjacency curve_adjacency = build_adjacency(curves);
     // Curve ends and junctions (curve degree != 2) are held where they are.
@@ -162,6 +160,12 @@ BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacen
         }
     }
     return result;
+}
+
+BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
+                                      const SmoothOptions& options) {
+    validate(mesh, constraints, options);
+    return smooth_curves(boundary_curves(mesh, adjacency), constraints, options);
 }
 
 SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {

@@ -12,6 +12,9 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
 
 #include "solve/gls.h"
 
@@ -19,7 +22,7 @@ namespace gls {
 
 struct PatchOptions {
     SmoothOptions smooth;
-    std::uint64_t patch_vertices = 100000;  ///< core vertices per patch (about)
+    std::uint64_t patch_vertices = 0;  ///< core vertices per patch (about); 0 = from the memory budget, <= 100000
     int halo_rings = 0;                     ///< R; 0 = default_halo_rings(lambda)
     int passes = 1;                         ///< additive Schwarz passes (>= 1)
 };
@@ -28,20 +31,57 @@ struct PatchOptions {
 /// (the spec's 3.6 / sqrt(lambda) plus the quarter of the halo used for blending), at least 4.
 int default_halo_rings(double lambda);
 
-struct PatchReport {
-    std::uint64_t patches = 0;
-    int halo_rings = 0;
-    int passes = 0;
-    std::int64_t max_iterations = 0;
-    double mean_iterations = 0;
-    double max_residual = 0;
-    std::uint64_t max_patch_vertices = 0;  ///< largest region (core + halo)
-    double partition_seconds = 0, solve_seconds = 0, blend_seconds = 0;
+/// Out-of-core smoothing of a PLY file: what `gls smooth` runs when a scan is larger than
+/// its memory budget.
+struct StreamOptions {
+    PatchOptions patches;                 ///< patch_vertices 0 = chosen from the budget
+    std::uint64_t memory_budget = 0;      ///< resident bytes to stay within; 0 = 1/4 of RAM
+    std::string work_directory;           ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
+    bool keep_work = false;               ///< keep the spill files (their directory is reported)
+    std::string feature_property;         ///< vertices with this PLY property non-zero are features
+    std::vector<std::uint64_t> feature_vertices;  ///< feature vertex indices (any order)
+    std::vector<std::uint64_t> fixed_vertices;    ///< vertices held exactly where they are
+    int output_format = -1;               ///< a PlyFormat, or -1 for the input's
+    /// Called with the phase ("read", "partition", "route", "boundary", "solve", "blend",
+    /// "normals", "write") and the share of it done, in [0, 1].
+    std::function<void(const char*, double)> progress;
 };
 
-/// Smooths `mesh` patch by patch (in memory). Same inputs and result as gls::smooth(); the
-/// result agrees with it to the halo's accuracy and is identical for any thread count.
+struct StreamReport {
+    std::uint64_t vertices = 0, faces = 0;
+    std::uint64_t patches = 0;
+    std::uint64_t patch_vertices = 0;         ///< the core size aimed at
+    int halo_rings = 0, passes = 0;
+    std::int64_t max_iterations = 0;
+    double mean_iterations = 0, max_residual = 0;
+    std::uint64_t max_region_vertices = 0;     ///< largest patch system (core + halo)
+    std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
+    /// Halo vertices whose neighbours lay beyond the loaded halo (edges over 3x the mean
+    /// length), held like the rim; 0 on regular scans.
+    std::uint64_t truncated_vertices = 0;
+    std::uint64_t memory_budget = 0;
+    double read_seconds = 0, partition_seconds = 0, boundary_seconds = 0, solve_seconds = 0, blend_seconds = 0,
+           write_seconds = 0;
+    std::string work_directory;  ///< where the spill files are, if kept
+};
+
+/// Smooths the PLY file `input` ("-" = standard input, spooled to the work directory) into
+/// `output` ("-" = standard output) patch by patch, holding at most a few patches and
+/// fixed-size buffers in memory: positions, patch buckets, faces and per-patch results are
+/// spilled to the work directory. The output keeps the input's vertex order, faces and
+/// every other property; nx, ny, nz are recomputed. It appears only when complete.
+StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options);
+
+/// Bytes of memory an in-core smooth of `vertices` and `faces` needs (measured, CG solver).
+std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces);
+/// A quarter of physical memory.
+std::uint64_t default_memory_budget();
+
+/// Smooths `mesh` with smooth_stream(), through files in a directory made inside
+/// `work_directory` ("" = the system's temporary directory) and removed at the end. Same
+/// inputs and result as gls::smooth() (fixed vertices are held at their input positions);
+/// the result agrees with it to the halo's accuracy and is identical for any thread count.
 SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, const PatchOptions& options,
-                            PatchReport* report = nullptr);
+                            StreamReport* report = nullptr, const std::string& work_directory = "");
 
 }  // namespace gls

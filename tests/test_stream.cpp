@@ -42,7 +42,7 @@ TEST(Patches, AgreeWithTheExactSolveAtDefaultSettings) {
     for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sheet, gls::SynthShape::cube}) {
         const auto meshes = synthetic(shape, 60000);
         const auto reference = exact(meshes.noisy, {}, 0.05);
-        gls::PatchReport report;
+        gls::StreamReport report;
         const auto result = gls::smooth_patches(meshes.noisy, {}, patched(0.05, 1500), &report);
         EXPECT_GE(report.patches, 32u);
         const double error = max_distance_h(meshes.noisy, result.positions, reference.positions);
@@ -56,7 +56,7 @@ TEST(Patches, AgreeWithTheExactSolveAtDefaultSettings) {
 TEST(Patches, SmallLambdaConvergesWithSchwarzPasses) {
     const auto meshes = synthetic(gls::SynthShape::torus, 60000);
     const auto reference = exact(meshes.noisy, {}, 0.01);
-    gls::PatchReport report;
+    gls::StreamReport report;
     const auto one = gls::smooth_patches(meshes.noisy, {}, patched(0.01, 1500, 1), &report);
     const auto two = gls::smooth_patches(meshes.noisy, {}, patched(0.01, 1500, 2), &report);
     EXPECT_GE(report.patches, 32u);
@@ -85,7 +85,7 @@ TEST(Patches, FeaturesFixedVerticesAndAbsurdlySmallPatches) {
     for (std::uint64_t v = 0; v < n; v += 37) constraints.feature[v] = 1;
     for (std::uint64_t v = 5; v < n; v += 101) constraints.fixed[v] = 1;
     const auto reference = exact(meshes.noisy, constraints, 0.05);
-    gls::PatchReport report;
+    gls::StreamReport report;
     const auto result = gls::smooth_patches(meshes.noisy, constraints, patched(0.05, 40), &report);
     EXPECT_GE(report.patches, 100u);
     EXPECT_LT(max_distance_h(meshes.noisy, result.positions, reference.positions), 1e-4) << report.patches << " patches";
@@ -121,7 +121,7 @@ TEST(Patches, RealScansAgreeWithTheExactSolve) {
         ++found;
         const gls::Mesh mesh = gls::extract_mesh(gls::read_ply(path), path);
         const auto reference = exact(mesh, {}, 0.05);
-        gls::PatchReport report;
+        gls::StreamReport report;
         const auto result = gls::smooth_patches(mesh, {}, patched(0.05, mesh.vertex_count() / 40), &report);
         EXPECT_GE(report.patches, 32u);
         const double error = max_distance_h(mesh, result.positions, reference.positions);

@@ -1,0 +1,922 @@
+// Out-of-core patch driver: a PLY file in, a PLY file out, with memory bounded by a budget
+// whatever the scan's size. Every per-vertex or per-face array lives in a spill file; memory
+// holds fixed-size buffers, a sparse voxel index and the patches being solved.
+//
+// Passes (n vertices, f faces; sequential unless noted):
+//   read      input -> positions.bin (3 doubles per vertex), flags.bin, faces.bin (corner
+//             lists), and the edge lengths (corners looked up in a block cache).
+//   partition positions.bin -> OpenVDB voxel counts -> recursive bisection into patches.
+//   route     positions.bin -> patches/P.vtx: every vertex to every patch whose halo may hold
+//             it (voxel dilation by the halo width); faces.bin -> patches/P.fac likewise.
+//   boundary  per patch: sides used by one face at a core vertex; the curves are solved in
+//             memory (they are O(sqrt n)) and held by the patches.
+//   solve     per patch, in parallel: rings by breadth-first search from the core, GLS with
+//             the outer two rings held, blend-ring results -> passK/P.res (atomic).
+//   blend     in vertex ranges that fit the budget, patch results summed in patch order (so
+//             any thread count gives the same bits) -> positions-K.bin.
+//   normals   in vertex ranges, if the output has nx, ny, nz.
+//   write     input again, record by record, x y z (and normals) replaced -> OUT (atomic).
+// The halo is loaded by distance: a vertex within R + 1 rings of a core is within R + 1 edge
+// lengths of it, so routing by (R + 2) edge lengths loads every ring exactly; edges over 3x
+// the mean length are not allowed for in that bound, and a vertex whose neighbourhood falls
+// outside what was loaded is held like the rim (reported as truncated).
+#include <fcntl.h>
+#include <omp.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <random>
+
+#include "partition/partition.h"
+#include "stream.h"
+
+namespace gls {
+namespace {
+
+namespace fs = std::filesystem;
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
+constexpr std::uint64_t chunk_records = 1u << 16;
+
+struct VertexRecord {
+    std::uint32_t id;
+    std::uint32_t flags;
+    double position[3];
+};
+
+struct ResultRecord {
+    std::uint32_t id;
+    std::uint32_t held;  // 1: a held position, copied exactly rather than blended
+    double weight;
+    double position[3];
+};
+
+[[noreturn]] void file_error(const std::string& path, const char* what) {
+    throw Error(path + ": " + what + ": " + std::strerror(errno));
+}
+
+class FileWriter {
+public:
+    explicit FileWriter(std::string path, const char* mode = "wb") : path_(std::move(path)) {
+        file_ = std::fopen(path_.c_str(), mode);
+        if (!file_) file_error(path_, "cannot create");
+        std::setvbuf(file_, nullptr, _IOFBF, 1u << 20);
+    }
+    ~FileWriter() {
+        if (file_) std::fclose(file_);
+    }
+    FileWriter(const FileWriter&) = delete;
+    FileWriter& operator=(const FileWriter&) = delete;
+    void write(const void* data, std::size_t size) {
+        if (size && std::fwrite(data, 1, size, file_) != size) file_error(path_, "write error");
+    }
+    void close() {
+        std::FILE* file = file_;
+        file_ = nullptr;
+        if (std::fclose(file) != 0) file_error(path_, "write error");
+    }
+
+private:
+    std::string path_;
+    std::FILE* file_ = nullptr;
+};
+
+class FileReader {
+public:
+    explicit FileReader(std::string path) : path_(std::move(path)) {
+        file_ = std::fopen(path_.c_str(), "rb");
+        if (!file_) file_error(path_, "cannot open");
+        std::setvbuf(file_, nullptr, _IOFBF, 1u << 20);
+    }
+    ~FileReader() { std::fclose(file_); }
+    FileReader(const FileReader&) = delete;
+    FileReader& operator=(const FileReader&) = delete;
+    /// Reads up to `size` bytes; returns how many there were.
+    std::size_t read(void* data, std::size_t size) {
+        const std::size_t got = std::fread(data, 1, size, file_);
+        if (std::ferror(file_)) file_error(path_, "read error");
+        return got;
+    }
+    void read_exactly(void* data, std::size_t size) {
+        if (read(data, size) != size) throw Error(path_ + ": spill file ends early");
+    }
+    void seek(std::uint64_t offset) {
+        if (::fseeko(file_, static_cast<off_t>(offset), SEEK_SET) != 0) file_error(path_, "seek error");
+    }
+
+private:
+    std::string path_;
+    std::FILE* file_;
+};
+
+template <typename T>
+std::vector<T> read_records(const std::string& path) {
+    std::vector<T> records;
+    std::error_code error;
+    const auto size = fs::file_size(path, error);
+    if (error) return records;  // a patch that received nothing
+    records.resize(size / sizeof(T));
+    FileReader(path).read_exactly(records.data(), records.size() * sizeof(T));
+    return records;
+}
+
+// Random access to the 3-double records of a positions file through a direct-mapped cache
+// of blocks: scans store neighbours close together, so faces hit it almost always.
+class PositionCache {
+public:
+    PositionCache(const std::string& path, std::uint64_t vertices, std::uint64_t bytes)
+        : path_(path), vertices_(vertices) {
+        fd_ = ::open(path.c_str(), O_RDONLY);
+        if (fd_ < 0) file_error(path, "cannot open");
+        // No bigger than the file: first touch of fresh memory is slow here.
+        slots_ = std::clamp<std::uint64_t>(bytes / (block * 3 * sizeof(double)), 1, (vertices + block - 1) / block);
+        tags_.assign(slots_, std::numeric_limits<std::uint64_t>::max());
+        data_.resize(slots_ * block * 3);
+    }
+    ~PositionCache() { ::close(fd_); }
+    PositionCache(const PositionCache&) = delete;
+    PositionCache& operator=(const PositionCache&) = delete;
+    /// Position of vertex v; valid until the next call.
+    const double* get(std::uint64_t v) {
+        const std::uint64_t b = v / block, slot = b % slots_;
+        double* data = data_.data() + slot * block * 3;
+        if (tags_[slot] != b) {
+            const std::uint64_t first = b * block, count = std::min<std::uint64_t>(block, vertices_ - first);
+            const std::size_t size = count * 3 * sizeof(double);
+            if (::pread(fd_, data, size, static_cast<off_t>(first * 3 * sizeof(double))) != static_cast<ssize_t>(size))
+                file_error(path_, "read error");
+            tags_[slot] = b;
+        }
+        return data + (v % block) * 3;
+    }
+
+private:
+    static constexpr std::uint64_t block = 1024;
+    std::string path_;
+    std::uint64_t vertices_;
+    int fd_;
+    std::uint64_t slots_;
+    std::vector<std::uint64_t> tags_;
+    std::vector<double> data_;
+};
+
+// Appends records to one file per patch through a bounded buffer each.
+class Buckets {
+public:
+    Buckets(std::string directory, std::string extension, std::uint32_t count, std::size_t buffer_bytes)
+        : directory_(std::move(directory)), extension_(std::move(extension)), buffers_(count),
+          capacity_(std::max<std::size_t>(4096, buffer_bytes)) {}
+    void add(std::uint32_t bucket, const void* data, std::size_t size) {
+        auto& buffer = buffers_[bucket];
+        if (buffer.size() + size > capacity_) flush(bucket);
+        const auto* p = static_cast<const std::uint8_t*>(data);
+        buffer.insert(buffer.end(), p, p + size);
+    }
+    void finish() {
+        for (std::uint32_t b = 0; b < buffers_.size(); ++b) {
+            flush(b);
+            std::vector<std::uint8_t>().swap(buffers_[b]);
+        }
+    }
+    std::string path(std::uint32_t bucket) const { return patch_path(directory_, bucket, extension_); }
+    static std::string patch_path(const std::string& directory, std::uint32_t patch, const std::string& extension) {
+        char name[32];
+        std::snprintf(name, sizeof name, "%06u.%s", patch, extension.c_str());
+        return directory + "/" + name;
+    }
+
+private:
+    void flush(std::uint32_t bucket) {
+        auto& buffer = buffers_[bucket];
+        if (buffer.empty()) return;
+        FileWriter out(path(bucket), "ab");
+        out.write(buffer.data(), buffer.size());
+        out.close();
+        buffer.clear();
+    }
+    std::string directory_, extension_;
+    std::vector<std::vector<std::uint8_t>> buffers_;
+    std::size_t capacity_;
+};
+
+// A fresh directory for spill files, removed at the end unless kept.
+class WorkDirectory {
+public:
+    WorkDirectory(const std::string& parent, bool keep) : keep_(keep) {
+        std::string base = parent;
+        if (base.empty()) {
+            const char* tmp = std::getenv("TMPDIR");
+            base = tmp && *tmp ? tmp : "/tmp";
+        }
+        std::random_device entropy;
+        path_ = base + "/gls-work-" + std::to_string(::getpid()) + "-" + std::to_string(entropy() % 1000000);
+        std::error_code error;
+        fs::create_directories(path_ + "/patches", error);
+        if (error) throw Error(path_ + ": cannot create the work directory: " + error.message());
+    }
+    ~WorkDirectory() {
+        std::error_code ignored;
+        if (!keep_) fs::remove_all(path_, ignored);
+    }
+    WorkDirectory(const WorkDirectory&) = delete;
+    WorkDirectory& operator=(const WorkDirectory&) = delete;
+    const std::string& path() const { return path_; }
+    std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+private:
+    std::string path_;
+    bool keep_;
+};
+
+// Reads every element of a PLY file in chunks, in file order.
+template <typename Visit>
+void for_each_chunk(const std::string& path, Visit visit) {
+    PlyReader reader(path);
+    PlyElement chunk;
+    std::vector<std::uint64_t> first(reader.header().elements.size(), 0);
+    for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
+        visit(static_cast<std::size_t>(e), chunk, first[e]);
+        first[e] += chunk.count;
+    }
+}
+
+// Each face in faces.bin: its corner count, then its corners.
+template <typename Visit>
+void for_each_face(const std::string& path, Visit visit) {
+    FileReader in(path);
+    std::vector<std::uint32_t> corners;
+    for (std::uint32_t count; in.read(&count, sizeof count) == sizeof count;) {
+        corners.resize(count);
+        in.read_exactly(corners.data(), count * sizeof(std::uint32_t));
+        visit(corners.data(), count);
+    }
+}
+
+// Copies `count` doubles per vertex, in order, from a file, chunk by chunk.
+class SequentialPositions {
+public:
+    explicit SequentialPositions(const std::string& path) : in_(path) {}
+    const double* next(std::uint64_t vertices) {
+        buffer_.resize(3 * vertices);
+        in_.read_exactly(buffer_.data(), buffer_.size() * sizeof(double));
+        return buffer_.data();
+    }
+
+private:
+    FileReader in_;
+    std::vector<double> buffer_;
+};
+
+struct Boundary {
+    std::vector<std::uint32_t> ids;  // ascending
+    std::vector<double> positions;
+    std::uint64_t curves = 0;
+    const double* find(std::uint32_t id) const {
+        const auto it = std::lower_bound(ids.begin(), ids.end(), id);
+        return it != ids.end() && *it == id ? &positions[3 * (it - ids.begin())] : nullptr;
+    }
+};
+
+struct Settings {
+    std::uint64_t vertices = 0;
+    std::uint32_t patches = 0;
+    int rings = 0, blend_rings = 0;
+    bool any_feature = false;
+    SmoothOptions smooth;
+};
+
+struct PatchStats {
+    std::int64_t iterations = 0;
+    double residual = 0;
+    std::uint64_t region = 0, truncated = 0, features = 0, fixed = 0;
+};
+
+// One patch's vertices (ascending ids) and the faces routed to it, with corners as indices
+// into `vertices` (faces with a corner that was not loaded are dropped, their loaded corners
+// marked in `truncated`).
+struct PatchInput {
+    std::vector<VertexRecord> vertices;
+    Mesh mesh;
+    std::vector<std::uint8_t> truncated;
+};
+
+PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
+    PatchInput input;
+    input.vertices = read_records<VertexRecord>(Buckets::patch_path(directory, patch, "vtx"));
+    const std::uint64_t n = input.vertices.size();
+    input.mesh.positions.resize(3 * n);
+    for (std::uint64_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) input.mesh.positions[3 * i + c] = input.vertices[i].position[c];
+    input.truncated.assign(n, 0);
+    input.mesh.face_offsets.push_back(0);
+    const std::string faces = Buckets::patch_path(directory, patch, "fac");
+    if (!fs::exists(faces)) return input;
+    std::vector<std::uint32_t> local;
+    for_each_face(faces, [&](const std::uint32_t* corners, std::uint32_t count) {
+        local.clear();
+        for (std::uint32_t c = 0; c < count; ++c) {
+            const auto it = std::lower_bound(input.vertices.begin(), input.vertices.end(), corners[c],
+                                             [](const VertexRecord& r, std::uint32_t id) { return r.id < id; });
+            if (it != input.vertices.end() && it->id == corners[c])
+                local.push_back(static_cast<std::uint32_t>(it - input.vertices.begin()));
+        }
+        if (local.size() < count) {
+            for (std::uint32_t v : local) input.truncated[v] = 1;
+            return;
+        }
+        input.mesh.face_indices.insert(input.mesh.face_indices.end(), local.begin(), local.end());
+        input.mesh.face_offsets.push_back(input.mesh.face_indices.size());
+    });
+    return input;
+}
+
+PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
+                       PositionCache* previous, const Boundary& boundary, const Settings& settings) {
+    const PatchInput input = load_patch(directory, patch);
+    const std::uint64_t n = input.vertices.size();
+    const Adjacency adjacency = build_adjacency(input.mesh);
+    // Rings 0 (core) .. rings + 1 by breadth-first search.
+    std::vector<std::int32_t> ring(n, -1);
+    std::vector<std::uint32_t> order;
+    for (std::uint64_t i = 0; i < n; ++i)
+        if (input.vertices[i].flags & home_flag) {
+            ring[i] = 0;
+            order.push_back(static_cast<std::uint32_t>(i));
+        }
+    for (std::size_t frontier = 0, r = 1; r <= static_cast<std::size_t>(settings.rings) + 1; ++r) {
+        const std::size_t end = order.size();
+        for (std::size_t k = frontier; k < end; ++k)
+            for (std::uint64_t e = adjacency.offsets[order[k]]; e < adjacency.offsets[order[k] + 1]; ++e) {
+                const std::uint32_t u = adjacency.neighbours[e];
+                if (ring[u] >= 0) continue;
+                ring[u] = static_cast<std::int32_t>(r);
+                order.push_back(u);
+            }
+        frontier = end;
+    }
+    std::vector<std::uint32_t> region_of(n, 0), region;
+    for (std::uint64_t i = 0; i < n; ++i)
+        if (ring[i] >= 0) {
+            region_of[i] = static_cast<std::uint32_t>(region.size());
+            region.push_back(static_cast<std::uint32_t>(i));
+        }
+
+    Mesh local;
+    Constraints constraints;
+    const std::uint64_t m = region.size();
+    local.positions.resize(3 * m);
+    constraints.fixed.assign(m, 0);
+    constraints.fixed_positions.resize(3 * m);
+    if (settings.any_feature) constraints.feature.assign(m, 0);
+    std::vector<std::uint8_t> exact(m, 0);
+    PatchStats stats;
+    for (std::uint64_t k = 0; k < m; ++k) {
+        const std::uint32_t i = region[k];
+        const VertexRecord& record = input.vertices[i];
+        const double* held_at = record.position;
+        const double* on_boundary = boundary.find(record.id);
+        if (record.flags & fixed_flag) {
+            exact[k] = 1;
+        } else if (on_boundary) {
+            held_at = on_boundary;
+            exact[k] = 1;
+        } else if (ring[i] >= settings.rings || input.truncated[i]) {
+            if (previous) held_at = previous->get(record.id);
+            stats.truncated += input.truncated[i] && ring[i] <= settings.blend_rings;
+        }
+        constraints.fixed[k] = exact[k] || ring[i] >= settings.rings || input.truncated[i];
+        for (int c = 0; c < 3; ++c) {
+            local.positions[3 * k + c] = record.position[c];
+            constraints.fixed_positions[3 * k + c] = held_at[c];
+        }
+        if (settings.any_feature) constraints.feature[k] = (record.flags & feature_flag) != 0;
+        if (record.flags & home_flag) {
+            const bool isolated = adjacency.offsets[i + 1] == adjacency.offsets[i];
+            stats.fixed += (record.flags & fixed_flag) || isolated;
+            stats.features += (record.flags & feature_flag) && !constraints.fixed[k] && !isolated;
+        }
+    }
+    local.face_offsets.push_back(0);
+    for (std::uint64_t f = 0; f < input.mesh.face_count(); ++f) {
+        const std::uint64_t begin = input.mesh.face_offsets[f], end = input.mesh.face_offsets[f + 1];
+        bool inside = true;
+        for (std::uint64_t c = begin; c < end && inside; ++c) inside = ring[input.mesh.face_indices[c]] >= 0;
+        if (!inside) continue;
+        for (std::uint64_t c = begin; c < end; ++c) local.face_indices.push_back(region_of[input.mesh.face_indices[c]]);
+        local.face_offsets.push_back(local.face_indices.size());
+    }
+    SmoothOptions options = settings.smooth;
+    options.smooth_boundaries = false;  // done for the whole scan first
+    options.progress = nullptr;
+    const SmoothResult solved = smooth(local, constraints, options);
+    stats.iterations = solved.iterations;
+    stats.residual = solved.residual;
+    stats.region = m;
+
+    std::vector<ResultRecord> results;
+    for (std::uint64_t k = 0; k < m; ++k) {
+        const std::int32_t r = ring[region[k]];
+        if (r > settings.blend_rings) continue;
+        ResultRecord record{input.vertices[region[k]].id, exact[k],
+                            0.5 * (1.0 + std::cos(M_PI * r / (settings.blend_rings + 1.0))), {}};
+        for (int c = 0; c < 3; ++c) record.position[c] = solved.positions[3 * k + c];
+        results.push_back(record);
+    }
+    OutputFile out(result_path);
+    out.write(results.data(), results.size() * sizeof(ResultRecord));
+    out.commit();
+    return stats;
+}
+
+std::uint64_t physical_memory() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+    return pages > 0 && page > 0 ? static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page) : 8ull << 30;
+}
+
+void report_progress(const StreamOptions& options, const char* stage, double done) {
+    if (options.progress) options.progress(stage, std::min(1.0, std::max(0.0, done)));
+}
+
+}  // namespace
+
+std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces) {
+    // 1M-vertex torus, 2M faces, CG: 436 MiB peak with the PLY file held.
+    const double bytes = 400.0 * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
+    return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
+}
+
+std::uint64_t default_memory_budget() { return physical_memory() / 4; }
+
+StreamReport smooth_stream(const std::string& input_path, const std::string& output, const StreamOptions& options) {
+    const PatchOptions& patching = options.patches;
+    if (patching.passes < 1) throw Error("passes must be at least 1");
+    if (!(patching.smooth.barycenter_weight >= 0) || !std::isfinite(patching.smooth.barycenter_weight))
+        throw Error("lambda (barycenter weight) must be a finite number >= 0");
+    StreamReport report;
+    report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
+    const std::uint64_t budget = report.memory_budget;
+    const int threads = std::max(1, omp_get_max_threads());
+    report.patch_vertices = patching.patch_vertices
+                                ? patching.patch_vertices
+                                : std::clamp<std::uint64_t>(budget / (static_cast<std::uint64_t>(threads) * 3000), 1000, 100000);
+    Settings settings;
+    settings.rings = patching.halo_rings > 0 ? patching.halo_rings : default_halo_rings(patching.smooth.barycenter_weight);
+    settings.blend_rings = std::max(1, settings.rings / 4);
+    settings.smooth = patching.smooth;
+    report.halo_rings = settings.rings;
+    report.passes = patching.passes;
+
+    WorkDirectory work(options.work_directory, options.keep_work);
+    if (options.keep_work) report.work_directory = work.path();
+    const std::string input = input_path == "-" ? work.file("input.ply") : input_path;
+    const std::string name = input_path == "-" ? std::string("<stdin>") : input_path;
+
+    // --- read: positions, flags and faces to spill files; bounding box and edge lengths.
+    auto start = std::chrono::steady_clock::now();
+    report_progress(options, "read", 0);
+    if (input_path == "-") spool_stdin(input);
+    std::size_t vertex_element = 0, face_element = 0;
+    std::uint64_t n = 0, f = 0;
+    bool has_faces = false, output_normals = false;
+    {
+        PlyReader reader(input);
+        const PlyFile& header = reader.header();
+        const std::int64_t v = header.find("vertex");
+        if (v < 0) throw Error(name + ": no 'vertex' element");
+        vertex_element = static_cast<std::size_t>(v);
+        n = header.elements[vertex_element].count;
+        const std::int64_t fe = header.find("face");
+        has_faces = fe >= 0;
+        face_element = has_faces ? static_cast<std::size_t>(fe) : 0;
+        f = has_faces ? header.elements[face_element].count : 0;
+        output_normals = has_normals(header.elements[vertex_element]);
+        if (!options.feature_property.empty() && header.elements[vertex_element].find(options.feature_property) < 0)
+            throw Error(name + ": vertex element has no property '" + options.feature_property + "'");
+    }
+    report.vertices = n;
+    report.faces = f;
+    std::vector<std::uint64_t> features = options.feature_vertices, fixed = options.fixed_vertices;
+    std::sort(features.begin(), features.end());
+    std::sort(fixed.begin(), fixed.end());
+    for (const auto* list : {&features, &fixed})
+        if (!list->empty() && list->back() >= n)
+            throw Error("vertex " + std::to_string(list->back()) + " is outside 0.." + std::to_string(n ? n - 1 : 0) +
+                        " of " + name);
+    settings.any_feature = !features.empty() || !options.feature_property.empty();
+    settings.vertices = n;
+
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    double edge_sum = 0, edge_max = 0;
+    std::uint64_t edge_count = 0;
+    {
+        FileWriter positions(work.file("positions.bin")), flags(work.file("flags.bin"));
+        std::unique_ptr<FileWriter> faces;
+        std::unique_ptr<PositionCache> cache;
+        std::vector<double> xyz;
+        std::vector<std::uint32_t> chunk_flags;
+        std::size_t next_feature = 0, next_fixed = 0;
+        bool positions_done = false;
+        Mesh face_chunk;
+        auto face_pass = [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
+            if (e != face_element || !has_faces) return;
+            if (!cache) cache = std::make_unique<PositionCache>(work.file("positions.bin"), n, budget / 8);
+            if (!faces) faces = std::make_unique<FileWriter>(work.file("faces.bin"));
+            face_chunk.face_offsets.clear();
+            face_chunk.face_indices.clear();
+            append_faces(chunk, name, first, n, face_chunk);
+            for (std::uint64_t k = 0; k + 1 < face_chunk.face_offsets.size(); ++k) {
+                const std::uint64_t begin = face_chunk.face_offsets[k], end = face_chunk.face_offsets[k + 1];
+                const auto count = static_cast<std::uint32_t>(end - begin);
+                faces->write(&count, sizeof count);
+                faces->write(&face_chunk.face_indices[begin], count * sizeof(std::uint32_t));
+                double previous[3];
+                std::memcpy(previous, cache->get(face_chunk.face_indices[end - 1]), sizeof previous);
+                for (std::uint64_t c = begin; c < end; ++c) {
+                    const double* p = cache->get(face_chunk.face_indices[c]);
+                    const double length = std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) +
+                                                    (p[1] - previous[1]) * (p[1] - previous[1]) +
+                                                    (p[2] - previous[2]) * (p[2] - previous[2]));
+                    edge_sum += length;
+                    edge_max = std::max(edge_max, length);
+                    ++edge_count;
+                    std::memcpy(previous, p, sizeof previous);
+                }
+            }
+            report_progress(options, "read", 0.5 + 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, f));
+        };
+        bool faces_seen_early = false;
+        for_each_chunk(input, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
+            if (e == vertex_element) {
+                // After the reader's own checks on the first chunk (a count the file cannot hold).
+                if (n >= std::numeric_limits<std::uint32_t>::max())
+                    throw Error(name + ": " + std::to_string(n) + " vertices: at most 2^32 - 2 are supported");
+                xyz.clear();
+                append_positions(chunk, name, first, xyz);
+                std::vector<double> property;
+                if (!options.feature_property.empty()) property = element_property(chunk, options.feature_property, name);
+                chunk_flags.assign(chunk.count, 0);
+                for (std::uint64_t k = 0; k < chunk.count; ++k) {
+                    const std::uint64_t id = first + k;
+                    for (int c = 0; c < 3; ++c) {
+                        const double value = xyz[3 * k + c];
+                        if (id == 0) lo[c] = hi[c] = value;
+                        lo[c] = std::min(lo[c], value);
+                        hi[c] = std::max(hi[c], value);
+                    }
+                    while (next_feature < features.size() && features[next_feature] == id) {
+                        chunk_flags[k] |= feature_flag;
+                        ++next_feature;
+                    }
+                    while (next_fixed < fixed.size() && fixed[next_fixed] == id) {
+                        chunk_flags[k] |= fixed_flag;
+                        ++next_fixed;
+                    }
+                    if (!property.empty() && property[k] != 0) chunk_flags[k] |= feature_flag;
+                }
+                positions.write(xyz.data(), xyz.size() * sizeof(double));
+                flags.write(chunk_flags.data(), chunk_flags.size() * sizeof(std::uint32_t));
+                if (first + chunk.count == n) {
+                    positions.close();
+                    flags.close();
+                    positions_done = true;
+                }
+                report_progress(options, "read", 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, n));
+            } else if (e == face_element && has_faces) {
+                if (!positions_done) {
+                    faces_seen_early = true;
+                    return;
+                }
+                face_pass(e, chunk, first);
+            }
+        });
+        if (n == 0) {
+            positions.close();
+            flags.close();
+        }
+        if (faces_seen_early) for_each_chunk(input, face_pass);
+        if (faces) faces->close();
+    }
+    if (!has_faces || f == 0) FileWriter(work.file("faces.bin")).close();
+    report.read_seconds = seconds_since(start);
+
+    // --- write: the input again, x y z and normals replaced, everything else as it was.
+    auto write_output = [&](const std::string& result) {
+        start = std::chrono::steady_clock::now();
+        report_progress(options, "write", 0);
+        OutputFile out(output);
+        PlyReader reader(input);
+        PlyFile header = reader.header();
+        if (options.output_format >= 0) header.format = static_cast<PlyFormat>(options.output_format);
+        const std::string text = ply_header(header, header.format);
+        out.write(text.data(), text.size());
+        SequentialPositions positions(result);
+        std::unique_ptr<SequentialPositions> normals;
+        if (output_normals) normals = std::make_unique<SequentialPositions>(work.file("normals.bin"));
+        PlyElement chunk;
+        std::uint64_t written = 0;
+        for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
+            if (static_cast<std::size_t>(e) == vertex_element) {
+                const double* p = positions.next(chunk.count);
+                store_chunk_positions(chunk, p, normals ? normals->next(chunk.count) : nullptr);
+                written += chunk.count;
+                report_progress(options, "write", static_cast<double>(written) / n);
+            }
+            const auto bytes = encode_element(chunk, header.format);
+            out.write(bytes.data(), bytes.size());
+        }
+        out.commit();
+        report.write_seconds = seconds_since(start);
+    };
+    if (n == 0) {
+        write_output(work.file("positions.bin"));
+        return report;
+    }
+
+    // --- partition: voxel counts, bisection, halo lists.
+    start = std::chrono::steady_clock::now();
+    report_progress(options, "partition", 0);
+    const double mean_edge = edge_count ? edge_sum / static_cast<double>(edge_count) : 0.0;
+    const double margin = (settings.rings + 2) * std::min(edge_max, 3 * mean_edge);
+    SpatialPartition partition(lo, hi, n, report.patch_vertices, margin / 8);
+    const std::uint64_t read_block = chunk_records;
+    {
+        SequentialPositions positions(work.file("positions.bin"));
+        for (std::uint64_t first = 0; first < n; first += read_block) {
+            const std::uint64_t count = std::min(read_block, n - first);
+            partition.count(positions.next(count), count);
+        }
+    }
+    settings.patches = partition.split();
+    partition.set_halo(margin);
+    report.patches = settings.patches;
+    report.partition_seconds = seconds_since(start);
+
+    // --- route: vertices and faces to the patches whose halos may hold them.
+    start = std::chrono::steady_clock::now();
+    report_progress(options, "route", 0);
+    const std::string patch_directory = work.file("patches");
+    const std::size_t bucket_bytes = static_cast<std::size_t>(budget / 8 / std::max<std::uint32_t>(1, settings.patches));
+    {
+        Buckets vertex_buckets(patch_directory, "vtx", settings.patches, bucket_bytes);
+        SequentialPositions positions(work.file("positions.bin"));
+        FileReader flags(work.file("flags.bin"));
+        std::vector<std::uint32_t> chunk_flags;
+        for (std::uint64_t first = 0; first < n; first += read_block) {
+            const std::uint64_t count = std::min(read_block, n - first);
+            const double* p = positions.next(count);
+            chunk_flags.resize(count);
+            flags.read_exactly(chunk_flags.data(), count * sizeof(std::uint32_t));
+            for (std::uint64_t k = 0; k < count; ++k) {
+                VertexRecord record{static_cast<std::uint32_t>(first + k), chunk_flags[k], {p[3 * k], p[3 * k + 1], p[3 * k + 2]}};
+                const std::uint32_t home = partition.patch_of(record.position);
+                const auto [near, near_count] = partition.near(record.position);
+                for (std::size_t j = 0; j < near_count; ++j) {
+                    record.flags = chunk_flags[k] | (near[j] == home ? home_flag : 0);
+                    vertex_buckets.add(near[j], &record, sizeof record);
+                }
+            }
+            report_progress(options, "route", 0.5 * static_cast<double>(first + count) / n);
+        }
+        vertex_buckets.finish();
+    }
+    {
+        Buckets face_buckets(patch_directory, "fac", settings.patches, bucket_bytes);
+        PositionCache cache(work.file("positions.bin"), n, budget / 8);
+        std::vector<std::uint32_t> targets, merged, record;
+        std::uint64_t done = 0;
+        for_each_face(work.file("faces.bin"), [&](const std::uint32_t* corners, std::uint32_t count) {
+            targets.clear();
+            for (std::uint32_t c = 0; c < count; ++c) {
+                const auto [near, near_count] = partition.near(cache.get(corners[c]));
+                merged.clear();
+                std::set_union(targets.begin(), targets.end(), near, near + near_count, std::back_inserter(merged));
+                targets.swap(merged);
+            }
+            record.assign(1, count);
+            record.insert(record.end(), corners, corners + count);
+            for (std::uint32_t q : targets) face_buckets.add(q, record.data(), record.size() * sizeof(std::uint32_t));
+            if (++done % (1u << 20) == 0) report_progress(options, "route", 0.5 + 0.5 * static_cast<double>(done) / f);
+        });
+        face_buckets.finish();
+    }
+    report.partition_seconds += seconds_since(start);
+
+    // --- boundary: sides used by one face, found at their smaller end's home patch, then the
+    // curves solved as one small system.
+    start = std::chrono::steady_clock::now();
+    Boundary boundary;
+    if (settings.smooth.smooth_boundaries && f > 0) {
+        report_progress(options, "boundary", 0);
+        std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> sides(settings.patches);
+        std::uint64_t patches_done = 0;
+#pragma omp parallel for schedule(dynamic, 1)
+        for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
+            const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
+            std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+            for (std::uint64_t k = 0; k < patch.mesh.face_count(); ++k) {
+                const std::uint64_t begin = patch.mesh.face_offsets[k], end = patch.mesh.face_offsets[k + 1];
+                for (std::uint64_t c = begin; c < end; ++c) {
+                    std::uint32_t a = patch.mesh.face_indices[c], b = patch.mesh.face_indices[c + 1 < end ? c + 1 : begin];
+                    if (a > b) std::swap(a, b);
+                    if (patch.vertices[a].flags & home_flag) pairs.emplace_back(patch.vertices[a].id, patch.vertices[b].id);
+                }
+            }
+            // Faces with unloaded corners were dropped; none touch a core vertex, whose
+            // neighbours are all within one edge length.
+            std::sort(pairs.begin(), pairs.end());
+            for (std::size_t i = 0; i < pairs.size();) {
+                std::size_t j = i;
+                while (j < pairs.size() && pairs[j] == pairs[i]) ++j;
+                if (j - i == 1 && pairs[i].first != pairs[i].second) sides[q].push_back(pairs[i]);
+                i = j;
+            }
+#pragma omp critical(gls_boundary_progress)
+            report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
+        }
+        Mesh curves;
+        curves.face_offsets.push_back(0);
+        for (const auto& patch_sides : sides)
+            for (const auto& side : patch_sides) {
+                boundary.ids.push_back(side.first);
+                boundary.ids.push_back(side.second);
+            }
+        std::sort(boundary.ids.begin(), boundary.ids.end());
+        boundary.ids.erase(std::unique(boundary.ids.begin(), boundary.ids.end()), boundary.ids.end());
+        const std::uint64_t m = boundary.ids.size();
+        if (m > 0) {
+            auto index = [&](std::uint32_t id) {
+                return static_cast<std::uint32_t>(std::lower_bound(boundary.ids.begin(), boundary.ids.end(), id) -
+                                                  boundary.ids.begin());
+            };
+            for (const auto& patch_sides : sides)
+                for (const auto& side : patch_sides) {
+                    curves.face_indices.push_back(index(side.first));
+                    curves.face_indices.push_back(index(side.second));
+                    curves.face_offsets.push_back(curves.face_indices.size());
+                }
+            sides.clear();
+            // Positions and flags of the boundary vertices, in one pass over the spill files.
+            Constraints constraints;
+            curves.positions.resize(3 * m);
+            constraints.fixed.assign(m, 0);
+            if (settings.any_feature) constraints.feature.assign(m, 0);
+            SequentialPositions positions(work.file("positions.bin"));
+            FileReader flags(work.file("flags.bin"));
+            std::vector<std::uint32_t> chunk_flags;
+            std::uint64_t next = 0;
+            for (std::uint64_t first = 0; first < n && next < m; first += read_block) {
+                const std::uint64_t count = std::min(read_block, n - first);
+                const double* p = positions.next(count);
+                chunk_flags.resize(count);
+                flags.read_exactly(chunk_flags.data(), count * sizeof(std::uint32_t));
+                for (; next < m && boundary.ids[next] < first + count; ++next) {
+                    const std::uint64_t k = boundary.ids[next] - first;
+                    for (int c = 0; c < 3; ++c) curves.positions[3 * next + c] = p[3 * k + c];
+                    constraints.fixed[next] = (chunk_flags[k] & fixed_flag) != 0;
+                    if (settings.any_feature) constraints.feature[next] = (chunk_flags[k] & feature_flag) != 0;
+                }
+            }
+            BoundaryCurves solved = smooth_curves(curves, constraints, settings.smooth);
+            boundary.positions = std::move(solved.positions);
+            boundary.curves = solved.curves;
+            report.boundary_vertices = solved.vertices;
+            report.boundary_curves = solved.curves;
+        }
+        report_progress(options, "boundary", 1);
+    }
+    report.boundary_seconds = seconds_since(start);
+
+    // --- solve and blend, pass by pass.
+    const std::uint64_t blend_range = std::max<std::uint64_t>(1, budget / 4 / 40);
+    std::int64_t iteration_sum = 0;
+    std::uint64_t patches_done = 0;
+    for (int pass = 1; pass <= patching.passes; ++pass) {
+        start = std::chrono::steady_clock::now();
+        const std::string pass_directory = work.file("pass" + std::to_string(pass));
+        fs::create_directories(pass_directory);
+        const std::string previous = work.file("positions-" + std::to_string(pass - 1) + ".bin");
+        std::vector<PatchStats> stats(settings.patches);
+#pragma omp parallel
+        {
+            std::unique_ptr<PositionCache> cache;
+            if (pass > 1) cache = std::make_unique<PositionCache>(previous, n, budget / 16 / threads);
+#pragma omp for schedule(dynamic, 1)
+            for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
+                const auto patch = static_cast<std::uint32_t>(q);
+                stats[q] = solve_patch(patch_directory, patch, Buckets::patch_path(pass_directory, patch, "res"),
+                                       cache.get(), boundary, settings);
+#pragma omp critical(gls_patch_progress)
+                report_progress(options, "solve",
+                                static_cast<double>(++patches_done) / (static_cast<double>(settings.patches) * patching.passes));
+            }
+        }
+        for (const PatchStats& s : stats) {
+            report.max_iterations = std::max(report.max_iterations, s.iterations);
+            report.max_residual = std::max(report.max_residual, s.residual);
+            report.max_region_vertices = std::max(report.max_region_vertices, s.region);
+            iteration_sum += s.iterations;
+            if (pass == patching.passes) {
+                report.truncated_vertices += s.truncated;
+                report.feature_vertices += s.features;
+                report.fixed_vertices += s.fixed;
+            }
+        }
+        report.solve_seconds += seconds_since(start);
+
+        start = std::chrono::steady_clock::now();
+        report_progress(options, "blend", 0);
+        FileWriter blended(work.file("positions-" + std::to_string(pass) + ".bin"));
+        std::vector<std::uint64_t> offsets(settings.patches, 0);
+        std::vector<double> sum, weight, held;
+        std::vector<std::uint8_t> is_held;
+        for (std::uint64_t first = 0; first < n; first += blend_range) {
+            const std::uint64_t count = std::min(blend_range, n - first);
+            sum.assign(3 * count, 0.0);
+            weight.assign(count, 0.0);
+            held.assign(3 * count, 0.0);
+            is_held.assign(count, 0);
+            for (std::uint32_t q = 0; q < settings.patches; ++q) {
+                FileReader in(Buckets::patch_path(pass_directory, q, "res"));
+                in.seek(offsets[q] * sizeof(ResultRecord));
+                ResultRecord record;
+                while (in.read(&record, sizeof record) == sizeof record && record.id < first + count) {
+                    ++offsets[q];
+                    const std::uint64_t k = record.id - first;
+                    weight[k] += record.weight;
+                    for (int c = 0; c < 3; ++c) sum[3 * k + c] += record.weight * record.position[c];
+                    if (record.held) {
+                        is_held[k] = 1;
+                        for (int c = 0; c < 3; ++c) held[3 * k + c] = record.position[c];
+                    }
+                }
+            }
+            for (std::uint64_t k = 0; k < count; ++k) {
+                if (!(weight[k] > 0)) throw Error("internal error: vertex " + std::to_string(first + k) + " is in no patch");
+                for (int c = 0; c < 3; ++c) sum[3 * k + c] = is_held[k] ? held[3 * k + c] : sum[3 * k + c] / weight[k];
+            }
+            blended.write(sum.data(), sum.size() * sizeof(double));
+            report_progress(options, "blend", static_cast<double>(first + count) / n);
+        }
+        blended.close();
+        if (pass > 1 && !options.keep_work) {
+            std::error_code ignored;
+            fs::remove(previous, ignored);
+            fs::remove_all(work.file("pass" + std::to_string(pass - 1)), ignored);
+        }
+        report.blend_seconds += seconds_since(start);
+    }
+    report.mean_iterations = static_cast<double>(iteration_sum) / (static_cast<double>(settings.patches) * patching.passes);
+    const std::string result = work.file("positions-" + std::to_string(patching.passes) + ".bin");
+
+    // --- normals, in vertex ranges: every face touching the range, corners from the result.
+    start = std::chrono::steady_clock::now();
+    if (output_normals) {
+        report_progress(options, "normals", 0);
+        FileWriter normals_out(work.file("normals.bin"));
+        PositionCache cache(result, n, budget / 8);
+        const std::uint64_t range = std::max<std::uint64_t>(1, budget / 4 / 24);
+        std::vector<double> normals, corners;
+        std::vector<const double*> pointers;
+        for (std::uint64_t first = 0; first < n; first += range) {
+            const std::uint64_t count = std::min(range, n - first);
+            normals.assign(3 * count, 0.0);
+            for_each_face(work.file("faces.bin"), [&](const std::uint32_t* face, std::uint32_t k) {
+                bool touches = false;
+                for (std::uint32_t c = 0; c < k && !touches; ++c) touches = face[c] >= first && face[c] < first + count;
+                if (!touches) return;
+                corners.resize(3 * k);
+                pointers.resize(k);
+                for (std::uint32_t c = 0; c < k; ++c) {
+                    std::memcpy(&corners[3 * c], cache.get(face[c]), 3 * sizeof(double));
+                    pointers[c] = &corners[3 * c];
+                }
+                double normal[3] = {0, 0, 0};
+                add_face_normal(pointers.data(), k, normal);
+                for (std::uint32_t c = 0; c < k; ++c)
+                    if (face[c] >= first && face[c] < first + count)
+                        for (int j = 0; j < 3; ++j) normals[3 * (face[c] - first) + j] += normal[j];
+            });
+            normalize_normals(normals.data(), count);
+            normals_out.write(normals.data(), normals.size() * sizeof(double));
+            report_progress(options, "normals", static_cast<double>(first + count) / n);
+        }
+        normals_out.close();
+    }
+
+    report.blend_seconds += seconds_since(start);
+    write_output(result);
+    return report;
+}
+
+}  // namespace gls
