@@ -1,5 +1,6 @@
 // gls command-line tool: a thin layer over the io, solve and tools libraries.
 #include <omp.h>
+#include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -538,6 +539,10 @@ int run_compare(Arguments& args) {
 
 int main(int argc, char** argv) {
     gls::reexec_with_huge_pages(argv);
+    // Patches allocate and free buffers of the same sizes over and over: keep freed memory in
+    // the heap, since touching fresh pages costs more here than the solve's own passes.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
     gls::remove_temporaries_on_signals();
     try {
         if (argc < 2) throw UsageError("no command given");

@@ -16,6 +16,8 @@ struct SpatialPartition::Grids {
     openvdb::Int64Grid::Ptr counts;
     openvdb::Int32Grid::Ptr patches;
     openvdb::Int32Grid::Ptr near_index;  // voxel -> its list in near_offsets
+    std::unique_ptr<openvdb::Int32Grid::ConstAccessor> lookup;
+    std::vector<std::uint32_t> voxel_patch;
     std::vector<std::uint64_t> near_offsets;
     std::vector<std::uint32_t> near_patches;
     std::uint32_t patch_count = 0;
@@ -127,26 +129,17 @@ std::uint32_t SpatialPartition::split() {
     return next;
 }
 
-std::uint32_t SpatialPartition::patch_of(const double* position) const {
-    const std::int32_t patch = grids_->patches->getConstAccessor().getValue(grids_->coord(position));
-    if (patch < 0) throw Error("partition: position outside the counted voxels");
-    return static_cast<std::uint32_t>(patch);
-}
-
-std::vector<std::uint64_t> SpatialPartition::patch_sizes() const {
-    std::vector<std::uint64_t> sizes(grids_->patch_count, 0);
-    auto patches = grids_->patches->getConstAccessor();
-    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) sizes[patches.getValue(it.getCoord())] += *it;
-    return sizes;
-}
-
 void SpatialPartition::set_halo(double margin) {
     const int reach = static_cast<int>(std::min(64.0, std::ceil(std::max(0.0, margin) / grids_->voxel)));
     auto patches = grids_->patches->getConstAccessor();
     grids_->near_index = openvdb::Int32Grid::create(-1);
     auto index = grids_->near_index->getAccessor();
     std::int32_t voxels = 0;
-    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) index.setValue(it.getCoord(), voxels++);
+    grids_->voxel_patch.clear();
+    for (auto it = grids_->counts->cbeginValueOn(); it; ++it) {
+        index.setValue(it.getCoord(), voxels++);
+        grids_->voxel_patch.push_back(static_cast<std::uint32_t>(patches.getValue(it.getCoord())));
+    }
     // (voxel, patch) pairs: every voxel receives the patch of every occupied voxel within reach.
     std::vector<std::pair<std::int32_t, std::uint32_t>> pairs;
     for (auto it = grids_->counts->cbeginValueOn(); it; ++it) {
@@ -168,22 +161,21 @@ void SpatialPartition::set_halo(double margin) {
         grids_->near_patches[i] = pairs[i].second;
     }
     for (std::int32_t v = 0; v < voxels; ++v) grids_->near_offsets[v + 1] += grids_->near_offsets[v];
+    grids_->lookup = std::make_unique<openvdb::Int32Grid::ConstAccessor>(grids_->near_index->getConstAccessor());
 }
 
-std::pair<const std::uint32_t*, std::size_t> SpatialPartition::near(const double* position) const {
-    const std::int32_t voxel = grids_->near_index->getConstAccessor().getValue(grids_->coord(position));
+std::uint32_t SpatialPartition::voxel_of(const double* position) {
+    const std::int32_t voxel = grids_->lookup->getValue(grids_->coord(position));
     if (voxel < 0) throw Error("partition: position outside the counted voxels");
+    return static_cast<std::uint32_t>(voxel);
+}
+
+std::uint32_t SpatialPartition::patch_of_voxel(std::uint32_t voxel) const { return grids_->voxel_patch[voxel]; }
+
+std::pair<const std::uint32_t*, std::size_t> SpatialPartition::near(std::uint32_t voxel) const {
     const std::uint64_t begin = grids_->near_offsets[voxel], end = grids_->near_offsets[voxel + 1];
     return {grids_->near_patches.data() + begin, static_cast<std::size_t>(end - begin)};
 }
 
-void SpatialPartition::assign(const double* positions, std::uint64_t n, std::uint32_t* patches) const {
-    auto accessor = grids_->patches->getConstAccessor();
-    for (std::uint64_t v = 0; v < n; ++v) {
-        const std::int32_t patch = accessor.getValue(grids_->coord(positions + 3 * v));
-        if (patch < 0) throw Error("partition: position outside the counted voxels");
-        patches[v] = static_cast<std::uint32_t>(patch);
-    }
-}
 
 }  // namespace gls

@@ -34,21 +34,19 @@ public:
     void count(const double* positions, std::uint64_t n);
     /// Splits the counted voxels into patches; returns the patch count.
     std::uint32_t split();
-    /// Second pass: `patches[v]` = patch of position v of `positions` (3n), which were counted.
-    void assign(const double* positions, std::uint64_t n, std::uint32_t* patches) const;
     /// Edge length of the counting voxels, model units.
     double voxel_size() const;
-    /// Patch of one counted position (after split()).
-    std::uint32_t patch_of(const double* position) const;
-    /// Vertices counted in each patch (after split()).
-    std::vector<std::uint64_t> patch_sizes() const;
-    /// After split(): prepares near() for halos of width `margin` (model units).
+    /// After split(): prepares the voxel lists for halos of width `margin` (model units).
     void set_halo(double margin);
-    /// Ascending patches that may have a vertex within the halo width of `position` (one
-    /// that was counted), its own patch included: every patch with a voxel within
-    /// ceil(margin / voxel) voxels (Chebyshev) of the position's voxel. Valid until the
-    /// next call of set_halo.
-    std::pair<const std::uint32_t*, std::size_t> near(const double* position) const;
+    /// Index of the voxel of a counted position (after set_halo). Not thread-safe: it keeps
+    /// the grid's access path from the previous call, as neighbours share it.
+    std::uint32_t voxel_of(const double* position);
+    /// Patch of the vertices in voxel `voxel`.
+    std::uint32_t patch_of_voxel(std::uint32_t voxel) const;
+    /// Ascending patches that may have a vertex within the halo width of a vertex in
+    /// `voxel`, its own patch included: every patch with a voxel within
+    /// ceil(margin / voxel size) voxels (Chebyshev) of it.
+    std::pair<const std::uint32_t*, std::size_t> near(std::uint32_t voxel) const;
 
 private:
     struct Grids;

@@ -49,6 +49,14 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
 constexpr std::uint64_t chunk_records = 1u << 16;
 
+// A 64-bit mix (splitmix64's finaliser) of a directed side a -> b.
+std::uint64_t side_hash(std::uint32_t a, std::uint32_t b) {
+    std::uint64_t x = (static_cast<std::uint64_t>(a) << 32 | b) + 0x9e3779b97f4a7c15ull;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+    return x ^ (x >> 31);
+}
+
 struct VertexRecord {
     std::uint32_t id;
     std::uint32_t flags;
@@ -131,34 +139,34 @@ std::vector<T> read_records(const std::string& path) {
     return records;
 }
 
-// Random access to the 3-double records of a positions file through a direct-mapped cache
-// of blocks: scans store neighbours close together, so faces hit it almost always.
-class PositionCache {
+// Random access to the K-value records of a per-vertex spill file through a direct-mapped
+// cache of blocks: scans store neighbours close together, so faces hit it almost always.
+template <typename T, std::size_t K>
+class BlockCache {
 public:
-    PositionCache(const std::string& path, std::uint64_t vertices, std::uint64_t bytes)
-        : path_(path), vertices_(vertices) {
+    BlockCache(const std::string& path, std::uint64_t vertices, std::uint64_t bytes) : path_(path), vertices_(vertices) {
         fd_ = ::open(path.c_str(), O_RDONLY);
         if (fd_ < 0) file_error(path, "cannot open");
         // No bigger than the file: first touch of fresh memory is slow here.
-        slots_ = std::clamp<std::uint64_t>(bytes / (block * 3 * sizeof(double)), 1, (vertices + block - 1) / block);
+        slots_ = std::clamp<std::uint64_t>(bytes / (block * K * sizeof(T)), 1, (vertices + block - 1) / block);
         tags_.assign(slots_, std::numeric_limits<std::uint64_t>::max());
-        data_.resize(slots_ * block * 3);
+        data_.resize(slots_ * block * K);
     }
-    ~PositionCache() { ::close(fd_); }
-    PositionCache(const PositionCache&) = delete;
-    PositionCache& operator=(const PositionCache&) = delete;
-    /// Position of vertex v; valid until the next call.
-    const double* get(std::uint64_t v) {
+    ~BlockCache() { ::close(fd_); }
+    BlockCache(const BlockCache&) = delete;
+    BlockCache& operator=(const BlockCache&) = delete;
+    /// Record of vertex v; valid until the next call.
+    const T* get(std::uint64_t v) {
         const std::uint64_t b = v / block, slot = b % slots_;
-        double* data = data_.data() + slot * block * 3;
+        T* data = data_.data() + slot * block * K;
         if (tags_[slot] != b) {
             const std::uint64_t first = b * block, count = std::min<std::uint64_t>(block, vertices_ - first);
-            const std::size_t size = count * 3 * sizeof(double);
-            if (::pread(fd_, data, size, static_cast<off_t>(first * 3 * sizeof(double))) != static_cast<ssize_t>(size))
+            const std::size_t size = count * K * sizeof(T);
+            if (::pread(fd_, data, size, static_cast<off_t>(first * K * sizeof(T))) != static_cast<ssize_t>(size))
                 file_error(path_, "read error");
             tags_[slot] = b;
         }
-        return data + (v % block) * 3;
+        return data + (v % block) * K;
     }
 
 private:
@@ -168,8 +176,9 @@ private:
     int fd_;
     std::uint64_t slots_;
     std::vector<std::uint64_t> tags_;
-    std::vector<double> data_;
+    std::vector<T> data_;
 };
+using PositionCache = BlockCache<double, 3>;
 
 // Appends records to one file per patch through a bounded buffer each.
 class Buckets {
@@ -322,22 +331,40 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
     input.mesh.face_offsets.push_back(0);
     const std::string faces = Buckets::patch_path(directory, patch, "fac");
     if (!fs::exists(faces)) return input;
+    // Global id -> index into `vertices`: open addressing, at most half full.
+    std::uint64_t slots = 2;
+    while (slots < 2 * n) slots *= 2;
+    std::vector<std::uint32_t> table(slots, std::numeric_limits<std::uint32_t>::max());
+    auto slot_of = [&](std::uint32_t id) { return (id * 0x9e3779b1u) & (slots - 1); };
+    for (std::uint64_t i = 0; i < n; ++i) {
+        std::uint64_t h = slot_of(input.vertices[i].id);
+        while (table[h] != std::numeric_limits<std::uint32_t>::max()) h = (h + 1) & (slots - 1);
+        table[h] = static_cast<std::uint32_t>(i);
+    }
+    auto local_of = [&](std::uint32_t id) {
+        for (std::uint64_t h = slot_of(id);; h = (h + 1) & (slots - 1)) {
+            const std::uint32_t i = table[h];
+            if (i == std::numeric_limits<std::uint32_t>::max() || input.vertices[i].id == id) return i;
+        }
+    };
+    const std::vector<std::uint32_t> records = read_records<std::uint32_t>(faces);
     std::vector<std::uint32_t> local;
-    for_each_face(faces, [&](const std::uint32_t* corners, std::uint32_t count) {
+    for (std::size_t at = 0; at < records.size();) {
+        const std::uint32_t count = records[at++];
+        if (count > records.size() - at) throw Error(faces + ": spill file ends early");
         local.clear();
         for (std::uint32_t c = 0; c < count; ++c) {
-            const auto it = std::lower_bound(input.vertices.begin(), input.vertices.end(), corners[c],
-                                             [](const VertexRecord& r, std::uint32_t id) { return r.id < id; });
-            if (it != input.vertices.end() && it->id == corners[c])
-                local.push_back(static_cast<std::uint32_t>(it - input.vertices.begin()));
+            const std::uint32_t i = local_of(records[at + c]);
+            if (i != std::numeric_limits<std::uint32_t>::max()) local.push_back(i);
         }
+        at += count;
         if (local.size() < count) {
             for (std::uint32_t v : local) input.truncated[v] = 1;
-            return;
+            continue;
         }
         input.mesh.face_indices.insert(input.mesh.face_indices.end(), local.begin(), local.end());
         input.mesh.face_offsets.push_back(input.mesh.face_indices.size());
-    });
+    }
     return input;
 }
 
@@ -345,7 +372,18 @@ PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const 
                        PositionCache* previous, const Boundary& boundary, const Settings& settings) {
     const PatchInput input = load_patch(directory, patch);
     const std::uint64_t n = input.vertices.size();
-    const Adjacency adjacency = build_adjacency(input.mesh);
+    const Mesh& mesh = input.mesh;
+    // Faces around each loaded vertex, for the search.
+    std::vector<std::uint64_t> around(n + 1, 0);
+    std::vector<std::uint32_t> faces_around(mesh.face_indices.size());
+    for (std::uint32_t v : mesh.face_indices) ++around[v + 1];
+    for (std::uint64_t i = 0; i < n; ++i) around[i + 1] += around[i];
+    {
+        std::vector<std::uint64_t> fill(around.begin(), around.end() - 1);
+        for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                faces_around[fill[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
+    }
     // Rings 0 (core) .. rings + 1 by breadth-first search.
     std::vector<std::int32_t> ring(n, -1);
     std::vector<std::uint32_t> order;
@@ -357,11 +395,14 @@ PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const 
     for (std::size_t frontier = 0, r = 1; r <= static_cast<std::size_t>(settings.rings) + 1; ++r) {
         const std::size_t end = order.size();
         for (std::size_t k = frontier; k < end; ++k)
-            for (std::uint64_t e = adjacency.offsets[order[k]]; e < adjacency.offsets[order[k] + 1]; ++e) {
-                const std::uint32_t u = adjacency.neighbours[e];
-                if (ring[u] >= 0) continue;
-                ring[u] = static_cast<std::int32_t>(r);
-                order.push_back(u);
+            for (std::uint64_t a = around[order[k]]; a < around[order[k] + 1]; ++a) {
+                const std::uint32_t face = faces_around[a];
+                for (std::uint64_t c = mesh.face_offsets[face]; c < mesh.face_offsets[face + 1]; ++c) {
+                    const std::uint32_t u = mesh.face_indices[c];
+                    if (ring[u] >= 0) continue;
+                    ring[u] = static_cast<std::int32_t>(r);
+                    order.push_back(u);
+                }
             }
         frontier = end;
     }
@@ -402,18 +443,18 @@ PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const 
         }
         if (settings.any_feature) constraints.feature[k] = (record.flags & feature_flag) != 0;
         if (record.flags & home_flag) {
-            const bool isolated = adjacency.offsets[i + 1] == adjacency.offsets[i];
+            const bool isolated = around[i + 1] == around[i];
             stats.fixed += (record.flags & fixed_flag) || isolated;
             stats.features += (record.flags & feature_flag) && !constraints.fixed[k] && !isolated;
         }
     }
     local.face_offsets.push_back(0);
-    for (std::uint64_t f = 0; f < input.mesh.face_count(); ++f) {
-        const std::uint64_t begin = input.mesh.face_offsets[f], end = input.mesh.face_offsets[f + 1];
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
         bool inside = true;
-        for (std::uint64_t c = begin; c < end && inside; ++c) inside = ring[input.mesh.face_indices[c]] >= 0;
+        for (std::uint64_t c = begin; c < end && inside; ++c) inside = ring[mesh.face_indices[c]] >= 0;
         if (!inside) continue;
-        for (std::uint64_t c = begin; c < end; ++c) local.face_indices.push_back(region_of[input.mesh.face_indices[c]]);
+        for (std::uint64_t c = begin; c < end; ++c) local.face_indices.push_back(region_of[mesh.face_indices[c]]);
         local.face_offsets.push_back(local.face_indices.size());
     }
     SmoothOptions options = settings.smooth;
@@ -519,6 +560,9 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     double edge_sum = 0, edge_max = 0;
     std::uint64_t edge_count = 0;
+    // Sum of hash(a -> b) - hash(b -> a) over every face side: 0 when each side has a twin
+    // running the other way, so there is no boundary (and no boundary pass), unless 2^-64.
+    std::uint64_t unpaired_sides = 0;
     {
         FileWriter positions(work.file("positions.bin")), flags(work.file("flags.bin"));
         std::unique_ptr<FileWriter> faces;
@@ -543,7 +587,9 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
                 double previous[3];
                 std::memcpy(previous, cache->get(face_chunk.face_indices[end - 1]), sizeof previous);
                 for (std::uint64_t c = begin; c < end; ++c) {
-                    const double* p = cache->get(face_chunk.face_indices[c]);
+                    const std::uint32_t a = face_chunk.face_indices[c == begin ? end - 1 : c - 1], b = face_chunk.face_indices[c];
+                    unpaired_sides += side_hash(a, b) - side_hash(b, a);
+                    const double* p = cache->get(b);
                     const double length = std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) +
                                                     (p[1] - previous[1]) * (p[1] - previous[1]) +
                                                     (p[2] - previous[2]) * (p[2] - previous[2]));
@@ -670,6 +716,8 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     {
         Buckets vertex_buckets(patch_directory, "vtx", settings.patches, bucket_bytes);
         SequentialPositions positions(work.file("positions.bin"));
+        FileWriter voxels(work.file("voxels.bin"));
+        std::vector<std::uint32_t> chunk_voxels;
         FileReader flags(work.file("flags.bin"));
         std::vector<std::uint32_t> chunk_flags;
         for (std::uint64_t first = 0; first < n; first += read_block) {
@@ -677,28 +725,39 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
             const double* p = positions.next(count);
             chunk_flags.resize(count);
             flags.read_exactly(chunk_flags.data(), count * sizeof(std::uint32_t));
+            chunk_voxels.resize(count);
             for (std::uint64_t k = 0; k < count; ++k) {
                 VertexRecord record{static_cast<std::uint32_t>(first + k), chunk_flags[k], {p[3 * k], p[3 * k + 1], p[3 * k + 2]}};
-                const std::uint32_t home = partition.patch_of(record.position);
-                const auto [near, near_count] = partition.near(record.position);
+                const std::uint32_t voxel = partition.voxel_of(record.position);
+                chunk_voxels[k] = voxel;
+                const std::uint32_t home = partition.patch_of_voxel(voxel);
+                const auto [near, near_count] = partition.near(voxel);
                 for (std::size_t j = 0; j < near_count; ++j) {
                     record.flags = chunk_flags[k] | (near[j] == home ? home_flag : 0);
                     vertex_buckets.add(near[j], &record, sizeof record);
                 }
             }
+            voxels.write(chunk_voxels.data(), count * sizeof(std::uint32_t));
             report_progress(options, "route", 0.5 * static_cast<double>(first + count) / n);
         }
         vertex_buckets.finish();
+        voxels.close();
     }
     {
         Buckets face_buckets(patch_directory, "fac", settings.patches, bucket_bytes);
-        PositionCache cache(work.file("positions.bin"), n, budget / 8);
+        BlockCache<std::uint32_t, 1> voxels(work.file("voxels.bin"), n, budget / 8);
         std::vector<std::uint32_t> targets, merged, record;
         std::uint64_t done = 0;
         for_each_face(work.file("faces.bin"), [&](const std::uint32_t* corners, std::uint32_t count) {
-            targets.clear();
-            for (std::uint32_t c = 0; c < count; ++c) {
-                const auto [near, near_count] = partition.near(cache.get(corners[c]));
+            // Corners nearly always share their voxel, and so their list.
+            std::uint32_t last_voxel = *voxels.get(corners[0]);
+            const auto [first_near, first_count] = partition.near(last_voxel);
+            targets.assign(first_near, first_near + first_count);
+            for (std::uint32_t c = 1; c < count; ++c) {
+                const std::uint32_t voxel = *voxels.get(corners[c]);
+                if (voxel == last_voxel) continue;
+                last_voxel = voxel;
+                const auto [near, near_count] = partition.near(voxel);
                 merged.clear();
                 std::set_union(targets.begin(), targets.end(), near, near + near_count, std::back_inserter(merged));
                 targets.swap(merged);
@@ -716,7 +775,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     // curves solved as one small system.
     start = std::chrono::steady_clock::now();
     Boundary boundary;
-    if (settings.smooth.smooth_boundaries && f > 0) {
+    if (settings.smooth.smooth_boundaries && unpaired_sides != 0) {
         report_progress(options, "boundary", 0);
         std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> sides(settings.patches);
         std::uint64_t patches_done = 0;
