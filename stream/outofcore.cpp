@@ -3,11 +3,12 @@
 // holds fixed-size buffers, a sparse voxel index and the patches being solved.
 //
 // Passes (n vertices, f faces; sequential unless noted):
-//   read      input -> positions.bin (3 doubles per vertex), flags.bin, faces.bin (corner
-//             lists), and the edge lengths (corners looked up in a block cache).
+//   read      input -> positions.bin (3 doubles per vertex), flags.bin (if any vertex is
+//             constrained), and the edge lengths (corners looked up in a block cache).
 //   partition positions.bin -> OpenVDB voxel counts -> recursive bisection into patches.
 //   route     positions.bin -> patches/P.vtx: every vertex to every patch whose halo may hold
-//             it (voxel dilation by the halo width); faces.bin -> patches/P.fac likewise.
+//             it (voxel dilation by the halo width); the input's faces -> patches/P.fac
+//             likewise (a second read of the input, which costs less than spilling faces).
 //   boundary  per patch: sides used by one face at a core vertex; the curves are solved in
 //             memory (they are O(sqrt n)) and held by the patches.
 //   solve     per patch, in parallel: rings by breadth-first search from the core, GLS with
@@ -242,6 +243,12 @@ public:
     WorkDirectory& operator=(const WorkDirectory&) = delete;
     const std::string& path() const { return path_; }
     std::string file(const std::string& name) const { return path_ + "/" + name; }
+    /// Removes a spill file or directory that is no longer needed (unless kept): deleted
+    /// early, its pages never have to reach the disk.
+    void discard(const std::string& name) const {
+        std::error_code ignored;
+        if (!keep_) fs::remove_all(file(name), ignored);
+    }
 
 private:
     std::string path_;
@@ -260,17 +267,44 @@ void for_each_chunk(const std::string& path, Visit visit) {
     }
 }
 
-// Each face in faces.bin: its corner count, then its corners.
+// Every face of a chunk of face records: visit(corners, corner count); `faces` is scratch.
 template <typename Visit>
-void for_each_face(const std::string& path, Visit visit) {
-    FileReader in(path);
-    std::vector<std::uint32_t> corners;
-    for (std::uint32_t count; in.read(&count, sizeof count) == sizeof count;) {
-        corners.resize(count);
-        in.read_exactly(corners.data(), count * sizeof(std::uint32_t));
-        visit(corners.data(), count);
-    }
+void visit_faces(const PlyElement& chunk, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
+                 Mesh& faces, Visit& visit) {
+    faces.face_offsets.clear();
+    faces.face_indices.clear();
+    append_faces(chunk, name, first, vertex_count, faces);
+    for (std::uint64_t k = 0; k + 1 < faces.face_offsets.size(); ++k)
+        visit(&faces.face_indices[faces.face_offsets[k]],
+              static_cast<std::uint32_t>(faces.face_offsets[k + 1] - faces.face_offsets[k]));
 }
+
+// Every face of the input's face element, in order.
+template <typename Visit>
+void for_each_face(const std::string& path, std::size_t face_element, const std::string& name,
+                   std::uint64_t vertex_count, Visit visit) {
+    Mesh faces;
+    for_each_chunk(path, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
+        if (e == face_element) visit_faces(chunk, name, first, vertex_count, faces, visit);
+    });
+}
+
+// Per-vertex constraint flags from flags.bin, or none if no vertex is constrained.
+class SequentialFlags {
+public:
+    SequentialFlags(const std::string& path, bool present) {
+        if (present) in_ = std::make_unique<FileReader>(path);
+    }
+    const std::uint32_t* next(std::uint64_t vertices) {
+        buffer_.assign(vertices, 0);
+        if (in_) in_->read_exactly(buffer_.data(), vertices * sizeof(std::uint32_t));
+        return buffer_.data();
+    }
+
+private:
+    std::unique_ptr<FileReader> in_;
+    std::vector<std::uint32_t> buffer_;
+};
 
 // Copies `count` doubles per vertex, in order, from a file, chunk by chunk.
 class SequentialPositions {
@@ -508,9 +542,6 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
     const std::uint64_t budget = report.memory_budget;
     const int threads = std::max(1, omp_get_max_threads());
-    report.patch_vertices = patching.patch_vertices
-                                ? patching.patch_vertices
-                                : std::clamp<std::uint64_t>(budget / (static_cast<std::uint64_t>(threads) * 3000), 1000, 100000);
     Settings settings;
     settings.rings = patching.halo_rings > 0 ? patching.halo_rings : default_halo_rings(patching.smooth.barycenter_weight);
     settings.blend_rings = std::max(1, settings.rings / 4);
@@ -563,45 +594,45 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     // Sum of hash(a -> b) - hash(b -> a) over every face side: 0 when each side has a twin
     // running the other way, so there is no boundary (and no boundary pass), unless 2^-64.
     std::uint64_t unpaired_sides = 0;
+    const bool constrained = settings.any_feature || !fixed.empty();
     {
-        FileWriter positions(work.file("positions.bin")), flags(work.file("flags.bin"));
-        std::unique_ptr<FileWriter> faces;
+        FileWriter positions(work.file("positions.bin"));
+        std::unique_ptr<FileWriter> flags;
+        if (constrained) flags = std::make_unique<FileWriter>(work.file("flags.bin"));
         std::unique_ptr<PositionCache> cache;
         std::vector<double> xyz;
         std::vector<std::uint32_t> chunk_flags;
         std::size_t next_feature = 0, next_fixed = 0;
-        bool positions_done = false;
-        Mesh face_chunk;
+        bool positions_done = n == 0;
+        auto measure = [&](const std::uint32_t* corners, std::uint32_t count) {
+            double previous[3];
+            std::memcpy(previous, cache->get(corners[count - 1]), sizeof previous);
+            for (std::uint32_t c = 0; c < count; ++c) {
+                const std::uint32_t a = corners[c == 0 ? count - 1 : c - 1], b = corners[c];
+                unpaired_sides += side_hash(a, b) - side_hash(b, a);
+                const double* p = cache->get(b);
+                const double length = std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) +
+                                                (p[1] - previous[1]) * (p[1] - previous[1]) +
+                                                (p[2] - previous[2]) * (p[2] - previous[2]));
+                edge_sum += length;
+                edge_max = std::max(edge_max, length);
+                ++edge_count;
+                std::memcpy(previous, p, sizeof previous);
+            }
+        };
+        Mesh faces;
         auto face_pass = [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
             if (e != face_element || !has_faces) return;
             if (!cache) cache = std::make_unique<PositionCache>(work.file("positions.bin"), n, budget / 8);
-            if (!faces) faces = std::make_unique<FileWriter>(work.file("faces.bin"));
-            face_chunk.face_offsets.clear();
-            face_chunk.face_indices.clear();
-            append_faces(chunk, name, first, n, face_chunk);
-            for (std::uint64_t k = 0; k + 1 < face_chunk.face_offsets.size(); ++k) {
-                const std::uint64_t begin = face_chunk.face_offsets[k], end = face_chunk.face_offsets[k + 1];
-                const auto count = static_cast<std::uint32_t>(end - begin);
-                faces->write(&count, sizeof count);
-                faces->write(&face_chunk.face_indices[begin], count * sizeof(std::uint32_t));
-                double previous[3];
-                std::memcpy(previous, cache->get(face_chunk.face_indices[end - 1]), sizeof previous);
-                for (std::uint64_t c = begin; c < end; ++c) {
-                    const std::uint32_t a = face_chunk.face_indices[c == begin ? end - 1 : c - 1], b = face_chunk.face_indices[c];
-                    unpaired_sides += side_hash(a, b) - side_hash(b, a);
-                    const double* p = cache->get(b);
-                    const double length = std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) +
-                                                    (p[1] - previous[1]) * (p[1] - previous[1]) +
-                                                    (p[2] - previous[2]) * (p[2] - previous[2]));
-                    edge_sum += length;
-                    edge_max = std::max(edge_max, length);
-                    ++edge_count;
-                    std::memcpy(previous, p, sizeof previous);
-                }
-            }
+            visit_faces(chunk, name, first, n, faces, measure);
             report_progress(options, "read", 0.5 + 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, f));
         };
         bool faces_seen_early = false;
+        auto finish_vertices = [&] {
+            positions.close();
+            if (flags) flags->close();
+            positions_done = true;
+        };
         for_each_chunk(input, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
             if (e == vertex_element) {
                 // After the reader's own checks on the first chunk (a count the file cannot hold).
@@ -631,12 +662,8 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
                     if (!property.empty() && property[k] != 0) chunk_flags[k] |= feature_flag;
                 }
                 positions.write(xyz.data(), xyz.size() * sizeof(double));
-                flags.write(chunk_flags.data(), chunk_flags.size() * sizeof(std::uint32_t));
-                if (first + chunk.count == n) {
-                    positions.close();
-                    flags.close();
-                    positions_done = true;
-                }
+                if (flags) flags->write(chunk_flags.data(), chunk_flags.size() * sizeof(std::uint32_t));
+                if (first + chunk.count == n) finish_vertices();
                 report_progress(options, "read", 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, n));
             } else if (e == face_element && has_faces) {
                 if (!positions_done) {
@@ -646,14 +673,9 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
                 face_pass(e, chunk, first);
             }
         });
-        if (n == 0) {
-            positions.close();
-            flags.close();
-        }
+        if (n == 0) finish_vertices();
         if (faces_seen_early) for_each_chunk(input, face_pass);
-        if (faces) faces->close();
     }
-    if (!has_faces || f == 0) FileWriter(work.file("faces.bin")).close();
     report.read_seconds = seconds_since(start);
 
     // --- write: the input again, x y z and normals replaced, everything else as it was.
@@ -690,6 +712,16 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     }
 
     // --- partition: voxel counts, bisection, halo lists.
+    // Default patches: as large as the budget allows (the halo costs less), up to 200k, but
+    // at least 5 per thread and a multiple of the thread count, so the threads finish together.
+    report.patch_vertices = patching.patch_vertices;
+    if (!report.patch_vertices) {
+        const auto t = static_cast<std::uint64_t>(threads);
+        const std::uint64_t cap = std::clamp<std::uint64_t>(budget / (t * 3000), 1000, 200000);
+        std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 5 * t);
+        count = (count + t - 1) / t * t;
+        report.patch_vertices = std::max<std::uint64_t>(1000, (n + count - 1) / count);
+    }
     start = std::chrono::steady_clock::now();
     report_progress(options, "partition", 0);
     const double mean_edge = edge_count ? edge_sum / static_cast<double>(edge_count) : 0.0;
@@ -712,19 +744,18 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     start = std::chrono::steady_clock::now();
     report_progress(options, "route", 0);
     const std::string patch_directory = work.file("patches");
-    const std::size_t bucket_bytes = static_cast<std::size_t>(budget / 8 / std::max<std::uint32_t>(1, settings.patches));
+    const std::size_t bucket_bytes =
+        static_cast<std::size_t>(std::min<std::uint64_t>(1u << 20, budget / 8 / std::max<std::uint32_t>(1, settings.patches)));
     {
         Buckets vertex_buckets(patch_directory, "vtx", settings.patches, bucket_bytes);
         SequentialPositions positions(work.file("positions.bin"));
         FileWriter voxels(work.file("voxels.bin"));
+        SequentialFlags flags(work.file("flags.bin"), constrained);
         std::vector<std::uint32_t> chunk_voxels;
-        FileReader flags(work.file("flags.bin"));
-        std::vector<std::uint32_t> chunk_flags;
         for (std::uint64_t first = 0; first < n; first += read_block) {
             const std::uint64_t count = std::min(read_block, n - first);
             const double* p = positions.next(count);
-            chunk_flags.resize(count);
-            flags.read_exactly(chunk_flags.data(), count * sizeof(std::uint32_t));
+            const std::uint32_t* chunk_flags = flags.next(count);
             chunk_voxels.resize(count);
             for (std::uint64_t k = 0; k < count; ++k) {
                 VertexRecord record{static_cast<std::uint32_t>(first + k), chunk_flags[k], {p[3 * k], p[3 * k + 1], p[3 * k + 2]}};
@@ -748,7 +779,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
         BlockCache<std::uint32_t, 1> voxels(work.file("voxels.bin"), n, budget / 8);
         std::vector<std::uint32_t> targets, merged, record;
         std::uint64_t done = 0;
-        for_each_face(work.file("faces.bin"), [&](const std::uint32_t* corners, std::uint32_t count) {
+        for_each_face(input, face_element, name, n, [&](const std::uint32_t* corners, std::uint32_t count) {
             // Corners nearly always share their voxel, and so their list.
             std::uint32_t last_voxel = *voxels.get(corners[0]);
             const auto [first_near, first_count] = partition.near(last_voxel);
@@ -769,6 +800,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
         });
         face_buckets.finish();
     }
+    work.discard("voxels.bin");
     report.partition_seconds += seconds_since(start);
 
     // --- boundary: sides used by one face, found at their smaller end's home patch, then the
@@ -831,14 +863,12 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
             constraints.fixed.assign(m, 0);
             if (settings.any_feature) constraints.feature.assign(m, 0);
             SequentialPositions positions(work.file("positions.bin"));
-            FileReader flags(work.file("flags.bin"));
-            std::vector<std::uint32_t> chunk_flags;
+            SequentialFlags flags(work.file("flags.bin"), constrained);
             std::uint64_t next = 0;
             for (std::uint64_t first = 0; first < n && next < m; first += read_block) {
                 const std::uint64_t count = std::min(read_block, n - first);
                 const double* p = positions.next(count);
-                chunk_flags.resize(count);
-                flags.read_exactly(chunk_flags.data(), count * sizeof(std::uint32_t));
+                const std::uint32_t* chunk_flags = flags.next(count);
                 for (; next < m && boundary.ids[next] < first + count; ++next) {
                     const std::uint64_t k = boundary.ids[next] - first;
                     for (int c = 0; c < 3; ++c) curves.positions[3 * next + c] = p[3 * k + c];
@@ -854,6 +884,8 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
         }
         report_progress(options, "boundary", 1);
     }
+    work.discard("flags.bin");
+    work.discard("positions.bin");
     report.boundary_seconds = seconds_since(start);
 
     // --- solve and blend, pass by pass.
@@ -880,6 +912,8 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
                                 static_cast<double>(++patches_done) / (static_cast<double>(settings.patches) * patching.passes));
             }
         }
+        if (pass > 1) work.discard("positions-" + std::to_string(pass - 1) + ".bin");
+        if (pass == patching.passes) work.discard("patches");
         for (const PatchStats& s : stats) {
             report.max_iterations = std::max(report.max_iterations, s.iterations);
             report.max_residual = std::max(report.max_residual, s.residual);
@@ -928,11 +962,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
             report_progress(options, "blend", static_cast<double>(first + count) / n);
         }
         blended.close();
-        if (pass > 1 && !options.keep_work) {
-            std::error_code ignored;
-            fs::remove(previous, ignored);
-            fs::remove_all(work.file("pass" + std::to_string(pass - 1)), ignored);
-        }
+        work.discard("pass" + std::to_string(pass));
         report.blend_seconds += seconds_since(start);
     }
     report.mean_iterations = static_cast<double>(iteration_sum) / (static_cast<double>(settings.patches) * patching.passes);
@@ -950,7 +980,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
         for (std::uint64_t first = 0; first < n; first += range) {
             const std::uint64_t count = std::min(range, n - first);
             normals.assign(3 * count, 0.0);
-            for_each_face(work.file("faces.bin"), [&](const std::uint32_t* face, std::uint32_t k) {
+            for_each_face(input, face_element, name, n, [&](const std::uint32_t* face, std::uint32_t k) {
                 bool touches = false;
                 for (std::uint32_t c = 0; c < k && !touches; ++c) touches = face[c] >= first && face[c] < first + count;
                 if (!touches) return;
