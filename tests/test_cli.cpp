@@ -128,7 +128,10 @@ TEST_F(Cli, SmoothKeepsOrderFacesAndEveryOtherProperty) {
         gls::parse_ply(reinterpret_cast<const std::uint8_t*>(ascii.data()), ascii.size(), "generated");
     gls::write_ply(input, path("in.ply"), gls::PlyFormat::binary_big_endian);
 
-    const Outcome run = cli("smooth " + path("in.ply") + " " + path("out.ply"));
+    // The in-core solve, and the out-of-core driver with many patches: the same contract.
+    for (const std::string mode : {"--in-core", "--out-of-core --patch-vertices 200"}) {
+    SCOPED_TRACE(mode);
+    const Outcome run = cli("smooth " + path("in.ply") + " " + path("out.ply") + " " + mode);
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_NE(run.err.find("vertices"), std::string::npos);
     const gls::PlyFile output = gls::read_ply(path("out.ply"));
@@ -147,6 +150,7 @@ TEST_F(Cli, SmoothKeepsOrderFacesAndEveryOtherProperty) {
         EXPECT_NEAR(nx[v] * nx[v] + ny[v] * ny[v] + nz[v] * nz[v], 1.0, 1e-5);
         // Outward on a sphere: the normal points along the position.
         EXPECT_GT(nx[v] * x_out[v], -1e-3);
+    }
     }
 }
 
@@ -173,6 +177,65 @@ TEST_F(Cli, StreamsAndEndToEndFigures) {
     run = cli("smooth " + path("noisy.ply") + " " + path("ascii.ply") + " --ascii --quiet");
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(read(path("ascii.ply")).rfind("ply\nformat ascii 1.0\n", 0), 0u);
+    // Out of core, standard input is spooled and standard output streamed: the same bytes.
+    const std::string streamed = std::string(GLS_BINARY) + " smooth - - --out-of-core --patch-vertices 500 --quiet --tmp " +
+                                 dir_.string() + " < " + path("noisy.ply") + " > " + path("piped_ooc.ply") + " 2>" +
+                                 path("err.txt");
+    ASSERT_EQ(std::system(streamed.c_str()), 0) << read(path("err.txt"));
+    run = cli("smooth " + path("noisy.ply") + " " + path("ooc.ply") + " --out-of-core --patch-vertices 500 --quiet");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_EQ(read(path("piped_ooc.ply")), read(path("ooc.ply")));
+    for (const auto& entry : fs::directory_iterator(dir_))
+        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos) << "left behind: " << entry.path();
+}
+
+TEST_F(Cli, OutOfCoreWhenTheInCoreSolveExceedsTheBudget) {
+    Outcome run = cli("synth torus --vertices 60000 --noise 0.2 --out " + path("noisy.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    fs::create_directories(path("work"));
+    run = cli("smooth " + path("noisy.ply") + " " + path("small.ply") + " --memory-budget 16M --tmp " + path("work") +
+              " --report " + path("report.json"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    const std::string report = read(path("report.json"));
+    EXPECT_NE(report.find("\"mode\":\"out-of-core\""), std::string::npos) << report;
+    EXPECT_NE(report.find("\"memory_budget_bytes\":16777216"), std::string::npos) << report;
+    for (const char* key : {"\"patches\":", "\"halo_rings\":", "\"passes\":", "\"iterations\":{\"max\":", "\"residual\":",
+                            "\"solve\":", "\"blend\":", "\"peak_rss_bytes\":"})
+        EXPECT_NE(report.find(key), std::string::npos) << key;
+    EXPECT_TRUE(fs::is_empty(path("work"))) << "spill files removed";
+    run = cli("smooth " + path("noisy.ply") + " " + path("kept.ply") + " --memory-budget 16M --tmp " + path("work") +
+              " --keep-work");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.err.find("work files kept in " + path("work")), std::string::npos) << run.err;
+    EXPECT_FALSE(fs::is_empty(path("work")));
+    EXPECT_EQ(read(path("kept.ply")), read(path("small.ply")));
+    run = cli("smooth " + path("noisy.ply") + " " + path("big.ply") + " --memory-budget 1G --report " + path("report.json"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(read(path("report.json")).find("\"mode\":\"in-core\""), std::string::npos);
+    EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --memory-budget 12Q").code, 2);
+    EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --memory-budget 1M").code, 2);
+    EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --out-of-core --features auto").code, 2);
+}
+
+TEST_F(Cli, KilledOutOfCoreRunLeavesNoOutputAndRerunWorks) {
+    Outcome run = cli("synth torus --vertices 150000 --noise 0.2 --out " + path("big.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    fs::create_directories(path("work"));
+    const std::string smooth = std::string(GLS_BINARY) + " smooth " + path("big.ply") + " " + path("out.ply") +
+                               " --out-of-core --patch-vertices 10000 --quiet --tmp " + path("work");
+    // SIGKILL once the first patch results exist: mid-solve.
+    const std::string command = smooth + " & pid=$!; for i in $(seq 400); do ls " + path("work") +
+                                "/*/pass1/*.res >/dev/null 2>&1 && break; sleep 0.05; done; kill -9 $pid; wait $pid; echo $? > " +
+                                path("status.txt");
+    ASSERT_EQ(std::system(("bash -c '" + command + "'").c_str()), 0);
+    EXPECT_EQ(std::stoi(read(path("status.txt"))), 128 + SIGKILL);
+    expect_no_output("out.ply");
+    ASSERT_EQ(std::system((smooth + " 2>" + path("err.txt")).c_str()), 0) << read(path("err.txt"));
+    ASSERT_TRUE(fs::exists(path("out.ply")));
+    run = cli("smooth " + path("big.ply") + " " + path("again.ply") +
+              " --out-of-core --patch-vertices 10000 --quiet --threads 1");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_EQ(read(path("out.ply")), read(path("again.ply")));
 }
 
 }  // namespace

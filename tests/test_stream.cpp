@@ -4,7 +4,11 @@
 #include <omp.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <iterator>
+
+#include <unistd.h>
 
 #include "meshes.h"
 #include "solve/gls.h"
@@ -172,3 +176,87 @@ TEST(HardInput, DegenerateButValidMeshesSmoothWithoutNaN) {
 }
 
 }  // namespace
+
+namespace {
+
+// A PLY file of `mesh` with double positions (so the output holds the solve's bits), float
+// normals to be recomputed, and a colour.
+gls::PlyFile with_normals(const gls::Mesh& mesh) {
+    gls::PlyFile ply;
+    gls::PlyElement vertices;
+    vertices.name = "vertex";
+    vertices.count = mesh.vertex_count();
+    for (const char* name : {"x", "y", "z", "nx", "ny", "nz"}) {
+        gls::PlyProperty p;
+        p.name = name;
+        p.type = name[0] == 'n' ? gls::PlyType::float32 : gls::PlyType::float64;
+        vertices.properties.push_back(p);
+    }
+    gls::PlyProperty red;
+    red.name = "red";
+    red.type = gls::PlyType::uint8;
+    vertices.properties.push_back(red);
+    for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) {
+        const auto* xyz = reinterpret_cast<const std::uint8_t*>(&mesh.positions[3 * v]);
+        vertices.data.insert(vertices.data.end(), xyz, xyz + 3 * sizeof(double));
+        vertices.data.insert(vertices.data.end(), 3 * sizeof(float), 0);
+        vertices.data.push_back(static_cast<std::uint8_t>(v % 251));
+    }
+    gls::PlyElement faces;
+    faces.name = "face";
+    faces.count = mesh.face_count();
+    gls::PlyProperty list;
+    list.name = "vertex_indices";
+    list.is_list = true;
+    list.count_type = gls::PlyType::uint8;
+    list.type = gls::PlyType::int32;
+    faces.properties.push_back(list);
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        faces.data.push_back(static_cast<std::uint8_t>(mesh.face_offsets[f + 1] - mesh.face_offsets[f]));
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c) {
+            const auto index = static_cast<std::int32_t>(mesh.face_indices[c]);
+            const auto* bytes = reinterpret_cast<const std::uint8_t*>(&index);
+            faces.data.insert(faces.data.end(), bytes, bytes + 4);
+        }
+    }
+    ply.elements = {vertices, faces};
+    return ply;
+}
+
+}  // namespace
+
+// In-core = out-of-core with absurdly small buffers: a 64 KiB budget makes every cache one
+// block, every bucket buffer 4 KiB, and the blend and normal passes run over hundreds of
+// vertex ranges; the output bytes must not change, and the normals must be exactly those the
+// in-core writer computes from the same positions.
+TEST(Stream, TinyBuffersGiveTheSameBytes) {
+    const auto meshes = synthetic(gls::SynthShape::sheet, 20000);
+    const auto directory = std::filesystem::temp_directory_path() / ("gls-tiny-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(directory);
+    const std::string in = (directory / "in.ply").string();
+    const gls::PlyFile input = with_normals(meshes.noisy);
+    gls::write_ply(input, in, gls::PlyFormat::binary_little_endian);
+    std::vector<std::string> outputs;
+    for (std::uint64_t budget : {0ull, 64ull << 10}) {
+        gls::StreamOptions options;
+        options.patches = patched(0.05, 500);
+        options.memory_budget = budget;
+        options.work_directory = directory.string();
+        outputs.push_back((directory / ("out-" + std::to_string(budget) + ".ply")).string());
+        const gls::StreamReport report = gls::smooth_stream(in, outputs.back(), options);
+        EXPECT_GE(report.patches, 32u);
+        EXPECT_GT(report.boundary_vertices, 0u);
+    }
+    std::ifstream a(outputs[0], std::ios::binary), b(outputs[1], std::ios::binary);
+    const std::string bytes_a((std::istreambuf_iterator<char>(a)), {}), bytes_b((std::istreambuf_iterator<char>(b)), {});
+    EXPECT_EQ(bytes_a, bytes_b);
+    const gls::PlyFile output = gls::read_ply(outputs[0]);
+    gls::PlyFile expected = input;
+    const gls::Mesh mesh = gls::extract_mesh(input, "in");
+    gls::store_positions(expected, mesh, gls::extract_mesh(output, "out").positions);
+    EXPECT_EQ(output.elements[0].data, expected.elements[0].data) << "normals and colours as the in-core writer has them";
+    EXPECT_EQ(output.elements[1].data, input.elements[1].data);
+    const auto reference = exact(meshes.noisy, {}, 0.05);
+    EXPECT_LT(max_distance_h(meshes.noisy, gls::extract_mesh(output, "out").positions, reference.positions), 1e-4);
+    std::filesystem::remove_all(directory);
+}
