@@ -1,8 +1,10 @@
-// gls_bench: end-to-end figures (read, smooth, write) for the in-core CG solve, the patch
-// solve and the direct solve, side by side on one synthetic noisy scan. Every run is its own
-// process (fork + exec), so its peak resident memory is its own; times are medians.
-//   gls_bench [--vertices N] [--shape torus] [--modes cg,patches,direct] [--lambdas 0.05,0.01]
-//             [--threads 2,1] [--runs 3] [--patch-vertices 100000] [--dir /tmp]
+// gls_bench: end-to-end figures (read, smooth, write) for the in-core CG solve, the
+// out-of-core stream (file to file through spill files) and the direct solve, side by side on
+// one synthetic noisy scan. Every run is its own process (fork + exec), so its peak resident
+// memory is its own; times are medians.
+//   gls_bench [--vertices N] [--shape torus] [--modes cg,stream,direct] [--lambdas 0.05,0.01]
+//             [--threads 2,1] [--runs 3] [--patch-vertices 0 (auto)] [--budget MiB (0: 1/4 RAM)]
+//             [--dir /tmp]
 #include <omp.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -41,30 +43,37 @@ struct Run {
     double lambda;
     int threads;
     std::uint64_t patch_vertices;
+    std::uint64_t budget_mib;
 };
 
 Figures run_here(const Run& run, const std::string& in, const std::string& out) {
     omp_set_num_threads(run.threads);
     Figures f;
     const double t0 = now();
+    if (run.mode == "stream") {
+        gls::StreamOptions options;
+        options.patches.smooth.barycenter_weight = run.lambda;
+        options.patches.patch_vertices = run.patch_vertices;
+        options.memory_budget = run.budget_mib << 20;
+        const gls::StreamReport report = gls::smooth_stream(in, out, options);
+        f.read = report.read_seconds;
+        f.prepare = report.partition_seconds + report.boundary_seconds;
+        f.solve = report.solve_seconds;
+        f.write = report.blend_seconds + report.write_seconds;
+        f.total = now() - t0;
+        f.iterations = report.max_iterations;
+        f.residual = report.max_residual;
+        return f;
+    }
     gls::PlyFile ply = gls::read_ply(in);
     const gls::Mesh mesh = gls::extract_mesh(ply, in);
     const double t1 = now();
-    gls::PatchOptions options;
-    options.smooth.barycenter_weight = run.lambda;
-    options.patch_vertices = run.patch_vertices;
-    gls::SmoothResult result;
-    if (run.mode == "patches") {
-        gls::StreamReport report;
-        result = gls::smooth_patches(mesh, {}, options, &report);
-        f.prepare = report.partition_seconds;
-        f.solve = report.solve_seconds + report.blend_seconds;
-    } else {
-        options.smooth.solver = run.mode == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
-        result = gls::smooth(mesh, {}, options.smooth);
-        f.prepare = result.assemble_seconds;
-        f.solve = result.solve_seconds;
-    }
+    gls::SmoothOptions options;
+    options.barycenter_weight = run.lambda;
+    options.solver = run.mode == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
+    const gls::SmoothResult result = gls::smooth(mesh, {}, options);
+    f.prepare = result.assemble_seconds;
+    f.solve = result.solve_seconds;
     const double t2 = now();
     gls::store_positions(ply, mesh, result.positions);
     gls::write_ply(ply, out, ply.format);
@@ -82,14 +91,14 @@ Figures run_child(const char* self, const Run& run, const std::string& in, const
     int pipe_fd[2];
     if (pipe(pipe_fd) != 0) std::exit(1);
     const std::string lambda = std::to_string(run.lambda), threads = std::to_string(run.threads),
-                      patch = std::to_string(run.patch_vertices);
+                      patch = std::to_string(run.patch_vertices), budget = std::to_string(run.budget_mib);
     const pid_t child = fork();
     if (child == 0) {
         dup2(pipe_fd[1], 1);
         close(pipe_fd[0]);
         close(pipe_fd[1]);
-        execl(self, self, "--child", run.mode.c_str(), lambda.c_str(), threads.c_str(), patch.c_str(), in.c_str(),
-              out.c_str(), static_cast<char*>(nullptr));
+        execl(self, self, "--child", run.mode.c_str(), lambda.c_str(), threads.c_str(), patch.c_str(), budget.c_str(),
+              in.c_str(), out.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
     close(pipe_fd[1]);
@@ -125,19 +134,26 @@ std::vector<T> list(const std::string& text, T (*parse)(const std::string&)) {
 
 int main(int argc, char** argv) {
     gls::reexec_with_huge_pages(argv);
-    if (argc == 8 && std::string(argv[1]) == "--child") {
-        const Run run{argv[2], std::strtod(argv[3], nullptr), std::atoi(argv[4]), std::strtoull(argv[5], nullptr, 10)};
-        const Figures f = run_here(run, argv[6], argv[7]);
+    if (argc == 9 && std::string(argv[1]) == "--child") {
+        const Run run{argv[2], std::strtod(argv[3], nullptr), std::atoi(argv[4]), std::strtoull(argv[5], nullptr, 10),
+                      std::strtoull(argv[6], nullptr, 10)};
+        Figures f;
+        try {
+            f = run_here(run, argv[7], argv[8]);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "gls_bench: %s\n", e.what());
+            return 1;
+        }
         return write(1, &f, sizeof f) == sizeof f ? 0 : 1;
     }
-    std::uint64_t vertices = 1000000, patch_vertices = 100000;
-    std::string shape = "torus", modes = "cg,patches,direct", lambdas = "0.05", threads = "2", dir = "/tmp";
+    std::uint64_t vertices = 1000000, patch_vertices = 0, budget_mib = 0;
+    std::string shape = "torus", modes = "cg,stream,direct", lambdas = "0.05", threads = "2", dir = "/tmp";
     int runs = 3;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (i + 1 >= argc) {
             std::fprintf(stderr, "usage: gls_bench [--vertices N] [--shape S] [--modes cg,patches,direct] "
-                                 "[--lambdas L,...] [--threads T,...] [--runs R] [--patch-vertices N] [--dir D]\n");
+                                 "[--lambdas L,...] [--threads T,...] [--runs R] [--patch-vertices N] [--budget MiB] [--dir D]\n");
             return 2;
         }
         const std::string value = argv[++i];
@@ -148,6 +164,7 @@ int main(int argc, char** argv) {
         else if (a == "--threads") threads = value;
         else if (a == "--runs") runs = std::max(1, std::atoi(value.c_str()));
         else if (a == "--patch-vertices") patch_vertices = std::strtoull(value.c_str(), nullptr, 10);
+        else if (a == "--budget") budget_mib = std::strtoull(value.c_str(), nullptr, 10);
         else if (a == "--dir") dir = value;
         else {
             std::fprintf(stderr, "gls_bench: unknown option %s\n", a.c_str());
@@ -163,23 +180,24 @@ int main(int argc, char** argv) {
     const gls::SynthReport report = gls::write_synthetic(synth, noisy, clean);
     char host[256] = "?";
     gethostname(host, sizeof host);
-    std::printf("gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, %ld cores, host %s, patches of %llu\n",
+    std::printf("gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, %ld cores, host %s, patches of %llu (0: auto), "
+                "budget %llu MiB (0: 1/4 RAM)\n",
                 shape.c_str(), static_cast<unsigned long long>(report.vertices),
                 static_cast<unsigned long long>(report.faces), sysconf(_SC_NPROCESSORS_ONLN), host,
-                static_cast<unsigned long long>(patch_vertices));
+                static_cast<unsigned long long>(patch_vertices), static_cast<unsigned long long>(budget_mib));
     std::printf("%-8s %7s %3s %4s %7s %8s %8s %7s %8s %6s %9s %9s\n", "mode", "lambda", "thr", "runs", "read_s",
                 "prepare", "solve_s", "write_s", "total_s", "iters", "residual", "peak_MiB");
     std::fflush(stdout);
     const auto lambda_list = list<double>(lambdas, [](const std::string& s) { return std::strtod(s.c_str(), nullptr); });
     const auto thread_list = list<int>(threads, [](const std::string& s) { return std::atoi(s.c_str()); });
     std::map<std::string, std::string> outputs;  // "mode lambda threads" -> file
-    for (const std::string mode : {"cg", "patches", "direct"}) {
+    for (const std::string mode : {"cg", "stream", "direct"}) {
         if (modes.find(mode) == std::string::npos) continue;
         for (double lambda : lambda_list)
             for (int thread_count : thread_list) {
                 // The direct solve is the slow reference: once, at the first thread count.
                 if (mode == "direct" && thread_count != thread_list.front()) continue;
-                const Run run{mode, lambda, thread_count, patch_vertices};
+                const Run run{mode, lambda, thread_count, patch_vertices, budget_mib};
                 char key[128];
                 std::snprintf(key, sizeof key, "%s %g %d", mode.c_str(), lambda, thread_count);
                 const std::string out = base + "_" + std::to_string(outputs.size()) + ".ply";
