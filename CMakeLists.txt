@@ -49,6 +49,7 @@ target_link_libraries(gls_partition PUBLIC gls_io PRIVATE OpenVDB::openvdb)
 # stream: the patch driver over partition and solve.
 add_library(gls_stream STATIC stream/patches.cpp stream/outofcore.cpp)
 target_link_libraries(gls_stream PUBLIC gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
+target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
 add_library(gls_tools STATIC tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -37,6 +38,10 @@ Usage:
   gls synth SHAPE --vertices N --noise SIGMA --out NOISY.ply [--clean CLEAN.ply]
                                         make a synthetic noisy scan with ground truth
   gls compare RESULT.ply REFERENCE.ply  print figures of RESULT against REFERENCE (JSON)
+  gls partition IN.ply --work DIR [options]      staged runs for clusters and batch
+  gls solve-patches --work DIR --shard I/N       schedulers: partition once, solve shards
+  gls blend --work DIR OUT.ply                   anywhere in any order, blend once
+  gls status --work DIR
   gls --help | gls COMMAND --help | gls --version
 
 Exit status: 0 success, 1 bad input or failure, 2 bad usage.
@@ -270,21 +275,41 @@ void warn_unconverged(const gls::SmoothOptions& options, double residual) {
 
 enum class Mode { automatic, in_core, out_of_core };
 
-int run_smooth(Arguments& args) {
-    std::vector<std::string> files;
+// --threads, --memory-budget and --quiet, which every command that computes takes.
+bool parse_common(const std::string& a, Arguments& args, std::uint64_t& memory_budget, bool& quiet) {
+    if (a == "--threads") {
+        const std::uint64_t threads = parse_count(a, args.value(a));
+        if (threads == 0 || threads > 4096) throw UsageError("--threads must be between 1 and 4096");
+        omp_set_num_threads(static_cast<int>(threads));
+    } else if (a == "--memory-budget") memory_budget = parse_size(a, args.value(a));
+    else if (a == "--quiet" || a == "-q") quiet = true;
+    else return false;
+    return true;
+}
+
+// Progress of the out-of-core phases: a line per phase, then its share done.
+std::function<void(const char*, double)> phase_progress(const Progress& progress, std::string& stage) {
+    return [&progress, &stage](const char* now, double done) {
+        if (stage != now) {
+            stage = now;
+            progress.phase(stage);
+        }
+        progress.fraction(now, done);
+    };
+}
+
+// The options of `gls smooth`, shared by `gls partition`.
+struct SmoothCommand {
     gls::PatchOptions patching;
-    gls::SmoothOptions& options = patching.smooth;
     std::string features = "none", fixed_file, report_file, tmp_directory;
     bool quiet = false, keep_work = false;
     Mode mode = Mode::automatic;
     std::uint64_t memory_budget = 0;
     int format = -1;
-    while (!args.empty()) {
-        const std::string a = args.next();
-        if (a == "--help" || a == "-h") {
-            std::fputs(smooth_help, stdout);
-            return 0;
-        }
+
+    // Consumes option `a` (and its value) if it is one of these; false if it is not.
+    bool parse(const std::string& a, Arguments& args) {
+        gls::SmoothOptions& options = patching.smooth;
         if (a == "--lambda") options.barycenter_weight = parse_double(a, args.value(a));
         else if (a == "--omega") options.feature_weight = parse_double(a, args.value(a));
         else if (a == "--features") features = args.value(a);
@@ -302,15 +327,11 @@ int run_smooth(Arguments& args) {
             else throw UsageError("--solver: '" + s + "' is not cg or direct");
         } else if (a == "--tolerance") options.tolerance = parse_double(a, args.value(a));
         else if (a == "--max-iterations") options.max_iterations = static_cast<std::int64_t>(parse_count(a, args.value(a)));
-        else if (a == "--threads") {
-            const std::uint64_t threads = parse_count(a, args.value(a));
-            if (threads == 0 || threads > 4096) throw UsageError("--threads must be between 1 and 4096");
-            omp_set_num_threads(static_cast<int>(threads));
+        else if (parse_common(a, args, memory_budget, quiet)) {
         } else if (a == "--ascii") format = static_cast<int>(gls::PlyFormat::ascii);
         else if (a == "--binary") format = static_cast<int>(gls::PlyFormat::binary_little_endian);
         else if (a == "--in-core") mode = Mode::in_core;
         else if (a == "--out-of-core") mode = Mode::out_of_core;
-        else if (a == "--memory-budget") memory_budget = parse_size(a, args.value(a));
         else if (a == "--tmp") tmp_directory = args.value(a);
         else if (a == "--keep-work") keep_work = true;
         else if (a == "--patch-vertices") {
@@ -326,15 +347,92 @@ int run_smooth(Arguments& args) {
             patching.passes = static_cast<int>(passes);
         } else if (a == "--report") report_file = args.value(a);
         else if (a == "--no-boundary") options.smooth_boundaries = false;
-        else if (a == "--quiet" || a == "-q") quiet = true;
-        else if (a.size() > 1 && a[0] == '-') throw UsageError("smooth: unknown option '" + a + "'");
-        else files.push_back(a);
+        else return false;
+        return true;
+    }
+    void validate() const {
+        const gls::SmoothOptions& options = patching.smooth;
+        if (!(options.barycenter_weight >= 0)) throw UsageError("--lambda must be >= 0");
+        if (!(options.feature_weight >= 0)) throw UsageError("--omega must be >= 0");
+        if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
+        if (features.empty() || features == "prop:") throw UsageError("--features: expected none, auto, FILE or prop:NAME");
+    }
+    // Out-of-core options; index files are checked against `vertex_count`.
+    gls::StreamOptions stream(std::uint64_t vertex_count, std::uint64_t budget, const Progress& progress,
+                              std::string& stage) const {
+        if (features == "auto")
+            throw UsageError("--features auto needs the whole mesh in memory (--in-core); give features as FILE or prop:NAME");
+        gls::StreamOptions options;
+        options.patches = patching;
+        options.memory_budget = budget;
+        options.work_directory = tmp_directory;
+        options.keep_work = keep_work;
+        options.output_format = format;
+        if (features.rfind("prop:", 0) == 0) options.feature_property = features.substr(5);
+        else if (features != "none") options.feature_vertices = read_index_file(features, vertex_count);
+        if (!fixed_file.empty()) options.fixed_vertices = read_index_file(fixed_file, vertex_count);
+        options.progress = phase_progress(progress, stage);
+        return options;
+    }
+};
+
+// The report file, summary line and warnings of an out-of-core run.
+void finish_stream_run(const gls::StreamReport& r, const std::string& report_file, bool quiet, const Progress& progress) {
+    progress.phase("done");
+    if (!report_file.empty()) {
+        std::ostringstream json;
+        json << "{\"vertices\":" << r.vertices << ",\"faces\":" << r.faces << ",\"feature_vertices\":" << r.feature_vertices
+         << ",\"boundary_vertices\":" << r.boundary_vertices << ",\"mode\":\"out-of-core\",\"patches\":" << r.patches
+         << ",\"patch_vertices\":" << r.patch_vertices << ",\"max_region_vertices\":" << r.max_region_vertices
+         << ",\"halo_rings\":" << r.halo_rings << ",\"passes\":" << r.passes << ",\"iterations\":{\"max\":"
+         << r.max_iterations << ",\"mean\":" << r.mean_iterations << "},\"residual\":" << r.max_residual
+         << ",\"truncated_vertices\":" << r.truncated_vertices << ",\"memory_budget_bytes\":" << r.memory_budget
+         << ",\"seconds\":{\"read\":" << r.read_seconds << ",\"partition\":" << r.partition_seconds
+         << ",\"boundary\":" << r.boundary_seconds << ",\"solve\":" << r.solve_seconds << ",\"blend\":" << r.blend_seconds
+         << ",\"write\":" << r.write_seconds << ",\"total\":" << progress.seconds() << "}";
+        if (!r.work_directory.empty()) json << ",\"work_directory\":\"" << r.work_directory << "\"";
+        write_report(report_file, json);
+    }
+    if (!quiet) {
+        std::fprintf(stderr,
+             "gls: %llu vertices, %llu faces, out of core in %llu patches (halo %d rings, %d passes), up to %lld "
+             "iterations, residual %.2e, %.2f s\n",
+             static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
+             static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
+             static_cast<long long>(r.max_iterations), r.max_residual, progress.seconds());
+        if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());
+    }
+    if (r.truncated_vertices > 0)
+        std::fprintf(stderr, "gls: warning: %llu halo vertices had edges longer than the halo allowed for and were held\n",
+             static_cast<unsigned long long>(r.truncated_vertices));
+    if (r.max_residual > r.tolerance)
+        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations with residual %.2e above --tolerance %.2e\n",
+                     r.max_residual, r.tolerance);
+}
+
+int run_smooth(Arguments& args) {
+    std::vector<std::string> files;
+    SmoothCommand command;
+    while (!args.empty()) {
+        const std::string a = args.next();
+        if (a == "--help" || a == "-h") {
+            std::fputs(smooth_help, stdout);
+            return 0;
+        }
+        if (command.parse(a, args)) continue;
+        if (a.size() > 1 && a[0] == '-') throw UsageError("smooth: unknown option '" + a + "'");
+        files.push_back(a);
     }
     if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply (see gls smooth --help)");
-    if (!(options.barycenter_weight >= 0)) throw UsageError("--lambda must be >= 0");
-    if (!(options.feature_weight >= 0)) throw UsageError("--omega must be >= 0");
-    if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
-    if (features.empty() || features == "prop:") throw UsageError("--features: expected none, auto, FILE or prop:NAME");
+    command.validate();
+    gls::PatchOptions& patching = command.patching;
+    gls::SmoothOptions& options = patching.smooth;
+    const std::string &features = command.features, &fixed_file = command.fixed_file, &report_file = command.report_file,
+                      &tmp_directory = command.tmp_directory;
+    const bool quiet = command.quiet;
+    const Mode mode = command.mode;
+    const std::uint64_t memory_budget = command.memory_budget;
+    const int format = command.format;
 
     const Progress progress(quiet);
     const std::string& in = files[0];
@@ -375,52 +473,10 @@ int run_smooth(Arguments& args) {
         throw UsageError("--features auto needs the whole mesh in memory (--in-core); give features as FILE or prop:NAME");
     options.progress = [&progress](const char* stage, double done) { progress.fraction(stage, done); };
     if (out_of_core) {
-        gls::StreamOptions stream;
-        stream.patches = patching;
-        stream.memory_budget = budget;
-        stream.work_directory = tmp_directory;
-        stream.keep_work = keep_work;
-        stream.output_format = format;
-        if (features.rfind("prop:", 0) == 0) stream.feature_property = features.substr(5);
-        else if (features != "none") stream.feature_vertices = read_index_file(features, vertex_count);
-        if (!fixed_file.empty()) stream.fixed_vertices = read_index_file(fixed_file, vertex_count);
         std::string stage;
-        stream.progress = [&](const char* now, double done) {
-            if (stage != now) {
-                stage = now;
-                progress.phase(stage);
-            }
-            progress.fraction(now, done);
-        };
+        const gls::StreamOptions stream = command.stream(vertex_count, budget, progress, stage);
         const gls::StreamReport r = gls::smooth_stream(input, out, stream);
-        progress.phase("done");
-        if (!report_file.empty()) {
-            std::ostringstream json;
-            json << "{\"vertices\":" << r.vertices << ",\"faces\":" << r.faces << ",\"feature_vertices\":" << r.feature_vertices
-                 << ",\"boundary_vertices\":" << r.boundary_vertices << ",\"mode\":\"out-of-core\",\"patches\":" << r.patches
-                 << ",\"patch_vertices\":" << r.patch_vertices << ",\"max_region_vertices\":" << r.max_region_vertices
-                 << ",\"halo_rings\":" << r.halo_rings << ",\"passes\":" << r.passes << ",\"iterations\":{\"max\":"
-                 << r.max_iterations << ",\"mean\":" << r.mean_iterations << "},\"residual\":" << r.max_residual
-                 << ",\"truncated_vertices\":" << r.truncated_vertices << ",\"memory_budget_bytes\":" << r.memory_budget
-                 << ",\"seconds\":{\"read\":" << r.read_seconds << ",\"partition\":" << r.partition_seconds
-                 << ",\"boundary\":" << r.boundary_seconds << ",\"solve\":" << r.solve_seconds << ",\"blend\":" << r.blend_seconds
-                 << ",\"write\":" << r.write_seconds << ",\"total\":" << progress.seconds() << "}";
-            if (!r.work_directory.empty()) json << ",\"work_directory\":\"" << r.work_directory << "\"";
-            write_report(report_file, json);
-        }
-        if (!quiet) {
-            std::fprintf(stderr,
-                         "gls: %llu vertices, %llu faces, out of core in %llu patches (halo %d rings, %d passes), up to %lld "
-                         "iterations, residual %.2e, %.2f s\n",
-                         static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
-                         static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
-                         static_cast<long long>(r.max_iterations), r.max_residual, progress.seconds());
-            if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());
-        }
-        if (r.truncated_vertices > 0)
-            std::fprintf(stderr, "gls: warning: %llu halo vertices had edges longer than the halo allowed for and were held\n",
-                         static_cast<unsigned long long>(r.truncated_vertices));
-        warn_unconverged(options, r.max_residual);
+        finish_stream_run(r, report_file, quiet, progress);
         return 0;
     }
 
@@ -479,6 +535,181 @@ int run_smooth(Arguments& args) {
         std::fputs(line, stderr);
     }
     warn_unconverged(options, result.residual);
+    return 0;
+}
+
+const char* const partition_help = R"(gls partition IN.ply --work DIR [smoothing options]
+
+First stage of a staged run (for Slurm, PBS or Kubernetes job arrays, or any scheduler): reads
+IN and writes DIR (created if needed; it may be on a shared file system): a manifest, the
+patches and the boundary solve. Prints the patch count on standard output. Takes the options of
+gls smooth (--lambda, --omega, --features FILE|prop:NAME, --fixed, --weights, --tolerance,
+--max-iterations, --no-boundary, --ascii|--binary, --patch-vertices, --halo-rings, --passes,
+--memory-budget, --threads, --quiet). Rerun over the same DIR with the same input and options,
+it does nothing; with others it refuses.
+
+Then:   gls solve-patches --work DIR --shard I/N   (for each shard; any order, any machines)
+        gls blend --work DIR OUT.ply
+With --passes K > 1, each pass P is solve-patches --pass P (all shards), then
+gls blend --work DIR --pass P; the last blend writes OUT. gls status --work DIR shows progress.
+The result is byte-identical to gls smooth --out-of-core with the same options.
+)";
+
+const char* const solve_patches_help = R"(gls solve-patches --work DIR [--shard I/N | --shards N] [--pass P] [options]
+
+Solves shard I (0-based) of N of pass P (default 1) of a partitioned work directory: the
+patches dealt out largest first to the least-loaded shard. Finished patches (each written
+atomically) are skipped, so a killed shard is simply rerun. Without --shard, I and N come from
+SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT, or from PBS_ARRAY_INDEX
+or Kubernetes' JOB_COMPLETION_INDEX with --shards N; with none of these, all patches.
+
+Options: --threads N, --memory-budget SIZE, --quiet
+)";
+
+const char* const blend_help = R"(gls blend --work DIR [--pass P] [OUT.ply] [--report FILE.json] [options]
+
+Blends pass P (default: the last) once every patch of it is solved, and for the last pass writes
+OUT (atomically, in the input's vertex order with every property kept). Refuses an incomplete
+pass, naming the patches missing, and an input that changed since it was partitioned.
+
+Options: --threads N, --memory-budget SIZE, --quiet
+)";
+
+const char* const status_help = R"(gls status --work DIR
+
+Prints the patch count, and per pass the patches solved and whether it is blended.
+)";
+
+// Reads "--work DIR" and the common options; returns the remaining plain arguments.
+std::vector<std::string> parse_stage(Arguments& args, const char* help, std::string& work, std::uint64_t& budget,
+                                     bool& quiet, const std::function<bool(const std::string&)>& extra) {
+    std::vector<std::string> plain;
+    while (!args.empty()) {
+        const std::string a = args.next();
+        if (a == "--help" || a == "-h") {
+            std::fputs(help, stdout);
+            std::exit(0);
+        }
+        if (a == "--work") work = args.value(a);
+        else if (parse_common(a, args, budget, quiet) || extra(a)) {
+        } else if (a.size() > 1 && a[0] == '-') throw UsageError("unknown option '" + a + "'");
+        else plain.push_back(a);
+    }
+    if (work.empty()) throw UsageError("--work DIR is needed");
+    return plain;
+}
+
+int run_partition(Arguments& args) {
+    SmoothCommand command;
+    std::string work;
+    const auto plain = parse_stage(args, partition_help, work, command.memory_budget, command.quiet,
+                                   [&](const std::string& a) { return command.parse(a, args); });
+    if (plain.size() != 1) throw UsageError("partition needs one input file IN.ply");
+    command.validate();
+    if (command.mode == Mode::in_core) throw UsageError("partition: --in-core does not apply to a staged run");
+    const Progress progress(command.quiet);
+    std::uint64_t vertex_count = 0;
+    {
+        const gls::PlyReader reader(plain[0]);
+        const auto v = reader.header().find("vertex");
+        if (v < 0) throw gls::Error(plain[0] + ": no 'vertex' element");
+        vertex_count = reader.header().elements[v].count;
+    }
+    std::string stage;
+    const std::uint64_t budget = command.memory_budget ? command.memory_budget : gls::default_memory_budget();
+    const std::uint32_t patches = gls::stream_partition(plain[0], work, command.stream(vertex_count, budget, progress, stage));
+    progress.phase("done");
+    std::printf("%u\n", patches);
+    if (!command.quiet) std::fprintf(stderr, "gls: %s: %u patches\n", work.c_str(), patches);
+    return 0;
+}
+
+std::uint32_t environment_number(const char* name, bool& found) {
+    const char* value = std::getenv(name);
+    found = value && *value;
+    return found ? static_cast<std::uint32_t>(parse_count(name, value)) : 0;
+}
+
+int run_solve_patches(Arguments& args) {
+    std::string work, shard_text;
+    std::uint64_t budget = 0, pass = 1, shards_option = 0;
+    bool quiet = false;
+    parse_stage(args, solve_patches_help, work, budget, quiet, [&](const std::string& a) {
+        if (a == "--shard") shard_text = args.value(a);
+        else if (a == "--shards") shards_option = parse_count(a, args.value(a));
+        else if (a == "--pass") pass = parse_count(a, args.value(a));
+        else return false;
+        return true;
+    });
+    std::uint32_t shard = 0, shards = 1;
+    bool found = false;
+    if (!shard_text.empty()) {
+        const auto slash = shard_text.find('/');
+        if (slash == std::string::npos) throw UsageError("--shard: expected I/N, e.g. 0/4");
+        shard = static_cast<std::uint32_t>(parse_count("--shard", shard_text.substr(0, slash)));
+        shards = static_cast<std::uint32_t>(parse_count("--shard", shard_text.substr(slash + 1)));
+    } else if (shard = environment_number("SLURM_ARRAY_TASK_ID", found); found) {
+        bool have = false;
+        shard -= environment_number("SLURM_ARRAY_TASK_MIN", have);
+        shards = environment_number("SLURM_ARRAY_TASK_COUNT", have);
+        if (!have) shards = static_cast<std::uint32_t>(shards_option);
+    } else if (shard = environment_number("PBS_ARRAY_INDEX", found); found) {
+        shards = static_cast<std::uint32_t>(shards_option);
+    } else if (shard = environment_number("JOB_COMPLETION_INDEX", found); found) {
+        shards = static_cast<std::uint32_t>(shards_option);
+    } else if (shards_option) {
+        throw UsageError("--shards N needs a shard index from --shard or the scheduler's environment");
+    }
+    if (shards == 0) throw UsageError("the shard count is unknown: give --shards N");
+    if (shard >= shards) throw UsageError("shard " + std::to_string(shard) + " is not below the shard count " + std::to_string(shards));
+    if (pass < 1 || pass > 1000) throw UsageError("--pass must be between 1 and 1000");
+    const Progress progress(quiet);
+    std::string stage;
+    gls::StreamOptions runtime;
+    runtime.memory_budget = budget;
+    runtime.progress = phase_progress(progress, stage);
+    gls::stream_solve(work, static_cast<int>(pass), shard, shards, runtime);
+    progress.phase("done");
+    if (!quiet) std::fprintf(stderr, "gls: %s: pass %llu, shard %u of %u solved\n", work.c_str(),
+                             static_cast<unsigned long long>(pass), shard, shards);
+    return 0;
+}
+
+int run_blend(Arguments& args) {
+    std::string work, report_file;
+    std::uint64_t budget = 0, pass = 0;
+    bool quiet = false;
+    const auto plain = parse_stage(args, blend_help, work, budget, quiet, [&](const std::string& a) {
+        if (a == "--pass") pass = parse_count(a, args.value(a));
+        else if (a == "--report") report_file = args.value(a);
+        else return false;
+        return true;
+    });
+    if (plain.size() > 1) throw UsageError("blend takes at most one output file");
+    const gls::StreamStatus status = gls::stream_status(work);
+    if (pass == 0) pass = static_cast<std::uint64_t>(status.passes);
+    if (plain.empty() && pass == static_cast<std::uint64_t>(status.passes))
+        throw UsageError("blend of the last pass needs OUT.ply");
+    const Progress progress(quiet);
+    std::string stage;
+    gls::StreamOptions runtime;
+    runtime.memory_budget = budget;
+    runtime.progress = phase_progress(progress, stage);
+    const gls::StreamReport r = gls::stream_blend(work, static_cast<int>(pass), plain.empty() ? "" : plain[0], runtime);
+    if (!plain.empty()) finish_stream_run(r, report_file, quiet, progress);
+    return 0;
+}
+
+int run_status(Arguments& args) {
+    std::string work;
+    std::uint64_t budget = 0;
+    bool quiet = false;
+    parse_stage(args, status_help, work, budget, quiet, [](const std::string&) { return false; });
+    const gls::StreamStatus status = gls::stream_status(work);
+    std::printf("%s: %u patches, %d passes\n", work.c_str(), status.patches, status.passes);
+    for (int pass = 1; pass <= status.passes; ++pass)
+        std::printf("pass %d: %u/%u patches solved, %s\n", pass, status.finished[pass - 1], status.patches,
+                    status.blended[pass - 1] ? "blended" : "not blended");
     return 0;
 }
 
@@ -559,6 +790,10 @@ int main(int argc, char** argv) {
         if (command == "smooth") return run_smooth(args);
         if (command == "synth") return run_synth(args);
         if (command == "compare") return run_compare(args);
+        if (command == "partition") return run_partition(args);
+        if (command == "solve-patches") return run_solve_patches(args);
+        if (command == "blend") return run_blend(args);
+        if (command == "status") return run_status(args);
         throw UsageError("unknown command '" + command + "'");
     } catch (const UsageError& e) {
         std::fprintf(stderr, "gls: %s\n(see gls --help)\n", e.what());

@@ -33,7 +33,9 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <random>
+#include <type_traits>
 
 #include "partition/partition.h"
 #include "stream.h"
@@ -235,9 +237,15 @@ public:
         fs::create_directories(path_ + "/patches", error);
         if (error) throw Error(path_ + ": cannot create the work directory: " + error.message());
     }
+    /// An existing directory (a staged run's), created if needed and never removed.
+    explicit WorkDirectory(const std::string& path) : path_(path), keep_(false), owned_(false) {
+        std::error_code error;
+        fs::create_directories(path_ + "/patches", error);
+        if (error) throw Error(path_ + ": cannot create the work directory: " + error.message());
+    }
     ~WorkDirectory() {
         std::error_code ignored;
-        if (!keep_) fs::remove_all(path_, ignored);
+        if (owned_ && !keep_) fs::remove_all(path_, ignored);
     }
     WorkDirectory(const WorkDirectory&) = delete;
     WorkDirectory& operator=(const WorkDirectory&) = delete;
@@ -253,6 +261,7 @@ public:
 private:
     std::string path_;
     bool keep_;
+    bool owned_ = true;
 };
 
 // Reads every element of a PLY file in chunks, in file order.
@@ -339,11 +348,152 @@ struct Settings {
     SmoothOptions smooth;
 };
 
-struct PatchStats {
+// Start of each patch result file, before its ResultRecords.
+struct ResultHeader {
     std::int64_t iterations = 0;
     double residual = 0;
     std::uint64_t region = 0, truncated = 0, features = 0, fixed = 0;
 };
+
+// What the passes after partition need, kept as the work directory's `manifest` (text,
+// "key value" lines), so that separate processes can run them.
+struct Manifest {
+    std::string version = GLS_VERSION;
+    std::string input, name;
+    std::uint64_t input_bytes = 0, input_checksum = 0;  // 0: not recorded
+    std::uint64_t vertices = 0, faces = 0, vertex_element = 0, face_element = 0;
+    bool has_faces = false, output_normals = false;
+    int output_format = -1, passes = 1;
+    std::uint64_t patch_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
+    std::uint64_t constraints_checksum = 0;  // of the feature and fixed vertex lists
+    Settings settings;
+
+    template <typename Field>
+    void fields(Field field) {
+        field("version", version);
+        field("input", input);
+        field("name", name);
+        field("input_bytes", input_bytes);
+        field("input_checksum", input_checksum);
+        field("vertices", vertices);
+        field("faces", faces);
+        field("vertex_element", vertex_element);
+        field("face_element", face_element);
+        field("has_faces", has_faces);
+        field("output_normals", output_normals);
+        field("output_format", output_format);
+        field("passes", passes);
+        field("patch_vertices", patch_vertices);
+        field("boundary_vertices", boundary_vertices);
+        field("boundary_curves", boundary_curves);
+        field("constraints_checksum", constraints_checksum);
+        field("patches", settings.patches);
+        field("halo_rings", settings.rings);
+        field("blend_rings", settings.blend_rings);
+        field("any_feature", settings.any_feature);
+        field("lambda", settings.smooth.barycenter_weight);
+        field("omega", settings.smooth.feature_weight);
+        field("weights", settings.smooth.weights);
+        field("tolerance", settings.smooth.tolerance);
+        field("max_iterations", settings.smooth.max_iterations);
+        field("smooth_boundaries", settings.smooth.smooth_boundaries);
+    }
+};
+
+template <typename T>
+std::string manifest_text(const T& value) {
+    if constexpr (std::is_same_v<T, std::string>) {
+        return value;
+    } else if constexpr (std::is_floating_point_v<T>) {
+        char text[64];
+        std::snprintf(text, sizeof text, "%.17g", value);
+        return text;
+    } else if constexpr (std::is_enum_v<T>) {
+        return std::to_string(static_cast<int>(value));
+    } else {
+        return std::to_string(value);
+    }
+}
+
+void save_manifest(const std::string& path, Manifest manifest) {
+    std::string text = "gls work directory\n";
+    manifest.fields([&](const char* key, const auto& value) { text += std::string(key) + " " + manifest_text(value) + "\n"; });
+    OutputFile out(path);
+    out.write(text.data(), text.size());
+    out.commit();
+}
+
+Manifest load_manifest(const std::string& directory) {
+    const std::string path = directory + "/manifest";
+    std::FILE* file = std::fopen(path.c_str(), "rb");
+    if (!file)
+        throw Error(directory + ": not a partitioned work directory (no manifest: run gls partition first)");
+    std::string text;
+    char buffer[4096];
+    for (std::size_t got; (got = std::fread(buffer, 1, sizeof buffer, file)) > 0;) text.append(buffer, got);
+    std::fclose(file);
+    if (text.rfind("gls work directory\n", 0) != 0) throw Error(path + ": not a gls manifest");
+    std::map<std::string, std::string> values;
+    for (std::size_t at = text.find('\n') + 1; at < text.size();) {
+        const std::size_t end = text.find('\n', at), space = text.find(' ', at);
+        if (end == std::string::npos || space == std::string::npos || space > end) throw Error(path + ": damaged manifest");
+        values[text.substr(at, space - at)] = text.substr(space + 1, end - space - 1);
+        at = end + 1;
+    }
+    Manifest manifest;
+    manifest.fields([&](const char* key, auto& value) {
+        const auto it = values.find(key);
+        if (it == values.end()) throw Error(path + ": manifest has no '" + key + "'");
+        using T = std::decay_t<decltype(value)>;
+        if constexpr (std::is_same_v<T, std::string>) value = it->second;
+        else if constexpr (std::is_floating_point_v<T>) value = std::strtod(it->second.c_str(), nullptr);
+        else if constexpr (std::is_enum_v<T>) value = static_cast<T>(std::stoi(it->second));
+        else value = static_cast<T>(std::stoull(it->second));
+    });
+    if (manifest.version != GLS_VERSION)
+        throw Error(path + ": written by gls " + manifest.version + ", this is gls " + GLS_VERSION +
+                    "; partition again with this version");
+    return manifest;
+}
+
+void save_boundary(const std::string& path, const Boundary& boundary) {
+    FileWriter out(path);
+    const std::uint64_t count = boundary.ids.size();
+    out.write(&count, sizeof count);
+    out.write(&boundary.curves, sizeof boundary.curves);
+    out.write(boundary.ids.data(), count * sizeof(std::uint32_t));
+    out.write(boundary.positions.data(), boundary.positions.size() * sizeof(double));
+    out.close();
+}
+
+Boundary load_boundary(const std::string& path) {
+    Boundary boundary;
+    FileReader in(path);
+    std::uint64_t count = 0;
+    in.read_exactly(&count, sizeof count);
+    in.read_exactly(&boundary.curves, sizeof boundary.curves);
+    boundary.ids.resize(count);
+    boundary.positions.resize(3 * count);
+    in.read_exactly(boundary.ids.data(), count * sizeof(std::uint32_t));
+    in.read_exactly(boundary.positions.data(), boundary.positions.size() * sizeof(double));
+    return boundary;
+}
+
+// A 64-bit checksum of a file's bytes (word-wise multiply-xorshift; not cryptographic).
+std::uint64_t file_checksum(const std::string& path) {
+    FileReader in(path);
+    std::vector<std::uint64_t> words(1u << 17);
+    std::uint64_t hash = 0x9e3779b97f4a7c15ull, length = 0;
+    for (std::size_t got; (got = in.read(words.data(), words.size() * 8)) > 0;) {
+        if (got % 8) std::memset(reinterpret_cast<std::uint8_t*>(words.data()) + got, 0, 8 - got % 8);
+        for (std::size_t i = 0; i < (got + 7) / 8; ++i) {
+            hash = (hash ^ words[i]) * 0xff51afd7ed558ccdull;
+            hash ^= hash >> 32;
+        }
+        length += got;
+    }
+    return hash ^ length;
+}
 
 // One patch's vertices (ascending ids) and the faces routed to it, with corners as indices
 // into `vertices` (faces with a corner that was not loaded are dropped, their loaded corners
@@ -402,7 +552,7 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
     return input;
 }
 
-PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
+ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
                        PositionCache* previous, const Boundary& boundary, const Settings& settings) {
     const PatchInput input = load_patch(directory, patch);
     const std::uint64_t n = input.vertices.size();
@@ -455,7 +605,7 @@ PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const 
     constraints.fixed_positions.resize(3 * m);
     if (settings.any_feature) constraints.feature.assign(m, 0);
     std::vector<std::uint8_t> exact(m, 0);
-    PatchStats stats;
+    ResultHeader stats;
     for (std::uint64_t k = 0; k < m; ++k) {
         const std::uint32_t i = region[k];
         const VertexRecord& record = input.vertices[i];
@@ -509,6 +659,7 @@ PatchStats solve_patch(const std::string& directory, std::uint32_t patch, const 
         results.push_back(record);
     }
     OutputFile out(result_path);
+    out.write(&stats, sizeof stats);
     out.write(results.data(), results.size() * sizeof(ResultRecord));
     out.commit();
     return stats;
@@ -523,36 +674,49 @@ void report_progress(const StreamOptions& options, const char* stage, double don
     if (options.progress) options.progress(stage, std::min(1.0, std::max(0.0, done)));
 }
 
-}  // namespace
 
-std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces) {
-    // 1M-vertex torus, 2M faces, CG: 436 MiB peak with the PLY file held.
-    const double bytes = 400.0 * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
-    return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
-}
-
-std::uint64_t default_memory_budget() { return physical_memory() / 4; }
-
-StreamReport smooth_stream(const std::string& input_path, const std::string& output, const StreamOptions& options) {
+// Read, partition, route and boundary passes into `work`; returns what the later passes need.
+// The manifest fields that follow from the options alone (what a partition with them records).
+Manifest plan(const StreamOptions& options) {
     const PatchOptions& patching = options.patches;
     if (patching.passes < 1) throw Error("passes must be at least 1");
     if (!(patching.smooth.barycenter_weight >= 0) || !std::isfinite(patching.smooth.barycenter_weight))
         throw Error("lambda (barycenter weight) must be a finite number >= 0");
-    StreamReport report;
-    report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
-    const std::uint64_t budget = report.memory_budget;
-    const int threads = std::max(1, omp_get_max_threads());
-    Settings settings;
+    Manifest manifest;
+    Settings& settings = manifest.settings;
     settings.rings = patching.halo_rings > 0 ? patching.halo_rings : default_halo_rings(patching.smooth.barycenter_weight);
     settings.blend_rings = std::max(1, settings.rings / 4);
     settings.smooth = patching.smooth;
+    settings.smooth.progress = nullptr;
+    manifest.passes = patching.passes;
+    manifest.output_format = options.output_format;
+    manifest.patch_vertices = patching.patch_vertices;
+    std::vector<std::uint64_t> features = options.feature_vertices, fixed = options.fixed_vertices;
+    std::sort(features.begin(), features.end());
+    std::sort(fixed.begin(), fixed.end());
+    std::uint64_t hash = std::hash<std::string>{}(options.feature_property);
+    for (const auto* list : {&features, &fixed}) {
+        hash = side_hash(static_cast<std::uint32_t>(hash >> 32), static_cast<std::uint32_t>(hash)) ^ list->size();
+        for (std::uint64_t v : *list) hash = side_hash(static_cast<std::uint32_t>(hash), static_cast<std::uint32_t>(v)) ^ (v >> 32);
+    }
+    manifest.constraints_checksum = hash;
+    return manifest;
+}
+
+// Read, partition, route and boundary passes into `work`; returns what the later passes need.
+Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
+                        StreamReport& report, bool checksum) {
+    const PatchOptions& patching = options.patches;
+    const std::uint64_t budget = report.memory_budget;
+    const int threads = std::max(1, omp_get_max_threads());
+    Manifest manifest = plan(options);
+    Settings& settings = manifest.settings;
     report.halo_rings = settings.rings;
     report.passes = patching.passes;
-
-    WorkDirectory work(options.work_directory, options.keep_work);
-    if (options.keep_work) report.work_directory = work.path();
     const std::string input = input_path == "-" ? work.file("input.ply") : input_path;
     const std::string name = input_path == "-" ? std::string("<stdin>") : input_path;
+    manifest.input = input;
+    manifest.name = name;
 
     // --- read: positions, flags and faces to spill files; bounding box and edge lengths.
     auto start = std::chrono::steady_clock::now();
@@ -678,37 +842,15 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     }
     report.read_seconds = seconds_since(start);
 
-    // --- write: the input again, x y z and normals replaced, everything else as it was.
-    auto write_output = [&](const std::string& result) {
-        start = std::chrono::steady_clock::now();
-        report_progress(options, "write", 0);
-        OutputFile out(output);
-        PlyReader reader(input);
-        PlyFile header = reader.header();
-        if (options.output_format >= 0) header.format = static_cast<PlyFormat>(options.output_format);
-        const std::string text = ply_header(header, header.format);
-        out.write(text.data(), text.size());
-        SequentialPositions positions(result);
-        std::unique_ptr<SequentialPositions> normals;
-        if (output_normals) normals = std::make_unique<SequentialPositions>(work.file("normals.bin"));
-        PlyElement chunk;
-        std::uint64_t written = 0;
-        for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
-            if (static_cast<std::size_t>(e) == vertex_element) {
-                const double* p = positions.next(chunk.count);
-                store_chunk_positions(chunk, p, normals ? normals->next(chunk.count) : nullptr);
-                written += chunk.count;
-                report_progress(options, "write", static_cast<double>(written) / n);
-            }
-            const auto bytes = encode_element(chunk, header.format);
-            out.write(bytes.data(), bytes.size());
-        }
-        out.commit();
-        report.write_seconds = seconds_since(start);
-    };
-    if (n == 0) {
-        write_output(work.file("positions.bin"));
-        return report;
+    manifest.vertices = n;
+    manifest.faces = f;
+    manifest.vertex_element = vertex_element;
+    manifest.face_element = face_element;
+    manifest.has_faces = has_faces;
+    manifest.output_normals = output_normals;
+    if (checksum) {
+        manifest.input_bytes = fs::file_size(input);
+        manifest.input_checksum = file_checksum(input);
     }
 
     // --- partition: voxel counts, bisection, halo lists.
@@ -726,7 +868,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     report_progress(options, "partition", 0);
     const double mean_edge = edge_count ? edge_sum / static_cast<double>(edge_count) : 0.0;
     const double margin = (settings.rings + 2) * std::min(edge_max, 3 * mean_edge);
-    SpatialPartition partition(lo, hi, n, report.patch_vertices, margin / 8);
+    SpatialPartition partition(lo, hi, std::max<std::uint64_t>(n, 1), report.patch_vertices, margin / 8);
     const std::uint64_t read_block = chunk_records;
     {
         SequentialPositions positions(work.file("positions.bin"));
@@ -888,89 +1030,127 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
     work.discard("positions.bin");
     report.boundary_seconds = seconds_since(start);
 
-    // --- solve and blend, pass by pass.
-    const std::uint64_t blend_range = std::max<std::uint64_t>(1, budget / 4 / 40);
-    std::int64_t iteration_sum = 0;
-    std::uint64_t patches_done = 0;
-    for (int pass = 1; pass <= patching.passes; ++pass) {
-        start = std::chrono::steady_clock::now();
-        const std::string pass_directory = work.file("pass" + std::to_string(pass));
-        fs::create_directories(pass_directory);
-        const std::string previous = work.file("positions-" + std::to_string(pass - 1) + ".bin");
-        std::vector<PatchStats> stats(settings.patches);
-#pragma omp parallel
-        {
-            std::unique_ptr<PositionCache> cache;
-            if (pass > 1) cache = std::make_unique<PositionCache>(previous, n, budget / 16 / threads);
-#pragma omp for schedule(dynamic, 1)
-            for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
-                const auto patch = static_cast<std::uint32_t>(q);
-                stats[q] = solve_patch(patch_directory, patch, Buckets::patch_path(pass_directory, patch, "res"),
-                                       cache.get(), boundary, settings);
-#pragma omp critical(gls_patch_progress)
-                report_progress(options, "solve",
-                                static_cast<double>(++patches_done) / (static_cast<double>(settings.patches) * patching.passes));
-            }
-        }
-        if (pass > 1) work.discard("positions-" + std::to_string(pass - 1) + ".bin");
-        if (pass == patching.passes) work.discard("patches");
-        for (const PatchStats& s : stats) {
-            report.max_iterations = std::max(report.max_iterations, s.iterations);
-            report.max_residual = std::max(report.max_residual, s.residual);
-            report.max_region_vertices = std::max(report.max_region_vertices, s.region);
-            iteration_sum += s.iterations;
-            if (pass == patching.passes) {
-                report.truncated_vertices += s.truncated;
-                report.feature_vertices += s.features;
-                report.fixed_vertices += s.fixed;
-            }
-        }
-        report.solve_seconds += seconds_since(start);
+    manifest.boundary_vertices = report.boundary_vertices;
+    manifest.boundary_curves = report.boundary_curves;
+    manifest.patch_vertices = report.patch_vertices;
+    save_boundary(work.file("boundary.bin"), boundary);
+    save_manifest(work.file("manifest"), manifest);
+    return manifest;
+}
 
-        start = std::chrono::steady_clock::now();
-        report_progress(options, "blend", 0);
-        FileWriter blended(work.file("positions-" + std::to_string(pass) + ".bin"));
-        std::vector<std::uint64_t> offsets(settings.patches, 0);
-        std::vector<double> sum, weight, held;
-        std::vector<std::uint8_t> is_held;
-        for (std::uint64_t first = 0; first < n; first += blend_range) {
-            const std::uint64_t count = std::min(blend_range, n - first);
-            sum.assign(3 * count, 0.0);
-            weight.assign(count, 0.0);
-            held.assign(3 * count, 0.0);
-            is_held.assign(count, 0);
-            for (std::uint32_t q = 0; q < settings.patches; ++q) {
-                FileReader in(Buckets::patch_path(pass_directory, q, "res"));
-                in.seek(offsets[q] * sizeof(ResultRecord));
-                ResultRecord record;
-                while (in.read(&record, sizeof record) == sizeof record && record.id < first + count) {
-                    ++offsets[q];
-                    const std::uint64_t k = record.id - first;
-                    weight[k] += record.weight;
-                    for (int c = 0; c < 3; ++c) sum[3 * k + c] += record.weight * record.position[c];
-                    if (record.held) {
-                        is_held[k] = 1;
-                        for (int c = 0; c < 3; ++c) held[3 * k + c] = record.position[c];
-                    }
+// Solves `patches` of pass `pass` that have no result yet, in parallel.
+void solve_work(const Manifest& manifest, const WorkDirectory& work, int pass, const std::vector<std::uint32_t>& patches,
+                std::uint64_t budget, const StreamOptions& options, StreamReport& report) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::string pass_directory = work.file("pass" + std::to_string(pass));
+    fs::create_directories(pass_directory);
+    const std::string previous = work.file("positions-" + std::to_string(pass - 1) + ".bin");
+    if (pass > 1 && !fs::exists(previous))
+        throw Error(work.path() + ": pass " + std::to_string(pass - 1) + " is not blended yet (no " + previous + ")");
+    const Boundary boundary = load_boundary(work.file("boundary.bin"));
+    const int threads = std::max(1, omp_get_max_threads());
+    const std::string patch_directory = work.file("patches");
+    std::uint64_t done = 0;
+#pragma omp parallel
+    {
+        std::unique_ptr<PositionCache> cache;
+        if (pass > 1) cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget / 16 / threads);
+#pragma omp for schedule(dynamic, 1)
+        for (std::int64_t k = 0; k < static_cast<std::int64_t>(patches.size()); ++k) {
+            const std::uint32_t patch = patches[k];
+            const std::string result = Buckets::patch_path(pass_directory, patch, "res");
+            if (!fs::exists(result)) solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
+#pragma omp critical(gls_patch_progress)
+            report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
+        }
+    }
+    report.solve_seconds += seconds_since(start);
+}
+
+// Blends the results of pass `pass` into positions-<pass>.bin, in vertex ranges, patch order.
+void blend_work(const Manifest& manifest, const WorkDirectory& work, int pass, std::uint64_t budget,
+                const StreamOptions& options, StreamReport& report) {
+    const auto start = std::chrono::steady_clock::now();
+    report_progress(options, "blend", 0);
+    const std::uint64_t n = manifest.vertices;
+    const std::uint32_t patches = manifest.settings.patches;
+    const std::string pass_directory = work.file("pass" + std::to_string(pass));
+    std::vector<std::uint32_t> missing;
+    for (std::uint32_t q = 0; q < patches; ++q)
+        if (!fs::exists(Buckets::patch_path(pass_directory, q, "res"))) missing.push_back(q);
+    if (!missing.empty()) {
+        std::string list;
+        for (std::size_t i = 0; i < std::min<std::size_t>(missing.size(), 5); ++i)
+            list += (i ? ", " : "") + std::to_string(missing[i]);
+        throw Error(work.path() + ": pass " + std::to_string(pass) + " is incomplete: " + std::to_string(missing.size()) +
+                    " of " + std::to_string(patches) + " patches have no result (patch " + list +
+                    (missing.size() > 5 ? ", ..." : "") + "); run solve-patches for them first");
+    }
+    // Figures of the pass, from the result headers.
+    std::int64_t iteration_sum = 0;
+    report.max_iterations = 0;
+    report.max_residual = 0;
+    report.truncated_vertices = report.feature_vertices = report.fixed_vertices = 0;
+    for (std::uint32_t q = 0; q < patches; ++q) {
+        ResultHeader header;
+        FileReader(Buckets::patch_path(pass_directory, q, "res")).read_exactly(&header, sizeof header);
+        report.max_iterations = std::max(report.max_iterations, header.iterations);
+        report.max_residual = std::max(report.max_residual, header.residual);
+        report.max_region_vertices = std::max(report.max_region_vertices, header.region);
+        report.truncated_vertices += header.truncated;
+        report.feature_vertices += header.features;
+        report.fixed_vertices += header.fixed;
+        iteration_sum += header.iterations;
+    }
+    report.mean_iterations = patches ? static_cast<double>(iteration_sum) / patches : 0.0;
+
+    const std::uint64_t blend_range = std::max<std::uint64_t>(1, budget / 4 / 40);
+    const std::string blended_path = work.file("positions-" + std::to_string(pass) + ".bin");
+    OutputFile blended(blended_path);
+    std::vector<std::uint64_t> offsets(patches, sizeof(ResultHeader));
+    std::vector<double> sum, weight, held;
+    std::vector<std::uint8_t> is_held;
+    for (std::uint64_t first = 0; first < n; first += blend_range) {
+        const std::uint64_t count = std::min(blend_range, n - first);
+        sum.assign(3 * count, 0.0);
+        weight.assign(count, 0.0);
+        held.assign(3 * count, 0.0);
+        is_held.assign(count, 0);
+        for (std::uint32_t q = 0; q < patches; ++q) {
+            FileReader in(Buckets::patch_path(pass_directory, q, "res"));
+            in.seek(offsets[q]);
+            ResultRecord record;
+            while (in.read(&record, sizeof record) == sizeof record && record.id < first + count) {
+                offsets[q] += sizeof record;
+                const std::uint64_t k = record.id - first;
+                weight[k] += record.weight;
+                for (int c = 0; c < 3; ++c) sum[3 * k + c] += record.weight * record.position[c];
+                if (record.held) {
+                    is_held[k] = 1;
+                    for (int c = 0; c < 3; ++c) held[3 * k + c] = record.position[c];
                 }
             }
-            for (std::uint64_t k = 0; k < count; ++k) {
-                if (!(weight[k] > 0)) throw Error("internal error: vertex " + std::to_string(first + k) + " is in no patch");
-                for (int c = 0; c < 3; ++c) sum[3 * k + c] = is_held[k] ? held[3 * k + c] : sum[3 * k + c] / weight[k];
-            }
-            blended.write(sum.data(), sum.size() * sizeof(double));
-            report_progress(options, "blend", static_cast<double>(first + count) / n);
         }
-        blended.close();
-        work.discard("pass" + std::to_string(pass));
-        report.blend_seconds += seconds_since(start);
+        for (std::uint64_t k = 0; k < count; ++k) {
+            if (!(weight[k] > 0)) throw Error("internal error: vertex " + std::to_string(first + k) + " is in no patch");
+            for (int c = 0; c < 3; ++c) sum[3 * k + c] = is_held[k] ? held[3 * k + c] : sum[3 * k + c] / weight[k];
+        }
+        blended.write(sum.data(), sum.size() * sizeof(double));
+        report_progress(options, "blend", static_cast<double>(first + count) / n);
     }
-    report.mean_iterations = static_cast<double>(iteration_sum) / (static_cast<double>(settings.patches) * patching.passes);
-    const std::string result = work.file("positions-" + std::to_string(patching.passes) + ".bin");
+    blended.commit();
+    report.blend_seconds += seconds_since(start);
+}
 
-    // --- normals, in vertex ranges: every face touching the range, corners from the result.
-    start = std::chrono::steady_clock::now();
-    if (output_normals) {
+// Normals (if the output has them) and the output: the input again, x y z and normals
+// replaced, everything else as it was.
+void write_work(const Manifest& manifest, const WorkDirectory& work, const std::string& output, std::uint64_t budget,
+                const StreamOptions& options, StreamReport& report) {
+    auto start = std::chrono::steady_clock::now();
+    const std::uint64_t n = manifest.vertices;
+    const std::string result = work.file("positions-" + std::to_string(manifest.passes) + ".bin");
+    const std::string& input = manifest.input;
+    if (manifest.output_normals) {
         report_progress(options, "normals", 0);
         FileWriter normals_out(work.file("normals.bin"));
         PositionCache cache(result, n, budget / 8);
@@ -980,7 +1160,7 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
         for (std::uint64_t first = 0; first < n; first += range) {
             const std::uint64_t count = std::min(range, n - first);
             normals.assign(3 * count, 0.0);
-            for_each_face(input, face_element, name, n, [&](const std::uint32_t* face, std::uint32_t k) {
+            for_each_face(input, manifest.face_element, manifest.name, n, [&](const std::uint32_t* face, std::uint32_t k) {
                 bool touches = false;
                 for (std::uint32_t c = 0; c < k && !touches; ++c) touches = face[c] >= first && face[c] < first + count;
                 if (!touches) return;
@@ -1002,10 +1182,195 @@ StreamReport smooth_stream(const std::string& input_path, const std::string& out
         }
         normals_out.close();
     }
-
     report.blend_seconds += seconds_since(start);
-    write_output(result);
+
+    start = std::chrono::steady_clock::now();
+    report_progress(options, "write", 0);
+    OutputFile out(output);
+    PlyReader reader(input);
+    PlyFile header = reader.header();
+    if (manifest.output_format >= 0) header.format = static_cast<PlyFormat>(manifest.output_format);
+    const std::string text = ply_header(header, header.format);
+    out.write(text.data(), text.size());
+    SequentialPositions positions(result);
+    std::unique_ptr<SequentialPositions> normals;
+    if (manifest.output_normals) normals = std::make_unique<SequentialPositions>(work.file("normals.bin"));
+    PlyElement chunk;
+    std::uint64_t written = 0;
+    for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
+        if (static_cast<std::size_t>(e) == manifest.vertex_element) {
+            const double* p = positions.next(chunk.count);
+            store_chunk_positions(chunk, p, normals ? normals->next(chunk.count) : nullptr);
+            written += chunk.count;
+            report_progress(options, "write", static_cast<double>(written) / std::max<std::uint64_t>(1, n));
+        }
+        const auto bytes = encode_element(chunk, header.format);
+        out.write(bytes.data(), bytes.size());
+    }
+    out.commit();
+    work.discard("normals.bin");
+    report.write_seconds = seconds_since(start);
+}
+
+std::vector<std::uint32_t> all_patches(const Manifest& manifest) {
+    std::vector<std::uint32_t> patches(manifest.settings.patches);
+    for (std::uint32_t q = 0; q < patches.size(); ++q) patches[q] = q;
+    return patches;
+}
+
+void fill_report(const Manifest& manifest, StreamReport& report) {
+    report.vertices = manifest.vertices;
+    report.faces = manifest.faces;
+    report.patches = manifest.settings.patches;
+    report.patch_vertices = manifest.patch_vertices;
+    report.halo_rings = manifest.settings.rings;
+    report.passes = manifest.passes;
+    report.boundary_vertices = manifest.boundary_vertices;
+    report.boundary_curves = manifest.boundary_curves;
+    report.tolerance = manifest.settings.smooth.tolerance;
+}
+
+}  // namespace
+
+std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces) {
+    // 1M-vertex torus, 2M faces, CG: 436 MiB peak with the PLY file held.
+    const double bytes = 400.0 * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
+    return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
+}
+
+std::uint64_t default_memory_budget() { return physical_memory() / 4; }
+
+StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options) {
+    StreamReport report;
+    report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
+    const WorkDirectory work(options.work_directory, options.keep_work);
+    if (options.keep_work) report.work_directory = work.path();
+    const Manifest manifest = partition_work(input, work, options, report, false);
+    fill_report(manifest, report);
+    for (int pass = 1; pass <= manifest.passes; ++pass) {
+        solve_work(manifest, work, pass, all_patches(manifest), report.memory_budget, options, report);
+        work.discard("positions-" + std::to_string(pass - 1) + ".bin");
+        if (pass == manifest.passes) work.discard("patches");
+        blend_work(manifest, work, pass, report.memory_budget, options, report);
+        work.discard("pass" + std::to_string(pass));
+    }
+    write_work(manifest, work, output, report.memory_budget, options, report);
     return report;
+}
+
+namespace {
+
+// Refuses a work directory partitioned from another input or with other options.
+void check_same_run(const Manifest& found, const Manifest& planned, const std::string& directory) {
+    auto differs = [&](const char* what, bool different) {
+        if (different)
+            throw Error(directory + ": already partitioned with a different " + what +
+                        "; use a new work directory or remove this one");
+    };
+    differs("input file", found.input != planned.input);
+    differs("input size", found.input_bytes != planned.input_bytes);
+    differs("input content (checksum)", found.input_checksum != planned.input_checksum);
+    const SmoothOptions &a = found.settings.smooth, &b = planned.settings.smooth;
+    differs("lambda", a.barycenter_weight != b.barycenter_weight);
+    differs("omega", a.feature_weight != b.feature_weight);
+    differs("weighting", a.weights != b.weights);
+    differs("tolerance", a.tolerance != b.tolerance);
+    differs("iteration limit", a.max_iterations != b.max_iterations);
+    differs("boundary handling", a.smooth_boundaries != b.smooth_boundaries);
+    differs("halo", found.settings.rings != planned.settings.rings);
+    differs("pass count", found.passes != planned.passes);
+    differs("output encoding", found.output_format != planned.output_format);
+    differs("set of feature or fixed vertices", found.constraints_checksum != planned.constraints_checksum);
+    differs("patch size", planned.patch_vertices != 0 && found.patch_vertices != planned.patch_vertices);
+}
+
+}  // namespace
+
+std::uint32_t stream_partition(const std::string& input, const std::string& work_directory, const StreamOptions& options) {
+    if (input == "-") throw Error("gls partition needs an input file (standard input cannot be read again by later stages)");
+    Manifest planned = plan(options);
+    planned.input = fs::absolute(input).string();
+    std::error_code error;
+    planned.input_bytes = fs::file_size(planned.input, error);
+    if (error) throw Error(input + ": cannot open: " + error.message());
+    if (fs::exists(work_directory + "/manifest")) {
+        planned.input_checksum = file_checksum(planned.input);
+        const Manifest found = load_manifest(work_directory);
+        check_same_run(found, planned, work_directory);
+        return found.settings.patches;
+    }
+    const WorkDirectory work(work_directory);
+    StreamReport report;
+    report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
+    return partition_work(planned.input, work, options, report, true).settings.patches;
+}
+
+void stream_solve(const std::string& work_directory, int pass, std::uint32_t shard, std::uint32_t shards,
+                  const StreamOptions& runtime) {
+    const Manifest manifest = load_manifest(work_directory);
+    if (pass < 1 || pass > manifest.passes)
+        throw Error(work_directory + ": pass " + std::to_string(pass) + " does not exist (this run has " +
+                    std::to_string(manifest.passes) + ")");
+    if (shards < 1 || shard >= shards) throw Error("shard " + std::to_string(shard) + " of " + std::to_string(shards) + " does not exist");
+    const WorkDirectory work(work_directory);
+    // Shards balanced by patch size: largest first, each to the shard with the least so far.
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> sizes;
+    for (std::uint32_t q = 0; q < manifest.settings.patches; ++q) {
+        std::error_code error;
+        const auto size = fs::file_size(Buckets::patch_path(work.file("patches"), q, "vtx"), error);
+        sizes.emplace_back(error ? 0 : size, q);
+    }
+    std::sort(sizes.begin(), sizes.end(), [](const auto& a, const auto& b) {
+        return a.first != b.first ? a.first > b.first : a.second < b.second;
+    });
+    std::vector<std::uint64_t> load(shards, 0);
+    std::vector<std::uint32_t> mine;
+    for (const auto& [size, q] : sizes) {
+        const auto lightest = static_cast<std::uint32_t>(std::min_element(load.begin(), load.end()) - load.begin());
+        load[lightest] += size + 1;
+        if (lightest == shard) mine.push_back(q);
+    }
+    std::sort(mine.begin(), mine.end());
+    StreamReport report;
+    solve_work(manifest, work, pass, mine, runtime.memory_budget ? runtime.memory_budget : default_memory_budget(), runtime,
+               report);
+}
+
+StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output, const StreamOptions& runtime) {
+    const Manifest manifest = load_manifest(work_directory);
+    if (pass < 1 || pass > manifest.passes)
+        throw Error(work_directory + ": pass " + std::to_string(pass) + " does not exist (this run has " +
+                    std::to_string(manifest.passes) + ")");
+    if (!output.empty() && pass != manifest.passes)
+        throw Error(work_directory + ": the output comes from the last pass, " + std::to_string(manifest.passes));
+    const WorkDirectory work(work_directory);
+    StreamReport report;
+    report.memory_budget = runtime.memory_budget ? runtime.memory_budget : default_memory_budget();
+    fill_report(manifest, report);
+    blend_work(manifest, work, pass, report.memory_budget, runtime, report);
+    if (output.empty()) return report;
+    std::error_code error;
+    if (fs::file_size(manifest.input, error) != manifest.input_bytes || error ||
+        file_checksum(manifest.input) != manifest.input_checksum)
+        throw Error(manifest.input + ": changed since it was partitioned (size or checksum differ); partition again");
+    write_work(manifest, work, output, report.memory_budget, runtime, report);
+    return report;
+}
+
+StreamStatus stream_status(const std::string& work_directory) {
+    const Manifest manifest = load_manifest(work_directory);
+    StreamStatus status;
+    status.patches = manifest.settings.patches;
+    status.passes = manifest.passes;
+    for (int pass = 1; pass <= manifest.passes; ++pass) {
+        std::uint32_t finished = 0;
+        const std::string directory = work_directory + "/pass" + std::to_string(pass);
+        for (std::uint32_t q = 0; q < manifest.settings.patches; ++q)
+            finished += fs::exists(Buckets::patch_path(directory, q, "res"));
+        status.finished.push_back(finished);
+        status.blended.push_back(fs::exists(work_directory + "/positions-" + std::to_string(pass) + ".bin"));
+    }
+    return status;
 }
 
 }  // namespace gls

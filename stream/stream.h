@@ -54,6 +54,7 @@ struct StreamReport {
     int halo_rings = 0, passes = 0;
     std::int64_t max_iterations = 0;
     double mean_iterations = 0, max_residual = 0;
+    double tolerance = 0;                      ///< the CG tolerance the patches were solved to
     std::uint64_t max_region_vertices = 0;     ///< largest patch system (core + halo)
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Halo vertices whose neighbours lay beyond the loaded halo (edges over 3x the mean
@@ -71,6 +72,34 @@ struct StreamReport {
 /// spilled to the work directory. The output keeps the input's vertex order, faces and
 /// every other property; nx, ny, nz are recomputed. It appears only when complete.
 StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options);
+
+// Staged runs for batch schedulers (Slurm, PBS, Kubernetes job arrays) and clusters: the same
+// passes as smooth_stream() over a work directory that outlives each command, so separate
+// processes on separate machines (sharing the directory) can run them. Each patch result is
+// written atomically and skipped when present, so a killed stage loses only unfinished
+// patches; every stage checks the directory's manifest (tool version, input size and
+// checksum, options) and refuses a mismatched or incomplete one, naming what is wrong.
+// Any mix of shards gives the bytes smooth_stream() gives.
+
+/// Reads and partitions `input` into `work_directory` (created if needed); returns the patch
+/// count. Over a directory already partitioned with the same input and options it does
+/// nothing; with others it refuses.
+std::uint32_t stream_partition(const std::string& input, const std::string& work_directory, const StreamOptions& options);
+/// Solves shard `shard` (0-based) of `shards` for pass `pass` (1-based): the patches dealt out
+/// largest first to the least-loaded shard. Uses `runtime`'s memory budget and progress only.
+void stream_solve(const std::string& work_directory, int pass, std::uint32_t shard, std::uint32_t shards,
+                  const StreamOptions& runtime);
+/// Blends pass `pass` once all its patches are solved (the next pass needs it); for the last
+/// pass and a non-empty `output`, also writes the output.
+StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output,
+                          const StreamOptions& runtime);
+struct StreamStatus {
+    std::uint32_t patches = 0;
+    int passes = 0;
+    std::vector<std::uint32_t> finished;  ///< per pass: patches solved
+    std::vector<bool> blended;            ///< per pass
+};
+StreamStatus stream_status(const std::string& work_directory);
 
 /// Bytes of memory an in-core smooth of `vertices` and `faces` needs (measured, CG solver).
 std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces);

@@ -238,6 +238,61 @@ TEST_F(Cli, KilledOutOfCoreRunLeavesNoOutputAndRerunWorks) {
     EXPECT_EQ(read(path("out.ply")), read(path("again.ply")));
 }
 
+// The staged commands, as a scheduler's job array runs them: shards in any order, a shard
+// killed and rerun, two passes; the same bytes as one process.
+TEST_F(Cli, StagedShardsInAnyOrderGiveTheSameBytesAsOneProcess) {
+    Outcome run = cli("synth torus --vertices 60000 --noise 0.2 --out " + path("in.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    const std::string options = " --patch-vertices 3000 --passes 2 --lambda 0.03";
+    run = cli("smooth " + path("in.ply") + " " + path("single.ply") + " --out-of-core --quiet" + options);
+    ASSERT_EQ(run.code, 0) << run.err;
+    const std::string work = " --work " + path("work");
+    run = cli("blend" + work + " " + path("early.ply"));
+    EXPECT_EQ(run.code, 1);
+    EXPECT_NE(run.err.find("not a partitioned work directory"), std::string::npos) << run.err;
+    run = cli("partition " + path("in.ply") + work + " --quiet" + options);
+    ASSERT_EQ(run.code, 0) << run.err;
+    const int patches = std::stoi(run.out);
+    EXPECT_EQ(patches, 20);
+    run = cli("partition " + path("in.ply") + work + " --quiet --lambda 0.05 --patch-vertices 3000 --passes 2");
+    EXPECT_EQ(run.code, 1);
+    EXPECT_NE(run.err.find("different lambda"), std::string::npos) << run.err;
+    for (int shard : {2, 0, 3, 1}) {
+        run = cli("solve-patches" + work + " --quiet --shard " + std::to_string(shard) + "/4");
+        ASSERT_EQ(run.code, 0) << run.err;
+    }
+    run = cli("solve-patches" + work + " --pass 2 --shard 0/1");
+    EXPECT_EQ(run.code, 1) << "pass 2 needs pass 1 blended";
+    run = cli("blend" + work + " --pass 1 --quiet");
+    ASSERT_EQ(run.code, 0) << run.err;
+    // Pass 2 as one shard, killed once it has finished some patches.
+    const std::string shard = std::string(GLS_BINARY) + " solve-patches" + work + " --pass 2 --shard 0/1 --threads 1 --quiet";
+    const std::string command = shard + " & pid=$!; for i in $(seq 400); do ls " + path("work") +
+                                "/pass2/*.res >/dev/null 2>&1 && break; sleep 0.02; done; kill -9 $pid; wait $pid";
+    std::system(("bash -c '" + command + "'").c_str());
+    run = cli("status" + work);
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.out.find("pass 1: 20/20 patches solved, blended"), std::string::npos) << run.out;
+    EXPECT_EQ(run.out.find("pass 2: 20/20"), std::string::npos) << "killed mid-way: " << run.out;
+    run = cli("blend" + work + " " + path("staged.ply"));
+    EXPECT_EQ(run.code, 1);
+    EXPECT_NE(run.err.find("pass 2 is incomplete"), std::string::npos) << run.err;
+    expect_no_output("staged.ply");
+    run = cli("solve-patches" + work + " --pass 2 --quiet");  // no shard given: all patches
+    ASSERT_EQ(run.code, 0) << run.err;
+    run = cli("blend" + work + " " + path("staged.ply") + " --quiet");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_EQ(read(path("staged.ply")), read(path("single.ply")));
+    // The scheduler's array index: Slurm's, offset by its first index.
+    run = cli("status" + work);
+    EXPECT_NE(run.out.find("pass 2: 20/20 patches solved, blended"), std::string::npos) << run.out;
+    const Outcome slurm = cli("solve-patches" + work + " --pass 2 --quiet --shards 3");
+    EXPECT_EQ(slurm.code, 2) << "--shards without an index";
+    EXPECT_EQ(std::system(("SLURM_ARRAY_TASK_ID=7 SLURM_ARRAY_TASK_MIN=5 SLURM_ARRAY_TASK_COUNT=3 " + std::string(GLS_BINARY) +
+                           " solve-patches" + work + " --pass 2 --quiet").c_str()),
+              0);
+}
+
 }  // namespace
 
 namespace {
