@@ -55,8 +55,16 @@ target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 add_library(gls_tools STATIC tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)
 target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb OpenMP::OpenMP_CXX)
 
-add_executable(gls cli/main.cpp)
+# MPI (Open MPI from Debian): `mpirun -n N gls smooth` over the staged out-of-core functions.
+find_package(MPI COMPONENTS CXX QUIET)
+option(GLS_MPI "Build gls with MPI (on when MPI is found)" ${MPI_CXX_FOUND})
+
+add_executable(gls cli/main.cpp cli/mpi.cpp)
 target_link_libraries(gls PRIVATE gls_stream gls_solve gls_tools)
+if(GLS_MPI)
+  target_link_libraries(gls PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(gls PRIVATE GLS_MPI=1)
+endif()
 target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 

@@ -8,17 +8,20 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
+#include <random>
 #include <new>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "huge_pages.h"
+#include "mpi.h"
 #include "io/ply.h"
 #include "solve/gls.h"
 #include "stream/stream.h"
@@ -26,6 +29,8 @@
 #include "tools/synth.h"
 
 namespace {
+
+namespace fs = std::filesystem;
 
 struct UsageError : std::runtime_error {
     using std::runtime_error::runtime_error;
@@ -410,7 +415,64 @@ void finish_stream_run(const gls::StreamReport& r, const std::string& report_fil
                      r.max_residual, r.tolerance);
 }
 
-int run_smooth(Arguments& args) {
+// `mpirun -n N gls smooth`: the staged functions over ranks, with a work directory inside
+// --tmp (which all ranks must see). Every rank runs each step, then all agree on going on.
+int run_smooth_mpi(const SmoothCommand& command, const std::string& in, const std::string& out, const gls::MpiSession& mpi) {
+    if (command.features == "auto")
+        throw UsageError("--features auto needs the whole mesh in memory; give features as FILE or prop:NAME");
+    const bool root = mpi.rank() == 0;
+    const Progress progress(command.quiet || !root);
+    std::string error, work, stage;
+    auto step = [&](const std::function<void()>& body) {
+        if (error.empty()) try {
+                body();
+            } catch (const std::exception& e) {
+                error = e.what();
+            }
+        const bool ok = mpi.all(error.empty());
+        if (!error.empty()) std::fprintf(stderr, "gls: rank %d: %s\n", mpi.rank(), error.c_str());
+        return ok;
+    };
+    const std::uint64_t budget = command.memory_budget ? command.memory_budget : gls::default_memory_budget();
+    gls::StreamOptions runtime;
+    runtime.memory_budget = budget;
+    runtime.progress = phase_progress(progress, stage);
+    bool ok = step([&] {
+        if (!root) return;
+        const char* tmp = std::getenv("TMPDIR");
+        const std::string parent = !command.tmp_directory.empty() ? command.tmp_directory : tmp && *tmp ? tmp : "/tmp";
+        work = parent + "/gls-mpi-" + std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}() % 1000000);
+        fs::create_directories(work);
+        std::string input = in;
+        if (in == "-") {
+            input = work + "/input.ply";
+            gls::spool_stdin(input);
+        }
+        const gls::PlyReader reader(input);
+        const auto v = reader.header().find("vertex");
+        if (v < 0) throw gls::Error(input + ": no 'vertex' element");
+        const std::uint64_t vertices = reader.header().elements[v].count;
+        progress.phase("partitioning for " + std::to_string(mpi.size()) + " ranks into " + work);
+        gls::stream_partition(input, work, command.stream(vertices, budget, progress, stage));
+    });
+    work = mpi.broadcast(work);
+    gls::StreamReport report;
+    for (int pass = 1; ok && pass <= command.patching.passes; ++pass) {
+        ok = step([&] { gls::stream_solve(work, pass, static_cast<std::uint32_t>(mpi.rank()), static_cast<std::uint32_t>(mpi.size()), runtime); });
+        if (ok) ok = step([&] {
+            if (root) report = gls::stream_blend(work, pass, pass == command.patching.passes ? out : "", runtime);
+        });
+    }
+    if (root) {
+        if (ok) finish_stream_run(report, command.report_file, command.quiet, progress);
+        std::error_code ignored;
+        if (!command.keep_work && !work.empty()) fs::remove_all(work, ignored);
+        else if (!work.empty() && !command.quiet) std::fprintf(stderr, "gls: work files kept in %s\n", work.c_str());
+    }
+    return ok ? 0 : 1;
+}
+
+int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     std::vector<std::string> files;
     SmoothCommand command;
     while (!args.empty()) {
@@ -425,6 +487,7 @@ int run_smooth(Arguments& args) {
     }
     if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply (see gls smooth --help)");
     command.validate();
+    if (mpi.size() > 1) return run_smooth_mpi(command, files[0], files[1], mpi);
     gls::PatchOptions& patching = command.patching;
     gls::SmoothOptions& options = patching.smooth;
     const std::string &features = command.features, &fixed_file = command.fixed_file, &report_file = command.report_file,
@@ -770,6 +833,7 @@ int run_compare(Arguments& args) {
 
 int main(int argc, char** argv) {
     gls::reexec_with_huge_pages(argv);
+    const gls::MpiSession mpi(argc, argv);
     // Patches allocate and free buffers of the same sizes over and over: keep freed memory in
     // the heap, since touching fresh pages costs more here than the solve's own passes.
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
@@ -787,7 +851,7 @@ int main(int argc, char** argv) {
             std::printf("gls %s\n", GLS_VERSION);
             return 0;
         }
-        if (command == "smooth") return run_smooth(args);
+        if (command == "smooth") return run_smooth(args, mpi);
         if (command == "synth") return run_synth(args);
         if (command == "compare") return run_compare(args);
         if (command == "partition") return run_partition(args);

@@ -293,6 +293,32 @@ TEST_F(Cli, StagedShardsInAnyOrderGiveTheSameBytesAsOneProcess) {
               0);
 }
 
+// `mpirun -n N gls smooth`: the same bytes as one process for any N (as root in CI).
+TEST_F(Cli, MpiRanksGiveTheSameBytesAsOneProcess) {
+    const std::string mpirun = GLS_MPIRUN;
+    if (mpirun.empty()) GTEST_SKIP() << "gls was built without MPI";
+    Outcome run = cli("synth torus --vertices 30000 --noise 0.2 --out " + path("in.ply"));
+    ASSERT_EQ(run.code, 0) << run.err;
+    const std::string options = " --out-of-core --patch-vertices 2000 --passes 2 --quiet";
+    run = cli("smooth " + path("in.ply") + " " + path("single.ply") + options);
+    ASSERT_EQ(run.code, 0) << run.err;
+    for (int ranks : {1, 2, 3}) {
+        const std::string out = path("ranks" + std::to_string(ranks) + ".ply");
+        const std::string command = mpirun + " --allow-run-as-root --oversubscribe -n " + std::to_string(ranks) + " " +
+                                    GLS_BINARY + " smooth " + path("in.ply") + " " + out + options + " --tmp " +
+                                    dir_.string() + " 2>" + path("err.txt");
+        ASSERT_EQ(std::system(command.c_str()), 0) << read(path("err.txt"));
+        EXPECT_EQ(read(out), read(path("single.ply"))) << ranks << " ranks";
+    }
+    for (const auto& entry : fs::directory_iterator(dir_))
+        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos) << "left behind: " << entry.path();
+    const std::string missing = mpirun + " --allow-run-as-root --oversubscribe -n 2 " + GLS_BINARY + " smooth " +
+                                path("missing.ply") + " " + path("out.ply") + " --out-of-core 2>" + path("err.txt");
+    EXPECT_NE(std::system(missing.c_str()), 0);
+    EXPECT_NE(read(path("err.txt")).find("missing.ply"), std::string::npos) << read(path("err.txt"));
+    expect_no_output("out.ply");
+}
+
 }  // namespace
 
 namespace {
