@@ -38,7 +38,7 @@ add_library(gls_io STATIC io/ply.cpp)
 target_include_directories(gls_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
-add_library(gls_solve STATIC solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
+add_library(gls_solve STATIC solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
 target_link_libraries(gls_solve PUBLIC gls_io OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
 target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 

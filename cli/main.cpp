@@ -77,6 +77,10 @@ Options (defaults are the paper's):
   --weights W        uniform (default) | cotangent | edge : umbrella weights, normalised to 1
   --solver S         cg (default, Jacobi-preconditioned conjugate gradients) | direct
                      (sparse Cholesky: exact, slow and memory-hungry on big scans)
+  --preconditioner P auto (default: ic below lambda 0.02, else jacobi) | jacobi (the
+                     diagonal, matrix free) | ic (incomplete Cholesky IC(0) of the assembled
+                     matrix: about 5x fewer iterations at lambda 0.01, a setup of a few
+                     Jacobi solves' worth, sequential within a patch)
   --tolerance T      CG relative residual to stop at (default 1e-9: within
                      1e-4 mean edge lengths of the direct solve on real scans)
   --max-iterations N CG iteration cap (default 10000)
@@ -330,6 +334,12 @@ struct SmoothCommand {
             if (s == "cg") options.solver = gls::SolverKind::conjugate_gradient;
             else if (s == "direct") options.solver = gls::SolverKind::direct;
             else throw UsageError("--solver: '" + s + "' is not cg or direct");
+        } else if (a == "--preconditioner") {
+            const std::string k = args.value(a);
+            if (k == "auto") options.preconditioner = gls::Preconditioner::automatic;
+            else if (k == "jacobi") options.preconditioner = gls::Preconditioner::jacobi;
+            else if (k == "ic") options.preconditioner = gls::Preconditioner::incomplete_cholesky;
+            else throw UsageError("--preconditioner: '" + k + "' is not auto, jacobi or ic");
         } else if (a == "--tolerance") options.tolerance = parse_double(a, args.value(a));
         else if (a == "--max-iterations") options.max_iterations = static_cast<std::int64_t>(parse_count(a, args.value(a)));
         else if (parse_common(a, args, memory_budget, quiet)) {

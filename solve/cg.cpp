@@ -1,6 +1,7 @@
-// Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952) for three right-hand
-// sides sharing one matrix: each pass over the matrix serves x, y and z. Reductions are summed
-// per fixed block of rows and then in block order, so results do not depend on thread count.
+// Preconditioned conjugate gradients (Hestenes & Stiefel 1952) for three right-hand sides
+// sharing one matrix: each pass over the matrix serves x, y and z. Reductions are summed per
+// fixed block of rows and then in block order, so results do not depend on thread count.
+// Preconditioners: Jacobi, or IC(0) (precondition.cpp).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -55,7 +56,8 @@ void multiply(const SparseMatrix& matrix, const std::vector<double>& x, std::vec
 
 SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
                      std::vector<double>& x, double tolerance, std::int64_t max_iterations,
-                     const std::function<void(const char*, double)>& progress) {
+                     const std::function<void(const char*, double)>& progress, const IncompleteCholesky* ic,
+                     const std::vector<std::uint32_t>* vertex_of_unknown) {
     const auto n = static_cast<std::int64_t>(op.rows());
     SolveReport report;
     if (n == 0) return report;
@@ -63,7 +65,32 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     std::vector<double> inverse_diagonal = op.diagonal();
     for (std::int64_t i = 0; i < n; ++i)
         inverse_diagonal[i] = is_free(i) && inverse_diagonal[i] > 0 ? 1.0 / inverse_diagonal[i] : 0.0;
-    std::vector<double> r(3 * n), p(3 * n), q(3 * n);
+    std::vector<double> r(3 * n), p(3 * n), q(3 * n), z(3 * n);
+    std::vector<double> compact_r, compact_z;
+    // z = P r; returns r.z per column and |r|^2.
+    auto precondition = [&]() -> Sums {
+        if (ic) {
+            const std::vector<std::uint32_t>& vertex = *vertex_of_unknown;
+            compact_r.resize(3 * vertex.size());
+            compact_z.resize(3 * vertex.size());
+            for (std::size_t u = 0; u < vertex.size(); ++u)
+                for (int c = 0; c < 3; ++c) compact_r[3 * u + c] = r[3 * vertex[u] + c];
+            ic->solve(compact_r.data(), compact_z.data());
+            for (std::size_t u = 0; u < vertex.size(); ++u)
+                for (int c = 0; c < 3; ++c) z[3 * vertex[u] + c] = compact_z[3 * u + c];
+        }
+        return blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+            Sums s{0, 0, 0, 0};
+            for (std::int64_t i = lo; i < hi; ++i)
+                for (int c = 0; c < 3; ++c) {
+                    const double ri = r[3 * i + c];
+                    if (!ic) z[3 * i + c] = inverse_diagonal[i] * ri;
+                    s[c] += ri * z[3 * i + c];
+                    s[3] += ri * ri;
+                }
+            return s;
+        });
+    };
     // |b_U - M_UK x_K|: the right-hand side of the system with the fixed vertices eliminated.
     for (std::int64_t i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) p[3 * i + c] = is_free(i) ? 0.0 : x[3 * i + c];
@@ -79,20 +106,13 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     };
     op.apply(p, q);
     const double b_norm = std::sqrt(free_distance2(q));
-    // r = b - M x on the free rows, p = D^-1 r; sums: r.z per column and |r|^2.
+    // r = b - M x on the free rows, p = z = P r.
     op.apply(x, q);
-    Sums rz_rr = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
-        Sums s{0, 0, 0, 0};
-        for (std::int64_t i = lo; i < hi; ++i)
-            for (int c = 0; c < 3; ++c) {
-                const double ri = is_free(i) ? b[3 * i + c] - q[3 * i + c] : 0.0;
-                r[3 * i + c] = ri;
-                p[3 * i + c] = inverse_diagonal[i] * ri;
-                s[c] += ri * p[3 * i + c];
-                s[3] += ri * ri;
-            }
-        return s;
-    });
+#pragma omp parallel for schedule(dynamic, 2048)
+    for (std::int64_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) r[3 * i + c] = is_free(i) ? b[3 * i + c] - q[3 * i + c] : 0.0;
+    Sums rz_rr = precondition();
+    p = z;
     if (b_norm == 0) {
         for (std::int64_t i = 0; i < n; ++i)
             if (is_free(i))
@@ -113,7 +133,8 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
         });
         double alpha[3];
         for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
-        const Sums next = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+        // x += alpha p, r -= alpha q; with Jacobi, z = D^-1 r and the sums in the same pass.
+        Sums next = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i) {
                 if (!is_free(i)) continue;
@@ -121,12 +142,15 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
                     x[3 * i + c] += alpha[c] * p[3 * i + c];
                     const double ri = r[3 * i + c] - alpha[c] * q[3 * i + c];
                     r[3 * i + c] = ri;
-                    s[c] += ri * ri * inverse_diagonal[i];
+                    if (ic) continue;
+                    z[3 * i + c] = inverse_diagonal[i] * ri;
+                    s[c] += ri * z[3 * i + c];
                     s[3] += ri * ri;
                 }
             }
             return s;
         });
+        if (ic) next = precondition();
         ++k;
         double beta[3];
         for (int c = 0; c < 3; ++c) beta[c] = rz_rr[c] > 0 ? next[c] / rz_rr[c] : 0.0;
@@ -140,7 +164,7 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
         }
 #pragma omp parallel for schedule(dynamic, 2048)
         for (std::int64_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) p[3 * i + c] = inverse_diagonal[i] * r[3 * i + c] + beta[c] * p[3 * i + c];
+            for (int c = 0; c < 3; ++c) p[3 * i + c] = z[3 * i + c] + beta[c] * p[3 * i + c];
     }
     report.iterations = k;
     // Report the true residual, not the recurrence's.

@@ -33,6 +33,10 @@ enum class LaplacianWeights : std::uint8_t {
 };
 
 enum class SolverKind : std::uint8_t { conjugate_gradient, direct };
+/// CG preconditioner: Jacobi (the diagonal, matrix free) or incomplete Cholesky IC(0) of the
+/// assembled matrix (about 5x fewer iterations at lambda 0.01, for a setup of a few Jacobi
+/// solves' worth); automatic picks IC(0) below lambda 0.02, where Jacobi needs hundreds.
+enum class Preconditioner : std::uint8_t { automatic, jacobi, incomplete_cholesky };
 
 struct SmoothOptions {
     double barycenter_weight = 0.05;  ///< lambda: larger keeps more detail (paper: 0.03-0.3)
@@ -42,6 +46,7 @@ struct SmoothOptions {
     double tolerance = 1e-9;          ///< CG stop: |b - M X'|_F <= tolerance * |b|_F (positions centred);
                                       ///< 1e-9 keeps real scans within 1e-5..4e-5 h of the direct solve
     std::int64_t max_iterations = 10000;  ///< CG iteration cap; reaching it is reported, not thrown
+    Preconditioner preconditioner = Preconditioner::automatic;
     bool smooth_boundaries = true;    ///< smooth open boundary loops as curves first, then fix them
     /// Called now and then during long solves with the stage running and how far it is
     /// (0..1), one call at a time; empty = silent.
@@ -205,12 +210,35 @@ struct SolveReport {
     double residual = 0;  ///< |b - M x|_F / |b|_F over the free vertices, at the end
 };
 
-/// Jacobi-preconditioned CG for 3 right-hand sides at once over the free vertices (fixed[v]
-/// = 0). `b` is op.data_term(x); `x` (3n) holds the start on entry, with fixed vertices at
-/// their held positions, and the solution on return. Deterministic for any thread count.
+/// IC(0) of a symmetric positive definite matrix (both triangles stored, columns sorted):
+/// L L^T ~ A + shift diag(A) on A's lower pattern, the shift doubled while a pivot fails.
+/// Unshifted IC(0) of the GLS matrix is unstable next to held boundaries; 1% fixes that.
+class IncompleteCholesky {
+public:
+    explicit IncompleteCholesky(const SparseMatrix& a, double shift = 0.01);
+    /// z = (L L^T)^-1 r for 3 interleaved columns (3 * rows each); sequential.
+    void solve(const double* r, double* z) const;
+    /// How many times the shift had to be raised (0 for most meshes).
+    int shifts() const { return shifts_; }
+
+private:
+    bool factor(const std::vector<double>& original, double shift);
+    std::uint64_t rows_;
+    std::vector<std::uint64_t> offsets_;
+    std::vector<std::int32_t> columns_;
+    std::vector<double> values_;
+    int shifts_ = 0;
+};
+
+/// CG for 3 right-hand sides at once over the free vertices (fixed[v] = 0), preconditioned
+/// by Jacobi or, if `ic` is given, by it (built on the system with the fixed vertices
+/// eliminated, whose unknown u is vertex `vertex_of_unknown[u]`). `b` is op.data_term(x); `x`
+/// (3n) holds the start on entry, with fixed vertices at their held positions, and the
+/// solution on return. Deterministic for any thread count.
 SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
                      std::vector<double>& x, double tolerance, std::int64_t max_iterations,
-                     const std::function<void(const char*, double)>& progress = {});
+                     const std::function<void(const char*, double)>& progress = {},
+                     const IncompleteCholesky* ic = nullptr, const std::vector<std::uint32_t>* vertex_of_unknown = nullptr);
 
 /// Sparse Cholesky (supernodal, CHOLMOD) of an assembled system; throws gls::Error if the
 /// matrix is not positive definite. `x` receives 3 * rows values.

@@ -2,6 +2,7 @@
 // meshes), then the surface with the curves held fixed.
 #include <chrono>
 #include <cmath>
+#include <memory>
 
 #include "gls.h"
 #include "internal.h"
@@ -44,10 +45,20 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     } else {
         const NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight);
         const std::vector<double> b = op.data_term(data);
+        const bool use_ic = options.preconditioner == Preconditioner::incomplete_cholesky ||
+                            (options.preconditioner == Preconditioner::automatic && options.barycenter_weight < 0.02);
+        std::unique_ptr<IncompleteCholesky> ic;
+        std::vector<std::uint32_t> vertex_of_unknown;
+        if (use_ic) {
+            GlsSystem system = assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options);
+            ic = std::make_unique<IncompleteCholesky>(system.matrix);
+            vertex_of_unknown = std::move(system.vertex_of_unknown);
+        }
         totals.assemble_seconds += seconds_since(start);
         start = std::chrono::steady_clock::now();
         stage.positions = fixed_values;
-        stage.report = solve_cg(op, b, held, stage.positions, options.tolerance, options.max_iterations, options.progress);
+        stage.report = solve_cg(op, b, held, stage.positions, options.tolerance, options.max_iterations, options.progress,
+                                ic.get(), use_ic ? &vertex_of_unknown : nullptr);
     }
     totals.solve_seconds += seconds_since(start);
     return stage;

@@ -115,6 +115,7 @@ public:
     FileReader& operator=(const FileReader&) = delete;
     /// Reads up to `size` bytes; returns how many there were.
     std::size_t read(void* data, std::size_t size) {
+        if (size == 0) return 0;
         const std::size_t got = std::fread(data, 1, size, file_);
         if (std::ferror(file_)) file_error(path_, "read error");
         return got;
@@ -396,6 +397,7 @@ struct Manifest {
         field("weights", settings.smooth.weights);
         field("tolerance", settings.smooth.tolerance);
         field("max_iterations", settings.smooth.max_iterations);
+        field("preconditioner", settings.smooth.preconditioner);
         field("smooth_boundaries", settings.smooth.smooth_boundaries);
     }
 };
@@ -1276,6 +1278,7 @@ void check_same_run(const Manifest& found, const Manifest& planned, const std::s
     differs("weighting", a.weights != b.weights);
     differs("tolerance", a.tolerance != b.tolerance);
     differs("iteration limit", a.max_iterations != b.max_iterations);
+    differs("preconditioner", a.preconditioner != b.preconditioner);
     differs("boundary handling", a.smooth_boundaries != b.smooth_boundaries);
     differs("halo", found.settings.rings != planned.settings.rings);
     differs("pass count", found.passes != planned.passes);

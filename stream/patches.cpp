@@ -46,7 +46,7 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
         vertices.properties.push_back(p);
     }
     vertices.data.resize(mesh.positions.size() * sizeof(double));
-    std::memcpy(vertices.data.data(), mesh.positions.data(), vertices.data.size());
+    if (!mesh.positions.empty()) std::memcpy(vertices.data.data(), mesh.positions.data(), vertices.data.size());
     PlyElement faces;
     faces.name = "face";
     faces.count = mesh.face_count();

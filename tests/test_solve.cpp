@@ -302,6 +302,55 @@ TEST(Gls, CgAgreesWithDirectSolveOnNoisyShapes) {
     }
 }
 
+// IC(0) has no fill to drop on a tridiagonal matrix: it is the exact Cholesky factor there.
+TEST(Gls, IncompleteCholeskyIsExactWithoutFill) {
+    const std::uint64_t n = 50;
+    gls::SparseMatrix a;
+    a.rows = n;
+    a.row_offsets.push_back(0);
+    for (std::uint64_t i = 0; i < n; ++i) {
+        if (i > 0) {
+            a.columns.push_back(static_cast<std::int32_t>(i - 1));
+            a.values.push_back(-1.0);
+        }
+        a.columns.push_back(static_cast<std::int32_t>(i));
+        a.values.push_back(2.5 + 0.01 * static_cast<double>(i));
+        if (i + 1 < n) {
+            a.columns.push_back(static_cast<std::int32_t>(i + 1));
+            a.values.push_back(-1.0);
+        }
+        a.row_offsets.push_back(a.columns.size());
+    }
+    const gls::IncompleteCholesky ic(a, 0.0);
+    EXPECT_EQ(ic.shifts(), 0);
+    std::vector<double> x(3 * n), b, z(3 * n);
+    for (std::uint64_t i = 0; i < 3 * n; ++i) x[i] = std::sin(0.7 * static_cast<double>(i)) + 0.1 * static_cast<double>(i % 3);
+    gls::multiply(a, x, b);
+    ic.solve(b.data(), z.data());
+    for (std::uint64_t i = 0; i < 3 * n; ++i) EXPECT_NEAR(z[i], x[i], 1e-12);
+}
+
+// Both preconditioners at both ends of the usual lambda range reach the direct solution.
+TEST(Gls, BothPreconditionersAgreeWithTheDirectSolve) {
+    const auto meshes = test_meshes::synthetic(gls::SynthShape::sheet, 20000);
+    const double h = gls::mean_edge_length(meshes.noisy);
+    for (double lambda : {0.05, 0.01}) {
+        const auto direct = gls::smooth(meshes.noisy, {}, with(lambda));
+        std::int64_t iterations[2] = {0, 0};
+        for (auto kind : {gls::Preconditioner::jacobi, gls::Preconditioner::incomplete_cholesky}) {
+            SmoothOptions options = with(lambda, gls::SolverKind::conjugate_gradient);
+            options.preconditioner = kind;
+            const auto cg = gls::smooth(meshes.noisy, {}, options);
+            EXPECT_LT(max_vertex_distance(cg.positions, direct.positions) / h, 1e-4) << "lambda " << lambda;
+            EXPECT_LE(cg.residual, options.tolerance);
+            iterations[kind == gls::Preconditioner::incomplete_cholesky] = cg.iterations;
+        }
+        EXPECT_LT(iterations[1], iterations[0]) << "IC(0) takes fewer iterations, lambda " << lambda;
+        std::printf("lambda %.2f: Jacobi %lld, IC(0) %lld iterations\n", lambda, static_cast<long long>(iterations[0]),
+                    static_cast<long long>(iterations[1]));
+    }
+}
+
 TEST(Gls, ClosedNoisySphereKeepsItsVolume) {
     const auto meshes = test_meshes::synthetic(gls::SynthShape::sphere, 50000);
     const auto result = gls::smooth(meshes.noisy, {}, with(0.05, gls::SolverKind::conjugate_gradient));
