@@ -367,6 +367,8 @@ struct SmoothCommand {
     }
     void validate() const {
         const gls::SmoothOptions& options = patching.smooth;
+        if (mode == Mode::out_of_core && options.solver == gls::SolverKind::direct)
+            throw UsageError("--solver direct runs in core only (out of core, patches are solved by CG)");
         if (!(options.barycenter_weight >= 0)) throw UsageError("--lambda must be >= 0");
         if (!(options.feature_weight >= 0)) throw UsageError("--omega must be >= 0");
         if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
@@ -538,7 +540,9 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
         if (v < 0) throw gls::Error(in_name + ": no 'vertex' element");
         vertex_count = header.elements[v].count;
         const std::uint64_t faces = f >= 0 ? header.elements[f].count : 0;
-        if (mode == Mode::automatic) out_of_core = gls::in_core_bytes(vertex_count, faces) > budget;
+        // The direct solve is asked for by name: it stays in core (and the budget is the user's risk).
+        if (mode == Mode::automatic)
+            out_of_core = options.solver != gls::SolverKind::direct && gls::in_core_bytes(vertex_count, faces, options) > budget;
         if (out_of_core) progress.phase("out of core: " + std::to_string(vertex_count) + " vertices, budget " +
                                         std::to_string(budget >> 20) + " MiB");
     }

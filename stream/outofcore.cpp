@@ -1234,9 +1234,13 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
 
 }  // namespace
 
-std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces) {
-    // 1M-vertex torus, 2M faces, CG: 436 MiB peak with the PLY file held.
-    const double bytes = 400.0 * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
+std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options) {
+    // 1M-vertex torus, 2M faces, CG, the PLY file held: 431 MiB peak (Jacobi), 1074 MiB
+    // (IC(0): the assembled matrix and its factor).
+    const bool ic = options.preconditioner == Preconditioner::incomplete_cholesky ||
+                    (options.preconditioner == Preconditioner::automatic && options.barycenter_weight < 0.02);
+    const double per_vertex = ic ? 1080.0 : 400.0;
+    const double bytes = per_vertex * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
     return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
 }
 

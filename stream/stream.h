@@ -101,8 +101,9 @@ struct StreamStatus {
 };
 StreamStatus stream_status(const std::string& work_directory);
 
-/// Bytes of memory an in-core smooth of `vertices` and `faces` needs (measured, CG solver).
-std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces);
+/// Bytes of memory an in-core smooth of `vertices` and `faces` with `options` needs (measured
+/// with the CG solver: 431 MiB for a 1M-vertex torus with Jacobi, 1074 MiB with IC(0)).
+std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options);
 /// A quarter of physical memory.
 std::uint64_t default_memory_budget();
 
