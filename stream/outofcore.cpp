@@ -51,6 +51,9 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
 constexpr std::uint64_t chunk_records = 1u << 16;
+// Resident bytes per core vertex of a patch being solved (its halo, mesh, solver and IC(0)
+// factor included), measured: what the budget is divided by.
+constexpr std::uint64_t patch_bytes_per_vertex = 3000;
 
 // A 64-bit mix (splitmix64's finaliser) of a directed side a -> b.
 std::uint64_t side_hash(std::uint32_t a, std::uint32_t b) {
@@ -710,7 +713,6 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
                         StreamReport& report, bool checksum) {
     const PatchOptions& patching = options.patches;
     const std::uint64_t budget = report.memory_budget;
-    const int threads = std::max(1, omp_get_max_threads());
     Manifest manifest = plan(options);
     Settings& settings = manifest.settings;
     report.halo_rings = settings.rings;
@@ -856,14 +858,14 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     }
 
     // --- partition: voxel counts, bisection, halo lists.
-    // Default patches: as large as the budget allows (the halo costs less), up to 200k, but
-    // at least 5 per thread and a multiple of the thread count, so the threads finish together.
+    // Default patches: as large as the budget allows two in flight (the halo costs less), up
+    // to 200k, and at least 10, an even number, so that threads finish together. Never from
+    // the thread count: the output must not depend on it.
     report.patch_vertices = patching.patch_vertices;
     if (!report.patch_vertices) {
-        const auto t = static_cast<std::uint64_t>(threads);
-        const std::uint64_t cap = std::clamp<std::uint64_t>(budget / (t * 3000), 1000, 200000);
-        std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 5 * t);
-        count = (count + t - 1) / t * t;
+        const std::uint64_t cap = std::clamp<std::uint64_t>(budget / (2 * patch_bytes_per_vertex), 1000, 200000);
+        std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 10);
+        count += count % 2;
         report.patch_vertices = std::max<std::uint64_t>(1000, (n + count - 1) / count);
     }
     start = std::chrono::steady_clock::now();
@@ -1052,11 +1054,15 @@ void solve_work(const Manifest& manifest, const WorkDirectory& work, int pass, c
     const Boundary boundary = load_boundary(work.file("boundary.bin"));
     const int threads = std::max(1, omp_get_max_threads());
     const std::string patch_directory = work.file("patches");
+    // As many patches in flight as the budget holds.
+    const int in_flight = static_cast<int>(std::clamp<std::uint64_t>(
+        budget / (patch_bytes_per_vertex * std::max<std::uint64_t>(1, manifest.patch_vertices)), 1,
+        static_cast<std::uint64_t>(threads)));
     std::uint64_t done = 0;
-#pragma omp parallel
+#pragma omp parallel num_threads(in_flight)
     {
         std::unique_ptr<PositionCache> cache;
-        if (pass > 1) cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget / 16 / threads);
+        if (pass > 1) cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget / 16 / in_flight);
 #pragma omp for schedule(dynamic, 1)
         for (std::int64_t k = 0; k < static_cast<std::int64_t>(patches.size()); ++k) {
             const std::uint32_t patch = patches[k];

@@ -209,6 +209,10 @@ TEST_F(Cli, OutOfCoreWhenTheInCoreSolveExceedsTheBudget) {
     EXPECT_NE(run.err.find("work files kept in " + path("work")), std::string::npos) << run.err;
     EXPECT_FALSE(fs::is_empty(path("work")));
     EXPECT_EQ(read(path("kept.ply")), read(path("small.ply")));
+    // The patches chosen for the budget do not depend on the thread count, nor the bytes.
+    run = cli("smooth " + path("noisy.ply") + " " + path("one_thread.ply") + " --memory-budget 16M --threads 1 --quiet");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_EQ(read(path("one_thread.ply")), read(path("small.ply")));
     run = cli("smooth " + path("noisy.ply") + " " + path("big.ply") + " --memory-budget 1G --report " + path("report.json"));
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_NE(read(path("report.json")).find("\"mode\":\"in-core\""), std::string::npos);
