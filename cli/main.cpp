@@ -98,7 +98,8 @@ Options (defaults are the paper's):
   --tmp DIR          where out-of-core spill files go (default $TMPDIR or /tmp); a fresh
                      directory inside it is removed at the end
   --keep-work        keep that directory (its path is printed)
-  --patch-vertices N core vertices per patch (default: from the budget, at most 100000)
+  --patch-vertices N core vertices per patch (default: from the budget and the scan's size,
+                     at most 200000, at least 10 patches; never from --threads)
   --halo-rings R     halo width in rings (default ceil(4.8 / sqrt(lambda)): 22 at lambda
                      0.05, 48 at 0.01, for about 1e-4 mean edge lengths in one pass)
   --passes K         additive Schwarz passes: rims from the previous blended result

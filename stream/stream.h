@@ -22,9 +22,11 @@ namespace gls {
 
 struct PatchOptions {
     SmoothOptions smooth;
-    std::uint64_t patch_vertices = 0;  ///< core vertices per patch (about); 0 = from the memory budget, <= 100000
-    int halo_rings = 0;                     ///< R; 0 = default_halo_rings(lambda)
-    int passes = 1;                         ///< additive Schwarz passes (>= 1)
+    /// Core vertices per patch (about); 0 = from the memory budget and the vertex count (up to
+    /// 200k, at least 10 patches), never from the thread count.
+    std::uint64_t patch_vertices = 0;
+    int halo_rings = 0;  ///< R; 0 = default_halo_rings(lambda)
+    int passes = 1;      ///< additive Schwarz passes (>= 1)
 };
 
 /// Halo width for about 1e-4 mean edge lengths after one pass: ceil(4.8 / sqrt(lambda)) rings
@@ -34,7 +36,7 @@ int default_halo_rings(double lambda);
 /// Out-of-core smoothing of a PLY file: what `gls smooth` runs when a scan is larger than
 /// its memory budget.
 struct StreamOptions {
-    PatchOptions patches;                 ///< patch_vertices 0 = chosen from the budget
+    PatchOptions patches;
     std::uint64_t memory_budget = 0;      ///< resident bytes to stay within; 0 = 1/4 of RAM
     std::string work_directory;           ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
     bool keep_work = false;               ///< keep the spill files (their directory is reported)
