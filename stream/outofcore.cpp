@@ -920,6 +920,9 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         vertex_buckets.finish();
         voxels.close();
     }
+    // Everything later reads the patches: dropped now, these pages need never reach the disk.
+    work.discard("flags.bin");
+    work.discard("positions.bin");
     {
         Buckets face_buckets(patch_directory, "fac", settings.patches, bucket_bytes);
         BlockCache<std::uint32_t, 1> voxels(work.file("voxels.bin"), n, budget / 8);
@@ -956,17 +959,18 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     if (settings.smooth.smooth_boundaries && unpaired_sides != 0) {
         report_progress(options, "boundary", 0);
         std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> sides(settings.patches);
+        std::vector<std::vector<VertexRecord>> ends(settings.patches);  // the sides' vertices
         std::uint64_t patches_done = 0;
 #pragma omp parallel for schedule(dynamic, 1)
         for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
             const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
-            std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+            std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;  // local indices, smaller first
             for (std::uint64_t k = 0; k < patch.mesh.face_count(); ++k) {
                 const std::uint64_t begin = patch.mesh.face_offsets[k], end = patch.mesh.face_offsets[k + 1];
                 for (std::uint64_t c = begin; c < end; ++c) {
                     std::uint32_t a = patch.mesh.face_indices[c], b = patch.mesh.face_indices[c + 1 < end ? c + 1 : begin];
                     if (a > b) std::swap(a, b);
-                    if (patch.vertices[a].flags & home_flag) pairs.emplace_back(patch.vertices[a].id, patch.vertices[b].id);
+                    if (patch.vertices[a].flags & home_flag) pairs.emplace_back(a, b);
                 }
             }
             // Faces with unloaded corners were dropped; none touch a core vertex, whose
@@ -975,22 +979,30 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
             for (std::size_t i = 0; i < pairs.size();) {
                 std::size_t j = i;
                 while (j < pairs.size() && pairs[j] == pairs[i]) ++j;
-                if (j - i == 1 && pairs[i].first != pairs[i].second) sides[q].push_back(pairs[i]);
+                if (j - i == 1 && pairs[i].first != pairs[i].second) {
+                    sides[q].emplace_back(patch.vertices[pairs[i].first].id, patch.vertices[pairs[i].second].id);
+                    ends[q].push_back(patch.vertices[pairs[i].first]);
+                    ends[q].push_back(patch.vertices[pairs[i].second]);
+                }
                 i = j;
             }
 #pragma omp critical(gls_boundary_progress)
             report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
         }
+        // The boundary vertices, ascending, with their positions and flags from the patches.
+        std::vector<VertexRecord> vertices;
+        for (auto& patch_ends : ends) {
+            vertices.insert(vertices.end(), patch_ends.begin(), patch_ends.end());
+            std::vector<VertexRecord>().swap(patch_ends);
+        }
+        std::sort(vertices.begin(), vertices.end(), [](const VertexRecord& a, const VertexRecord& b) { return a.id < b.id; });
+        vertices.erase(std::unique(vertices.begin(), vertices.end(),
+                                   [](const VertexRecord& a, const VertexRecord& b) { return a.id == b.id; }),
+                       vertices.end());
+        const std::uint64_t m = vertices.size();
+        for (const VertexRecord& v : vertices) boundary.ids.push_back(v.id);
         Mesh curves;
         curves.face_offsets.push_back(0);
-        for (const auto& patch_sides : sides)
-            for (const auto& side : patch_sides) {
-                boundary.ids.push_back(side.first);
-                boundary.ids.push_back(side.second);
-            }
-        std::sort(boundary.ids.begin(), boundary.ids.end());
-        boundary.ids.erase(std::unique(boundary.ids.begin(), boundary.ids.end()), boundary.ids.end());
-        const std::uint64_t m = boundary.ids.size();
         if (m > 0) {
             auto index = [&](std::uint32_t id) {
                 return static_cast<std::uint32_t>(std::lower_bound(boundary.ids.begin(), boundary.ids.end(), id) -
@@ -1003,24 +1015,14 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
                     curves.face_offsets.push_back(curves.face_indices.size());
                 }
             sides.clear();
-            // Positions and flags of the boundary vertices, in one pass over the spill files.
             Constraints constraints;
             curves.positions.resize(3 * m);
             constraints.fixed.assign(m, 0);
             if (settings.any_feature) constraints.feature.assign(m, 0);
-            SequentialPositions positions(work.file("positions.bin"));
-            SequentialFlags flags(work.file("flags.bin"), constrained);
-            std::uint64_t next = 0;
-            for (std::uint64_t first = 0; first < n && next < m; first += read_block) {
-                const std::uint64_t count = std::min(read_block, n - first);
-                const double* p = positions.next(count);
-                const std::uint32_t* chunk_flags = flags.next(count);
-                for (; next < m && boundary.ids[next] < first + count; ++next) {
-                    const std::uint64_t k = boundary.ids[next] - first;
-                    for (int c = 0; c < 3; ++c) curves.positions[3 * next + c] = p[3 * k + c];
-                    constraints.fixed[next] = (chunk_flags[k] & fixed_flag) != 0;
-                    if (settings.any_feature) constraints.feature[next] = (chunk_flags[k] & feature_flag) != 0;
-                }
+            for (std::uint64_t k = 0; k < m; ++k) {
+                for (int c = 0; c < 3; ++c) curves.positions[3 * k + c] = vertices[k].position[c];
+                constraints.fixed[k] = (vertices[k].flags & fixed_flag) != 0;
+                if (settings.any_feature) constraints.feature[k] = (vertices[k].flags & feature_flag) != 0;
             }
             BoundaryCurves solved = smooth_curves(curves, constraints, settings.smooth);
             boundary.positions = std::move(solved.positions);
@@ -1030,8 +1032,6 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         }
         report_progress(options, "boundary", 1);
     }
-    work.discard("flags.bin");
-    work.discard("positions.bin");
     report.boundary_seconds = seconds_since(start);
 
     manifest.boundary_vertices = report.boundary_vertices;
