@@ -452,9 +452,7 @@ int run_smooth_mpi(const SmoothCommand& command, const std::string& in, const st
     runtime.progress = phase_progress(progress, stage);
     bool ok = step([&] {
         if (!root) return;
-        const char* tmp = std::getenv("TMPDIR");
-        const std::string parent = !command.tmp_directory.empty() ? command.tmp_directory : tmp && *tmp ? tmp : "/tmp";
-        work = parent + "/gls-mpi-" + std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}() % 1000000);
+        work = gls::temporary_directory(command.tmp_directory) + "/gls-mpi-" + std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}() % 1000000);
         fs::create_directories(work);
         std::string input = in;
         if (in == "-") {
@@ -525,9 +523,7 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
         }
     } spool;
     if (in == "-" && mode != Mode::in_core) {
-        const char* tmp = std::getenv("TMPDIR");
-        const std::string directory = !tmp_directory.empty() ? tmp_directory : tmp && *tmp ? tmp : "/tmp";
-        spool.path = directory + "/gls-stdin-" + std::to_string(::getpid()) + ".ply";
+        spool.path = gls::temporary_directory(tmp_directory) + "/gls-stdin-" + std::to_string(::getpid()) + ".ply";
         progress.phase("spooling <stdin> to " + spool.path);
         gls::spool_stdin(spool.path);
         input = spool.path;

@@ -37,6 +37,9 @@ enum class SolverKind : std::uint8_t { conjugate_gradient, direct };
 /// assembled matrix (about 5x fewer iterations at lambda 0.01, for a setup of a few Jacobi
 /// solves' worth); automatic picks IC(0) below lambda 0.02, where Jacobi needs hundreds.
 enum class Preconditioner : std::uint8_t { automatic, jacobi, incomplete_cholesky };
+struct SmoothOptions;
+/// Whether the CG solve of `options` uses IC(0) (automatic: lambda < 0.02).
+bool uses_incomplete_cholesky(const SmoothOptions& options);
 
 struct SmoothOptions {
     double barycenter_weight = 0.05;  ///< lambda: larger keeps more detail (paper: 0.03-0.3)

@@ -45,8 +45,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     } else {
         const NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight);
         const std::vector<double> b = op.data_term(data);
-        const bool use_ic = options.preconditioner == Preconditioner::incomplete_cholesky ||
-                            (options.preconditioner == Preconditioner::automatic && options.barycenter_weight < 0.02);
+        const bool use_ic = uses_incomplete_cholesky(options);
         std::unique_ptr<IncompleteCholesky> ic;
         std::vector<std::uint32_t> vertex_of_unknown;
         if (use_ic) {
@@ -65,6 +64,11 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
 }
 
 }  // namespace
+
+bool uses_incomplete_cholesky(const SmoothOptions& options) {
+    return options.preconditioner == Preconditioner::incomplete_cholesky ||
+           (options.preconditioner == Preconditioner::automatic && options.barycenter_weight < 0.02);
+}
 
 namespace {
 

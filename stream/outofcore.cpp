@@ -230,11 +230,7 @@ private:
 class WorkDirectory {
 public:
     WorkDirectory(const std::string& parent, bool keep) : keep_(keep) {
-        std::string base = parent;
-        if (base.empty()) {
-            const char* tmp = std::getenv("TMPDIR");
-            base = tmp && *tmp ? tmp : "/tmp";
-        }
+        const std::string base = temporary_directory(parent);
         std::random_device entropy;
         path_ = base + "/gls-work-" + std::to_string(::getpid()) + "-" + std::to_string(entropy() % 1000000);
         std::error_code error;
@@ -345,7 +341,6 @@ struct Boundary {
 };
 
 struct Settings {
-    std::uint64_t vertices = 0;
     std::uint32_t patches = 0;
     int rings = 0, blend_rings = 0;
     bool any_feature = false;
@@ -754,7 +749,6 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
             throw Error("vertex " + std::to_string(list->back()) + " is outside 0.." + std::to_string(n ? n - 1 : 0) +
                         " of " + name);
     settings.any_feature = !features.empty() || !options.feature_property.empty();
-    settings.vertices = n;
 
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     double edge_sum = 0, edge_max = 0;
@@ -1243,14 +1237,18 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
 std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options) {
     // 1M-vertex torus, 2M faces, CG, the PLY file held: 431 MiB peak (Jacobi), 1074 MiB
     // (IC(0): the assembled matrix and its factor).
-    const bool ic = options.preconditioner == Preconditioner::incomplete_cholesky ||
-                    (options.preconditioner == Preconditioner::automatic && options.barycenter_weight < 0.02);
-    const double per_vertex = ic ? 1080.0 : 400.0;
+    const double per_vertex = uses_incomplete_cholesky(options) ? 1080.0 : 400.0;
     const double bytes = per_vertex * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
     return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
 }
 
 std::uint64_t default_memory_budget() { return physical_memory() / 4; }
+
+std::string temporary_directory(const std::string& chosen) {
+    if (!chosen.empty()) return chosen;
+    const char* tmp = std::getenv("TMPDIR");
+    return tmp && *tmp ? tmp : "/tmp";
+}
 
 StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options) {
     StreamReport report;

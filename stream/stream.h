@@ -108,6 +108,8 @@ StreamStatus stream_status(const std::string& work_directory);
 std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options);
 /// A quarter of physical memory.
 std::uint64_t default_memory_budget();
+/// Where temporary files go: `chosen` if not empty, else $TMPDIR, else /tmp.
+std::string temporary_directory(const std::string& chosen);
 
 /// Smooths `mesh` with smooth_stream(), through files in a directory made inside
 /// `work_directory` ("" = the system's temporary directory) and removed at the end. Same
