@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(gls VERSION 0.1.0 LANGUAGES CXX)
+project(gls VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -34,7 +34,7 @@ pkg_check_modules(FLANN REQUIRED IMPORTED_TARGET flann)
 add_compile_options(-Wall -Wextra)
 
 # io: PLY reading and writing, the mesh arrays every stage exchanges.
-add_library(gls_io STATIC io/ply.cpp)
+add_library(gls_io STATIC io/ply.cpp io/files.cpp)
 target_include_directories(gls_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
@@ -47,7 +47,7 @@ add_library(gls_partition STATIC partition/partition.cpp)
 target_link_libraries(gls_partition PUBLIC gls_io PRIVATE OpenVDB::openvdb)
 
 # stream: the patch driver over partition and solve.
-add_library(gls_stream STATIC stream/patches.cpp stream/outofcore.cpp)
+add_library(gls_stream STATIC stream/patches.cpp stream/outofcore.cpp stream/memory.cpp)
 target_link_libraries(gls_stream PUBLIC gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
@@ -74,7 +74,7 @@ target_link_libraries(gls_bench PRIVATE gls_stream gls_solve gls_tools)
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.
 option(GLS_FUZZ "Build the libFuzzer target fuzz_ply (needs clang)" OFF)
 if(GLS_FUZZ)
-  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp io/ply.cpp)
+  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp io/ply.cpp io/files.cpp)
   target_include_directories(fuzz_ply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
   target_link_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined)

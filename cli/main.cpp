@@ -8,13 +8,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
-#include <random>
 #include <new>
 #include <sstream>
 #include <string>
@@ -22,6 +20,8 @@
 
 #include "huge_pages.h"
 #include "mpi.h"
+#include "io/files.h"
+#include "json.h"
 #include "io/ply.h"
 #include "solve/gls.h"
 #include "stream/stream.h"
@@ -30,7 +30,6 @@
 
 namespace {
 
-namespace fs = std::filesystem;
 
 struct UsageError : std::runtime_error {
     using std::runtime_error::runtime_error;
@@ -266,24 +265,45 @@ const char* format_name(gls::PlyFormat format) {
     return "?";
 }
 
-// Appends the peak resident memory, closes the JSON object and writes it atomically.
-void write_report(const std::string& path, std::ostringstream& json) {
+// Adds the peak resident memory and writes the report atomically.
+void write_report(const std::string& path, gls::JsonObject& json) {
     struct rusage usage {};
     getrusage(RUSAGE_SELF, &usage);
-    json << ",\"peak_rss_bytes\":" << usage.ru_maxrss * 1024LL << "}\n";
+    json.count("peak_rss_bytes", static_cast<std::uint64_t>(usage.ru_maxrss) * 1024);
     gls::OutputFile report(path);
-    const std::string text = json.str();
+    const std::string text = json.str() + "\n";
     report.write(text.data(), text.size());
     report.commit();
 }
 
-void warn_unconverged(const gls::SmoothOptions& options, double residual) {
-    if (options.solver == gls::SolverKind::conjugate_gradient && residual > options.tolerance)
-        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations with residual %.2e above --tolerance %.2e\n",
-                     residual, options.tolerance);
+// A residual above the tolerance (but below gls::unsolved_residual, which throws), worded for
+// what happened: the iteration cap, or a true residual that the recurrence did not see.
+void warn_unconverged(std::int64_t iterations, std::int64_t iteration_cap, double residual, double tolerance) {
+    if (!(residual > tolerance)) return;
+    if (iterations >= iteration_cap)
+        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations %lld with residual %.2e above --tolerance %.2e\n",
+                     static_cast<long long>(iteration_cap), residual, tolerance);
+    else
+        std::fprintf(stderr,
+                     "gls: warning: CG converged after %lld iterations by its recurrence, but the true residual is "
+                     "%.2e, above --tolerance %.2e (rounding: the system is ill-conditioned; a larger lambda helps)\n",
+                     static_cast<long long>(iterations), residual, tolerance);
 }
 
 enum class Mode { automatic, in_core, out_of_core };
+
+struct InputCounts {
+    std::uint64_t vertices = 0, faces = 0;  // faces: records of the face element (faces, strips or grid cells)
+};
+
+// The counts in `path`'s header.
+InputCounts input_counts(const std::string& path, const std::string& name) {
+    const gls::PlyReader reader(path);
+    const gls::PlyFile& header = reader.header();
+    const auto v = header.find("vertex"), f = gls::face_source(header).element;
+    if (v < 0) throw gls::Error(name + ": no 'vertex' element");
+    return {header.elements[v].count, f >= 0 ? header.elements[f].count : 0};
+}
 
 // --threads, --memory-budget and --quiet, which every command that computes takes.
 bool parse_common(const std::string& a, Arguments& args, std::uint64_t& memory_budget, bool& quiet) {
@@ -375,11 +395,17 @@ struct SmoothCommand {
         if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
         if (features.empty() || features == "prop:") throw UsageError("--features: expected none, auto, FILE or prop:NAME");
     }
+    // --features auto detects on the whole mesh at once, which out of core is never in memory.
+    void refuse_auto_features(bool staged) const {
+        if (features == "auto")
+            throw UsageError(std::string("--features auto needs the whole mesh in memory") +
+                             (staged ? ", which a staged or MPI run never holds" : " (--in-core)") +
+                             "; give features as FILE or prop:NAME");
+    }
     // Out-of-core options; index files are checked against `vertex_count`.
     gls::StreamOptions stream(std::uint64_t vertex_count, std::uint64_t budget, const Progress& progress,
-                              std::string& stage) const {
-        if (features == "auto")
-            throw UsageError("--features auto needs the whole mesh in memory (--in-core); give features as FILE or prop:NAME");
+                              std::string& stage, bool staged) const {
+        refuse_auto_features(staged);
         gls::StreamOptions options;
         options.patches = patching;
         options.memory_budget = budget;
@@ -398,24 +424,29 @@ struct SmoothCommand {
 void finish_stream_run(const gls::StreamReport& r, const std::string& report_file, bool quiet, const Progress& progress) {
     progress.phase("done");
     if (!report_file.empty()) {
-        std::ostringstream json;
-        json << "{\"vertices\":" << r.vertices << ",\"faces\":" << r.faces << ",\"feature_vertices\":" << r.feature_vertices
-         << ",\"boundary_vertices\":" << r.boundary_vertices << ",\"mode\":\"out-of-core\",\"patches\":" << r.patches
-         << ",\"patch_vertices\":" << r.patch_vertices << ",\"max_region_vertices\":" << r.max_region_vertices
-         << ",\"halo_rings\":" << r.halo_rings << ",\"passes\":" << r.passes << ",\"iterations\":{\"max\":"
-         << r.max_iterations << ",\"mean\":" << r.mean_iterations << "},\"residual\":" << r.max_residual
-         << ",\"truncated_vertices\":" << r.truncated_vertices << ",\"memory_budget_bytes\":" << r.memory_budget
-         << ",\"seconds\":{\"read\":" << r.read_seconds << ",\"partition\":" << r.partition_seconds
-         << ",\"boundary\":" << r.boundary_seconds << ",\"solve\":" << r.solve_seconds << ",\"blend\":" << r.blend_seconds
-         << ",\"write\":" << r.write_seconds << ",\"total\":" << progress.seconds() << "}";
-        if (!r.work_directory.empty()) json << ",\"work_directory\":\"" << r.work_directory << "\"";
+        gls::JsonObject seconds, iterations, json;
+        seconds.number("read", r.read_seconds).number("partition", r.partition_seconds).number("boundary", r.boundary_seconds)
+            .number("solve", r.solve_seconds).number("patch_solves", r.patch_seconds).number("blend", r.blend_seconds)
+            .number("write", r.write_seconds)
+            .number("total", progress.seconds());
+        iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
+        json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from)
+            .count("feature_vertices", r.feature_vertices)
+            .count("boundary_vertices", r.boundary_vertices).text("mode", "out-of-core").count("patches", r.patches)
+            .count("patch_vertices", r.patch_vertices).count("max_region_vertices", r.max_region_vertices)
+            .integer("halo_rings", r.halo_rings).integer("passes", r.passes).object("iterations", iterations)
+            .number("residual", r.max_residual).count("truncated_vertices", r.truncated_vertices)
+            .count("memory_budget_bytes", r.memory_budget).count("disk_estimate_bytes", r.disk_estimate_bytes)
+            .object("seconds", seconds);
+        if (!r.work_directory.empty()) json.text("work_directory", r.work_directory);
         write_report(report_file, json);
     }
     if (!quiet) {
         std::fprintf(stderr,
-             "gls: %llu vertices, %llu faces, out of core in %llu patches (halo %d rings, %d passes), up to %lld "
+             "gls: %llu vertices, %llu faces%s, out of core in %llu patches (halo %d rings, %d passes), up to %lld "
              "iterations, residual %.2e, %.2f s\n",
              static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
+             r.faces_from == "face" ? "" : (" (triangles from " + r.faces_from + ")").c_str(),
              static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
              static_cast<long long>(r.max_iterations), r.max_residual, progress.seconds());
         if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());
@@ -423,19 +454,17 @@ void finish_stream_run(const gls::StreamReport& r, const std::string& report_fil
     if (r.truncated_vertices > 0)
         std::fprintf(stderr, "gls: warning: %llu halo vertices had edges longer than the halo allowed for and were held\n",
              static_cast<unsigned long long>(r.truncated_vertices));
-    if (r.max_residual > r.tolerance)
-        std::fprintf(stderr, "gls: warning: CG stopped at --max-iterations with residual %.2e above --tolerance %.2e\n",
-                     r.max_residual, r.tolerance);
+    warn_unconverged(r.max_iterations, r.iteration_cap, r.max_residual, r.tolerance);
 }
 
 // `mpirun -n N gls smooth`: the staged functions over ranks, with a work directory inside
 // --tmp (which all ranks must see). Every rank runs each step, then all agree on going on.
 int run_smooth_mpi(const SmoothCommand& command, const std::string& in, const std::string& out, const gls::MpiSession& mpi) {
-    if (command.features == "auto")
-        throw UsageError("--features auto needs the whole mesh in memory; give features as FILE or prop:NAME");
+    command.refuse_auto_features(true);
     const bool root = mpi.rank() == 0;
     const Progress progress(command.quiet || !root);
     std::string error, work, stage;
+    std::unique_ptr<gls::TemporaryDirectory> owned;  // rank 0's; the others only see its path
     auto step = [&](const std::function<void()>& body) {
         if (error.empty()) try {
                 body();
@@ -446,25 +475,23 @@ int run_smooth_mpi(const SmoothCommand& command, const std::string& in, const st
         if (!error.empty()) std::fprintf(stderr, "gls: rank %d: %s\n", mpi.rank(), error.c_str());
         return ok;
     };
-    const std::uint64_t budget = command.memory_budget ? command.memory_budget : gls::default_memory_budget();
+    const std::uint64_t budget = gls::resolve_memory_budget(command.memory_budget);
     gls::StreamOptions runtime;
     runtime.memory_budget = budget;
     runtime.progress = phase_progress(progress, stage);
     bool ok = step([&] {
         if (!root) return;
-        work = gls::temporary_directory(command.tmp_directory) + "/gls-mpi-" + std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}() % 1000000);
-        fs::create_directories(work);
+        owned = std::make_unique<gls::TemporaryDirectory>(gls::temporary_directory(command.tmp_directory), "gls-mpi-");
+        if (command.keep_work) owned->keep();
+        work = owned->path();
         std::string input = in;
-        if (in == "-") {
+        if (!gls::is_rereadable(in)) {
             input = work + "/input.ply";
-            gls::spool_stdin(input);
+            gls::spool_input(in, input);
         }
-        const gls::PlyReader reader(input);
-        const auto v = reader.header().find("vertex");
-        if (v < 0) throw gls::Error(input + ": no 'vertex' element");
-        const std::uint64_t vertices = reader.header().elements[v].count;
+        const std::uint64_t vertices = input_counts(input, in == "-" ? "<stdin>" : in).vertices;
         progress.phase("partitioning for " + std::to_string(mpi.size()) + " ranks into " + work);
-        gls::stream_partition(input, work, command.stream(vertices, budget, progress, stage));
+        gls::stream_partition(input, work, command.stream(vertices, budget, progress, stage, true));
     });
     work = mpi.broadcast(work);
     gls::StreamReport report;
@@ -476,9 +503,8 @@ int run_smooth_mpi(const SmoothCommand& command, const std::string& in, const st
     }
     if (root) {
         if (ok) finish_stream_run(report, command.report_file, command.quiet, progress);
-        std::error_code ignored;
-        if (!command.keep_work && !work.empty()) fs::remove_all(work, ignored);
-        else if (!work.empty() && !command.quiet) std::fprintf(stderr, "gls: work files kept in %s\n", work.c_str());
+        if (command.keep_work && !work.empty() && !command.quiet)
+            std::fprintf(stderr, "gls: work files kept in %s\n", work.c_str());
     }
     return ok ? 0 : 1;
 }
@@ -497,6 +523,8 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
         files.push_back(a);
     }
     if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply (see gls smooth --help)");
+    if (files[1] == "-" && command.report_file == "-")
+        throw UsageError("--report - and OUT - would both write standard output; give the report a file");
     command.validate();
     if (mpi.size() > 1) return run_smooth_mpi(command, files[0], files[1], mpi);
     gls::PatchOptions& patching = command.patching;
@@ -512,43 +540,34 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     const std::string& in = files[0];
     const std::string& out = files[1];
     const std::string in_name = in == "-" ? "<stdin>" : in;
-    const std::uint64_t budget = memory_budget ? memory_budget : gls::default_memory_budget();
+    const std::uint64_t budget = gls::resolve_memory_budget(memory_budget);
 
-    // Standard input is spooled when the mode depends on its size or it is streamed.
+    // Input that cannot be read twice (standard input, a pipe, a process substitution) is
+    // spooled when the mode depends on its size or it is streamed.
     std::string input = in;
-    struct Spool {
-        std::string path;
-        ~Spool() {
-            if (!path.empty()) std::remove(path.c_str());
-        }
-    } spool;
-    if (in == "-" && mode != Mode::in_core) {
-        spool.path = gls::temporary_directory(tmp_directory) + "/gls-stdin-" + std::to_string(::getpid()) + ".ply";
-        progress.phase("spooling <stdin> to " + spool.path);
-        gls::spool_stdin(spool.path);
-        input = spool.path;
+    std::unique_ptr<gls::TemporaryFile> spool;
+    if (!gls::is_rereadable(in) && mode != Mode::in_core) {
+        spool = std::make_unique<gls::TemporaryFile>(gls::temporary_directory(tmp_directory), "gls-input-", ".ply");
+        progress.phase("spooling " + in_name + " to " + spool->path());
+        gls::spool_input(in, spool->path());
+        input = spool->path();
     }
     std::uint64_t vertex_count = std::numeric_limits<std::uint64_t>::max();
     bool out_of_core = mode == Mode::out_of_core;
     if (mode != Mode::in_core) {
-        const gls::PlyReader reader(input);
-        const gls::PlyFile& header = reader.header();
-        const auto v = header.find("vertex"), f = header.find("face");
-        if (v < 0) throw gls::Error(in_name + ": no 'vertex' element");
-        vertex_count = header.elements[v].count;
-        const std::uint64_t faces = f >= 0 ? header.elements[f].count : 0;
+        const InputCounts counts = input_counts(input, in_name);
+        vertex_count = counts.vertices;
+        const std::uint64_t faces = counts.faces;
         // The direct solve is asked for by name: it stays in core (and the budget is the user's risk).
         if (mode == Mode::automatic)
-            out_of_core = options.solver != gls::SolverKind::direct && gls::in_core_bytes(vertex_count, faces, options) > budget;
+            out_of_core = options.solver != gls::SolverKind::direct && gls::in_core_bytes(vertex_count, faces, options) > gls::working_budget(budget);
         if (out_of_core) progress.phase("out of core: " + std::to_string(vertex_count) + " vertices, budget " +
                                         std::to_string(budget >> 20) + " MiB");
     }
-    if (out_of_core && features == "auto")
-        throw UsageError("--features auto needs the whole mesh in memory (--in-core); give features as FILE or prop:NAME");
     options.progress = [&progress](const char* stage, double done) { progress.fraction(stage, done); };
     if (out_of_core) {
         std::string stage;
-        const gls::StreamOptions stream = command.stream(vertex_count, budget, progress, stage);
+        const gls::StreamOptions stream = command.stream(vertex_count, budget, progress, stage, false);
         const gls::StreamReport r = gls::smooth_stream(input, out, stream);
         finish_stream_run(r, report_file, quiet, progress);
         return 0;
@@ -557,9 +576,16 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     progress.phase("reading " + in_name);
     gls::PlyFile ply = gls::read_ply(input);
     const gls::Mesh mesh = gls::extract_mesh(ply, in_name);
+    if (mesh.face_count() == 0 && mesh.vertex_count() > 0) throw gls::Error(in_name + ": no faces: nothing to smooth");
+    const gls::FaceSource::Kind face_kind = gls::face_source(ply).kind;
+    // Faces decoded from strips or a grid: the output keeps that element, the summary says so.
+    const std::string decoded = face_kind == gls::FaceSource::Kind::polygons
+                                    ? ""
+                                    : std::string(" (triangles from ") + gls::face_source_name(face_kind) + ")";
     progress.phase("read " + std::to_string(mesh.vertex_count()) + " vertices, " +
                    std::to_string(mesh.face_count()) + " faces (" + format_name(ply.format) + ")");
 
+    const double read_seconds = progress.seconds();
     gls::Constraints constraints;
     if (features == "auto") {
         progress.phase("detecting features");
@@ -574,41 +600,45 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     if (!fixed_file.empty())
         constraints.fixed = mask_of(read_index_file(fixed_file, mesh.vertex_count()), mesh.vertex_count());
 
-    const double read_seconds = progress.seconds();
+    const double feature_seconds = progress.seconds() - read_seconds;
     progress.phase("smoothing");
     const gls::SmoothResult result = gls::smooth(mesh, constraints, options);
-    const double smooth_seconds = progress.seconds() - read_seconds;
+    const double smooth_end = progress.seconds(), smooth_seconds = smooth_end - read_seconds - feature_seconds;
     progress.phase("solved: " + std::to_string(result.iterations) + " iterations");
     gls::store_positions(ply, mesh, result.positions);
     const gls::PlyFormat out_format = format < 0 ? ply.format : static_cast<gls::PlyFormat>(format);
     progress.phase("writing " + std::string(out == "-" ? "<stdout>" : out));
     gls::write_ply(ply, out, out_format);
     if (!report_file.empty()) {
-        std::ostringstream json;
-        json << "{\"vertices\":" << mesh.vertex_count() << ",\"faces\":" << mesh.face_count()
-             << ",\"feature_vertices\":" << result.feature_vertices << ",\"boundary_vertices\":" << result.boundary_vertices
-             << ",\"mode\":\"in-core\",\"patches\":1,\"halo_rings\":0,\"passes\":1,\"iterations\":{\"max\":"
-             << result.iterations << ",\"mean\":" << result.iterations << "},\"residual\":" << result.residual
-             << ",\"memory_budget_bytes\":" << budget << ",\"seconds\":{\"read\":" << read_seconds
-             << ",\"assemble\":" << result.assemble_seconds << ",\"solve\":" << result.solve_seconds
-             << ",\"smooth\":" << smooth_seconds << ",\"write\":" << progress.seconds() - read_seconds - smooth_seconds
-             << ",\"total\":" << progress.seconds() << "}";
+        gls::JsonObject seconds, iterations, json;
+        seconds.number("read", read_seconds).number("features", feature_seconds)
+            .number("assemble", result.assemble_seconds).number("solve", result.solve_seconds)
+            .number("smooth", smooth_seconds).number("write", progress.seconds() - smooth_end)
+            .number("total", progress.seconds());
+        iterations.integer("max", result.iterations).integer("mean", result.iterations);
+        json.count("vertices", mesh.vertex_count()).count("faces", mesh.face_count())
+            .text("faces_from", gls::face_source_name(face_kind))
+            .count("feature_vertices", result.feature_vertices).count("boundary_vertices", result.boundary_vertices)
+            .text("mode", "in-core").count("patches", 1).integer("halo_rings", 0).integer("passes", 1)
+            .object("iterations", iterations).number("residual", result.residual).count("memory_budget_bytes", budget)
+            .object("seconds", seconds);
         write_report(report_file, json);
     }
     if (!quiet) {
         char line[512];
         std::snprintf(line, sizeof line,
-                      "gls: %llu vertices, %llu faces, %llu feature vertices, %llu boundary vertices, solver %s, "
+                      "gls: %llu vertices, %llu faces%s, %llu feature vertices, %llu boundary vertices, solver %s, "
                       "%lld iterations, residual %.2e, %.2f s\n",
                       static_cast<unsigned long long>(mesh.vertex_count()),
-                      static_cast<unsigned long long>(mesh.face_count()),
+                      static_cast<unsigned long long>(mesh.face_count()), decoded.c_str(),
                       static_cast<unsigned long long>(result.feature_vertices),
                       static_cast<unsigned long long>(result.boundary_vertices),
                       options.solver == gls::SolverKind::direct ? "direct" : "cg",
                       static_cast<long long>(result.iterations), result.residual, progress.seconds());
         std::fputs(line, stderr);
     }
-    warn_unconverged(options, result.residual);
+    if (options.solver == gls::SolverKind::conjugate_gradient)
+        warn_unconverged(result.iterations, options.max_iterations, result.residual, options.tolerance);
     return 0;
 }
 
@@ -634,7 +664,8 @@ const char* const solve_patches_help = R"(gls solve-patches --work DIR [--shard 
 Solves shard I (0-based) of N of pass P (default 1) of a partitioned work directory: the
 patches dealt out largest first to the least-loaded shard. Finished patches (each written
 atomically) are skipped, so a killed shard is simply rerun. Without --shard, I and N come from
-SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT, or from PBS_ARRAY_INDEX
+(SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN) / SLURM_ARRAY_TASK_STEP and SLURM_ARRAY_TASK_COUNT
+(arrays such as --array=0-15:2 included), or from PBS_ARRAY_INDEX
 or Kubernetes' JOB_COMPLETION_INDEX with --shards N; with none of these, all patches.
 
 Options: --threads N, --memory-budget SIZE, --quiet
@@ -682,16 +713,10 @@ int run_partition(Arguments& args) {
     command.validate();
     if (command.mode == Mode::in_core) throw UsageError("partition: --in-core does not apply to a staged run");
     const Progress progress(command.quiet);
-    std::uint64_t vertex_count = 0;
-    {
-        const gls::PlyReader reader(plain[0]);
-        const auto v = reader.header().find("vertex");
-        if (v < 0) throw gls::Error(plain[0] + ": no 'vertex' element");
-        vertex_count = reader.header().elements[v].count;
-    }
+    const std::uint64_t vertex_count = input_counts(plain[0], plain[0]).vertices;
     std::string stage;
-    const std::uint64_t budget = command.memory_budget ? command.memory_budget : gls::default_memory_budget();
-    const std::uint32_t patches = gls::stream_partition(plain[0], work, command.stream(vertex_count, budget, progress, stage));
+    const std::uint64_t budget = gls::resolve_memory_budget(command.memory_budget);
+    const std::uint32_t patches = gls::stream_partition(plain[0], work, command.stream(vertex_count, budget, progress, stage, true));
     progress.phase("done");
     std::printf("%u\n", patches);
     if (!command.quiet) std::fprintf(stderr, "gls: %s: %u patches\n", work.c_str(), patches);
@@ -723,8 +748,15 @@ int run_solve_patches(Arguments& args) {
         shard = static_cast<std::uint32_t>(parse_count("--shard", shard_text.substr(0, slash)));
         shards = static_cast<std::uint32_t>(parse_count("--shard", shard_text.substr(slash + 1)));
     } else if (shard = environment_number("SLURM_ARRAY_TASK_ID", found); found) {
+        // --array=MIN-MAX:STEP numbers the tasks MIN, MIN + STEP, ...
         bool have = false;
-        shard -= environment_number("SLURM_ARRAY_TASK_MIN", have);
+        const std::uint32_t first = environment_number("SLURM_ARRAY_TASK_MIN", have);
+        std::uint32_t step = environment_number("SLURM_ARRAY_TASK_STEP", have);
+        if (!have || step == 0) step = 1;
+        if (shard < first || (shard - first) % step != 0)
+            throw UsageError("SLURM_ARRAY_TASK_ID " + std::to_string(shard) + " is not SLURM_ARRAY_TASK_MIN " +
+                             std::to_string(first) + " plus a multiple of SLURM_ARRAY_TASK_STEP " + std::to_string(step));
+        shard = (shard - first) / step;
         shards = environment_number("SLURM_ARRAY_TASK_COUNT", have);
         if (!have) shards = static_cast<std::uint32_t>(shards_option);
     } else if (shard = environment_number("PBS_ARRAY_INDEX", found); found) {
@@ -760,6 +792,8 @@ int run_blend(Arguments& args) {
         return true;
     });
     if (plain.size() > 1) throw UsageError("blend takes at most one output file");
+    if (!plain.empty() && plain[0] == "-" && report_file == "-")
+        throw UsageError("--report - and OUT - would both write standard output; give the report a file");
     const gls::StreamStatus status = gls::stream_status(work);
     if (pass == 0) pass = static_cast<std::uint64_t>(status.passes);
     if (plain.empty() && pass == static_cast<std::uint64_t>(status.passes))
@@ -874,9 +908,11 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "gls: %s\n(see gls --help)\n", e.what());
         return 2;
     } catch (const std::bad_alloc&) {
+        gls::finish_signal_cleanup();
         std::fprintf(stderr, "gls: out of memory\n");
         return 1;
     } catch (const std::exception& e) {
+        gls::finish_signal_cleanup();
         std::fprintf(stderr, "gls: %s\n", e.what());
         return 1;
     }

@@ -3,10 +3,10 @@
 // host byte order without list properties are a single memcpy per element.
 #include "ply.h"
 
+#include "files.h"
+
 #include <algorithm>
 #include <array>
-#include <atomic>
-#include <csignal>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -14,7 +14,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
-#include <random>
+#include <sstream>
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -797,104 +797,6 @@ std::vector<std::uint8_t> serialize_ply(const PlyFile& ply, PlyFormat format) {
     return out;
 }
 
-namespace {
-
-// Temporary output paths for the signal handler: fixed storage, so the handler only reads
-// memory and calls unlink(), which is async-signal-safe.
-constexpr int max_temporaries = 64;
-char temporaries[max_temporaries][4096];
-std::atomic<bool> temporary_used[max_temporaries];
-
-int register_temporary(const std::string& path) {
-    if (path.size() >= sizeof temporaries[0]) return -1;
-    for (int i = 0; i < max_temporaries; ++i) {
-        bool expected = false;
-        if (temporary_used[i].compare_exchange_strong(expected, true)) {
-            std::memcpy(temporaries[i], path.c_str(), path.size() + 1);
-            return i;
-        }
-    }
-    return -1;
-}
-
-void unregister_temporary(int slot) {
-    if (slot >= 0) temporary_used[slot] = false;
-}
-
-extern "C" void remove_temporaries_and_die(int signal_number) {
-    for (int i = 0; i < max_temporaries; ++i)
-        if (temporary_used[i]) ::unlink(temporaries[i]);
-    std::signal(signal_number, SIG_DFL);
-    std::raise(signal_number);
-}
-
-}  // namespace
-
-void remove_temporaries_on_signals() {
-    // A signal ignored at start (nohup, background jobs of a script) stays ignored.
-    for (int signal_number : {SIGINT, SIGTERM, SIGHUP})
-        if (std::signal(signal_number, remove_temporaries_and_die) == SIG_IGN) std::signal(signal_number, SIG_IGN);
-    // Past a file-size limit, writes then fail with EFBIG and take the normal error path.
-    std::signal(SIGXFSZ, SIG_IGN);
-}
-
-OutputFile::OutputFile(const std::string& path) : path_(path) {
-    if (path == "-") {
-        file_ = stdout;
-        return;
-    }
-    std::random_device entropy;
-    temporary_ = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(entropy());
-    slot_ = register_temporary(temporary_);
-    file_ = std::fopen(temporary_.c_str(), "wb");
-    if (!file_) {
-        unregister_temporary(slot_);
-        throw Error(path + ": cannot create: " + std::strerror(errno));
-    }
-}
-
-OutputFile::~OutputFile() {
-    if (file_ && file_ != stdout) {
-        std::fclose(file_);
-        std::remove(temporary_.c_str());
-    }
-    unregister_temporary(slot_);
-}
-
-void OutputFile::write(const void* data, std::size_t size) {
-    if (std::fwrite(data, 1, size, file_) != size)
-        throw Error((path_ == "-" ? std::string("<stdout>") : path_) + ": write error: " + std::strerror(errno));
-}
-
-void OutputFile::commit() {
-    const std::string name = path_ == "-" ? std::string("<stdout>") : path_;
-    if (std::fflush(file_) != 0) throw Error(name + ": write error: " + std::strerror(errno));
-    if (file_ == stdout) return;
-    const int closed = std::fclose(file_);
-    file_ = nullptr;
-    const bool renamed = closed == 0 && std::rename(temporary_.c_str(), path_.c_str()) == 0;
-    const std::string reason = std::strerror(errno);
-    if (!renamed) std::remove(temporary_.c_str());
-    // Only now: a signal before the rename must still remove the temporary.
-    unregister_temporary(slot_);
-    slot_ = -1;
-    if (!renamed) throw Error(name + ": cannot finish the output: " + reason);
-}
-
-void spool_stdin(const std::string& path) {
-    std::FILE* out = std::fopen(path.c_str(), "wb");
-    if (!out) throw Error(path + ": cannot create: " + std::strerror(errno));
-    std::vector<std::uint8_t> buffer(1u << 20);
-    bool failed = false;
-    for (std::size_t got; !failed && (got = std::fread(buffer.data(), 1, buffer.size(), stdin)) > 0;)
-        failed = std::fwrite(buffer.data(), 1, got, out) != got;
-    const std::string reason = std::strerror(errno);
-    const bool read_failed = std::ferror(stdin) != 0;
-    failed = std::fclose(out) != 0 || failed;
-    if (read_failed) throw Error("<stdin>: read error: " + reason);
-    if (failed) throw Error(path + ": write error: " + reason);
-}
-
 void write_ply(const PlyFile& ply, const std::string& path, PlyFormat format) {
     OutputFile out(path);
     Sink sink([&](const std::uint8_t* p, std::size_t n) { out.write(p, n); });
@@ -940,20 +842,25 @@ void append_positions(const PlyElement& vertices, const std::string& name, std::
                             (std::isnan(out[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
 }
 
-void append_faces(const PlyElement& faces, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
-                  Mesh& mesh) {
+namespace {
+
+// The index list of a face-like element: "vertex_indices", "vertex_index", or its first list.
+std::size_t index_list(const PlyElement& faces, const std::string& name) {
     std::int64_t list = faces.find("vertex_indices");
     if (list < 0) list = faces.find("vertex_index");
     if (list < 0)
         for (std::size_t k = 0; k < faces.properties.size() && list < 0; ++k)
             if (faces.properties[k].is_list) list = static_cast<std::int64_t>(k);
-    if (list < 0 || !faces.properties[list].is_list) throw Error(name + ": face element has no vertex index list");
-    const PlyProperty& indices = faces.properties[list];
-    if (!is_integer(indices.type)) throw Error(name + ": face vertex indices are not of an integer type");
-    if (mesh.face_offsets.empty()) mesh.face_offsets.push_back(0);
-    mesh.face_offsets.reserve(mesh.face_offsets.size() + faces.count);
-    mesh.face_indices.reserve(mesh.face_indices.size() + 3 * faces.count);
-    const std::size_t item_size = ply_type_size(indices.type);
+    if (list < 0 || !faces.properties[list].is_list)
+        throw Error(name + ": " + faces.name + " element has no vertex index list");
+    if (!is_integer(faces.properties[list].type))
+        throw Error(name + ": " + faces.name + " vertex indices are not of an integer type");
+    return static_cast<std::size_t>(list);
+}
+
+// Calls visit(record, items, count) with each record's index list (items in the declared type).
+template <typename Visit>
+void for_each_index_list(const PlyElement& faces, std::size_t list, Visit visit) {
     std::uint64_t offset = 0;
     const std::uint8_t* data = faces.data.data();
     for (std::uint64_t f = 0; f < faces.count; ++f) {
@@ -963,25 +870,195 @@ void append_faces(const PlyElement& faces, const std::string& name, std::uint64_
                 offset += ply_type_size(p.type);
                 continue;
             }
-            const std::int64_t corners = load_integer(data + offset, p.count_type);
+            const std::int64_t items = load_integer(data + offset, p.count_type);
             offset += ply_type_size(p.count_type);
-            if (static_cast<std::int64_t>(k) == list) {
-                if (corners < 3)
-                    throw Error(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
-                                " corners (at least 3 needed)");
-                for (std::int64_t c = 0; c < corners; ++c) {
-                    const std::int64_t index = load_integer(data + offset + c * item_size, indices.type);
-                    if (index < 0 || static_cast<std::uint64_t>(index) >= vertex_count)
-                        throw Error(name + ": face " + std::to_string(first + f) + " refers to vertex " +
-                                    std::to_string(index) + ", outside 0.." +
-                                    std::to_string(vertex_count ? vertex_count - 1 : 0));
-                    mesh.face_indices.push_back(static_cast<std::uint32_t>(index));
-                }
-                mesh.face_offsets.push_back(mesh.face_indices.size());
-            }
-            offset += corners * ply_type_size(p.type);
+            if (k == list) visit(f, data + offset, items);
+            offset += items * ply_type_size(p.type);
         }
     }
+}
+
+std::uint32_t checked_index(std::int64_t index, std::uint64_t vertex_count, const std::string& name, const char* what,
+                            std::uint64_t record) {
+    if (index < 0 || static_cast<std::uint64_t>(index) >= vertex_count)
+        throw Error(name + ": " + what + " " + std::to_string(record) + " refers to vertex " + std::to_string(index) +
+                    ", outside 0.." + std::to_string(vertex_count ? vertex_count - 1 : 0));
+    return static_cast<std::uint32_t>(index);
+}
+
+void push_triangle(Mesh& mesh, std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+    mesh.face_indices.insert(mesh.face_indices.end(), {a, b, c});
+    mesh.face_offsets.push_back(mesh.face_indices.size());
+}
+
+// Triangle strips (Cyberware and Stanford files): -1 restarts a strip, the winding alternates
+// along it, and triangles with a repeated corner (the strips' stitches) are dropped.
+void append_strips(const PlyElement& strips, const std::string& name, std::uint64_t first,
+                   std::uint64_t vertex_count, Mesh& mesh) {
+    const std::size_t list = index_list(strips, name);
+    const PlyType type = strips.properties[list].type;
+    const std::size_t item_size = ply_type_size(type);
+    for_each_index_list(strips, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t count) {
+        std::uint32_t window[2] = {0, 0};
+        std::int64_t in_strip = 0;
+        for (std::int64_t c = 0; c < count; ++c) {
+            const std::int64_t index = load_integer(items + c * item_size, type);
+            if (index == -1) {
+                in_strip = 0;
+                continue;
+            }
+            const std::uint32_t v = checked_index(index, vertex_count, name, "triangle strip", first + f);
+            if (in_strip >= 2 && window[0] != window[1] && window[1] != v && window[0] != v) {
+                if (in_strip % 2 == 0) push_triangle(mesh, window[0], window[1], v);
+                else push_triangle(mesh, window[1], window[0], v);
+            }
+            window[0] = window[1];
+            window[1] = v;
+            ++in_strip;
+        }
+    });
+}
+
+}  // namespace
+
+FaceSource face_source(const PlyFile& ply) {
+    for (const auto& [kind, element] :
+         {std::pair{FaceSource::Kind::polygons, "face"}, std::pair{FaceSource::Kind::triangle_strips, "tristrips"},
+          std::pair{FaceSource::Kind::range_grid, "range_grid"}}) {
+        const std::int64_t index = ply.find(element);
+        if (index >= 0) return {kind, index};
+    }
+    return {};
+}
+
+const char* face_source_name(FaceSource::Kind kind) {
+    switch (kind) {
+    case FaceSource::Kind::polygons: return "face";
+    case FaceSource::Kind::triangle_strips: return "tristrips";
+    case FaceSource::Kind::range_grid: return "range_grid";
+    case FaceSource::Kind::none: break;
+    }
+    return "none";
+}
+
+void append_faces(const PlyElement& faces, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
+                  Mesh& mesh) {
+    if (mesh.face_offsets.empty()) mesh.face_offsets.push_back(0);
+    if (faces.name == "tristrips") return append_strips(faces, name, first, vertex_count, mesh);
+    const std::size_t list = index_list(faces, name);
+    const PlyType type = faces.properties[list].type;
+    const std::size_t item_size = ply_type_size(type);
+    mesh.face_offsets.reserve(mesh.face_offsets.size() + faces.count);
+    mesh.face_indices.reserve(mesh.face_indices.size() + 3 * faces.count);
+    for_each_index_list(faces, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t corners) {
+        if (corners < 3)
+            throw Error(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
+                        " corners (at least 3 needed)");
+        for (std::int64_t c = 0; c < corners; ++c)
+            mesh.face_indices.push_back(
+                checked_index(load_integer(items + c * item_size, type), vertex_count, name, "face", first + f));
+        mesh.face_offsets.push_back(mesh.face_indices.size());
+    });
+}
+
+namespace {
+
+// "obj_info num_cols 640": the value of a range grid's size, or 0 when absent.
+std::uint64_t grid_size(const PlyFile& ply, const std::string& key, const std::string& name) {
+    for (const auto& line : ply.header_lines) {
+        std::istringstream words(line.text);
+        std::string keyword, field, value;
+        words >> keyword >> field >> value;
+        if (keyword != "obj_info" || field != key) continue;
+        char* end = nullptr;
+        const unsigned long long number = std::strtoull(value.c_str(), &end, 10);
+        if (value.empty() || *end != '\0' || number == 0 || number > (1ull << 32))
+            throw Error(name + ": obj_info " + key + " '" + value + "' is not a grid size");
+        return number;
+    }
+    return 0;
+}
+
+double distance(const std::vector<double>& p, std::uint32_t a, std::uint32_t b) {
+    const double dx = p[3 * a] - p[3 * b], dy = p[3 * a + 1] - p[3 * b + 1], dz = p[3 * a + 2] - p[3 * b + 2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+}  // namespace
+
+void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::string& name, Mesh& mesh) {
+    const std::uint64_t columns = grid_size(ply, "num_cols", name), rows = grid_size(ply, "num_rows", name);
+    if (columns == 0 || rows == 0) throw Error(name + ": range_grid without 'obj_info num_cols' and 'num_rows'");
+    if (columns * rows != grid.count)
+        throw Error(name + ": range_grid has " + std::to_string(grid.count) + " cells, not num_cols x num_rows = " +
+                    std::to_string(columns) + " x " + std::to_string(rows));
+    const std::uint64_t n = mesh.vertex_count();
+    constexpr std::uint32_t empty = std::numeric_limits<std::uint32_t>::max();
+    std::vector<std::uint32_t> cell(grid.count, empty);
+    const std::size_t list = index_list(grid, name);
+    const PlyType type = grid.properties[list].type;
+    for_each_index_list(grid, list, [&](std::uint64_t c, const std::uint8_t* items, std::int64_t count) {
+        if (count > 1)
+            throw Error(name + ": range_grid cell " + std::to_string(c) + " lists " + std::to_string(count) +
+                        " vertices (0 or 1 expected)");
+        if (count == 1) cell[c] = checked_index(load_integer(items, type), n, name, "range_grid cell", c);
+    });
+    // Edges longer than range_grid_edge_factor x the median grid edge span depth jumps
+    // (silhouettes, occlusions), not surface: no triangle across them.
+    std::vector<double> edges;
+    for (std::uint64_t r = 0; r < rows; ++r)
+        for (std::uint64_t c = 0; c < columns; ++c) {
+            const std::uint32_t v = cell[r * columns + c];
+            if (v == empty) continue;
+            if (c + 1 < columns && cell[r * columns + c + 1] != empty)
+                edges.push_back(distance(mesh.positions, v, cell[r * columns + c + 1]));
+            if (r + 1 < rows && cell[(r + 1) * columns + c] != empty)
+                edges.push_back(distance(mesh.positions, v, cell[(r + 1) * columns + c]));
+        }
+    if (edges.empty()) return;
+    std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
+    const double longest = range_grid_edge_factor * edges[edges.size() / 2];
+    const std::size_t first_face = mesh.face_offsets.size() - 1;
+    auto add = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+        const auto& p = mesh.positions;
+        if (distance(p, a, b) <= longest && distance(p, b, c) <= longest && distance(p, c, a) <= longest)
+            push_triangle(mesh, a, b, c);
+    };
+    for (std::uint64_t r = 0; r + 1 < rows; ++r)
+        for (std::uint64_t c = 0; c + 1 < columns; ++c) {
+            // The square's corners in cyclic order.
+            const std::uint32_t corner[4] = {cell[r * columns + c], cell[(r + 1) * columns + c],
+                                             cell[(r + 1) * columns + c + 1], cell[r * columns + c + 1]};
+            const int present = (corner[0] != empty) + (corner[1] != empty) + (corner[2] != empty) + (corner[3] != empty);
+            if (present == 4) {
+                // Split along the shorter diagonal.
+                if (distance(mesh.positions, corner[0], corner[2]) <= distance(mesh.positions, corner[1], corner[3])) {
+                    add(corner[0], corner[1], corner[2]);
+                    add(corner[0], corner[2], corner[3]);
+                } else {
+                    add(corner[0], corner[1], corner[3]);
+                    add(corner[1], corner[2], corner[3]);
+                }
+            } else if (present == 3) {
+                std::uint32_t three[3];
+                int k = 0;
+                for (std::uint32_t v : corner)
+                    if (v != empty) three[k++] = v;
+                add(three[0], three[1], three[2]);
+            }
+        }
+    // Orient the faces towards the scanner, at the origin of the grid's coordinates.
+    double facing = 0;
+    for (std::size_t f = first_face; f + 1 < mesh.face_offsets.size(); ++f) {
+        const double* corners[3];
+        for (int k = 0; k < 3; ++k) corners[k] = &mesh.positions[3 * mesh.face_indices[mesh.face_offsets[f] + k]];
+        double normal[3] = {0, 0, 0};
+        add_face_normal(corners, 3, normal);
+        for (int k = 0; k < 3; ++k) facing -= normal[k] * corners[0][k];
+    }
+    if (facing < 0)
+        for (std::size_t f = first_face; f + 1 < mesh.face_offsets.size(); ++f)
+            std::swap(mesh.face_indices[mesh.face_offsets[f] + 1], mesh.face_indices[mesh.face_offsets[f] + 2]);
 }
 
 Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
@@ -992,8 +1069,11 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
         throw Error(name + ": " + std::to_string(n) + " vertices do not fit one in-core mesh (limit 2^32 - 1)");
     append_positions(vertices, name, 0, mesh.positions);
     mesh.face_offsets.push_back(0);
-    const auto face_index = ply.find("face");
-    if (face_index >= 0) append_faces(ply.elements[static_cast<std::size_t>(face_index)], name, 0, n, mesh);
+    const FaceSource faces = face_source(ply);
+    if (faces.kind == FaceSource::Kind::range_grid)
+        append_range_grid(ply, ply.elements[static_cast<std::size_t>(faces.element)], name, mesh);
+    else if (faces.element >= 0)
+        append_faces(ply.elements[static_cast<std::size_t>(faces.element)], name, 0, n, mesh);
     return mesh;
 }
 
@@ -1027,7 +1107,8 @@ void store_chunk_positions(PlyElement& vertices, const double* positions, const 
         for (int c = 0; c < 3; ++c) {
             store_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
                         vertices.properties[xyz[c]].type, positions[3 * v + c]);
-            if (normals)
+            // A zero normal (a vertex in no face, or only in degenerate ones) keeps the input's.
+            if (normals && (normals[3 * v] != 0 || normals[3 * v + 1] != 0 || normals[3 * v + 2] != 0))
                 store_value(vertices.data.data() + scalar_offset(vertices, normal[c], start),
                             vertices.properties[normal[c]].type, normals[3 * v + c]);
         }

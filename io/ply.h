@@ -15,14 +15,9 @@
 #include <string>
 #include <vector>
 
-namespace gls {
+#include "io/error.h"
 
-/// Error in input data or in a file operation. `what()` names the file and the place
-/// ("scan.ply: header line 7: unknown type 'float16'").
-class Error : public std::runtime_error {
-public:
-    explicit Error(const std::string& message) : std::runtime_error(message) {}
-};
+namespace gls {
 
 enum class PlyType : std::uint8_t { int8, uint8, int16, uint16, int32, uint32, float32, float64 };
 enum class PlyFormat : std::uint8_t { ascii, binary_little_endian, binary_big_endian };
@@ -112,36 +107,6 @@ std::vector<std::uint8_t> encode_element(const PlyElement& element, PlyFormat fo
 /// Serialises `ply` into bytes (what write_ply writes).
 std::vector<std::uint8_t> serialize_ply(const PlyFile& ply, PlyFormat format);
 
-/// An output file that appears only when complete: bytes go to a temporary file beside
-/// `path`, and commit() renames it into place. Destroyed without commit() (an error, an
-/// exception), it removes the temporary. Path "-" writes standard output directly.
-class OutputFile {
-public:
-    explicit OutputFile(const std::string& path);
-    ~OutputFile();
-    OutputFile(const OutputFile&) = delete;
-    OutputFile& operator=(const OutputFile&) = delete;
-    void write(const void* data, std::size_t size);
-    void commit();
-    const std::string& path() const { return path_; }
-
-private:
-    std::string path_;
-    std::string temporary_;
-    std::FILE* file_ = nullptr;
-    int slot_ = -1;  // in the signal handler's list of temporaries
-};
-
-/// Makes SIGINT, SIGTERM and SIGHUP remove the temporary files of every OutputFile still
-/// open before the process dies of the signal, and ignores SIGXFSZ so that a file-size limit
-/// is an ordinary write error. For command-line programs: the library never installs
-/// handlers by itself. Signals ignored at start (nohup) stay ignored. A SIGKILL cannot be
-/// caught: the finished output then simply does not exist, and an `OUT.tmp-*` may remain.
-void remove_temporaries_on_signals();
-
-/// Copies standard input to the file `path`, for input that must be read more than once.
-void spool_stdin(const std::string& path);
-
 /// Polygon mesh as plain arrays: what the solver stages exchange.
 struct Mesh {
     std::vector<double> positions;             ///< 3 * vertex_count, x y z interleaved
@@ -152,15 +117,38 @@ struct Mesh {
     std::uint64_t face_count() const { return face_offsets.empty() ? 0 : face_offsets.size() - 1; }
 };
 
-/// Extracts positions (x, y, z of element "vertex", any scalar type) and faces (the first
-/// list property of element "face", "vertex_indices" or "vertex_index" preferred). Throws
-/// gls::Error naming `name` on missing x/y/z, NaN or infinite coordinates, faces with fewer
-/// than 3 corners, or indices outside [0, vertex count).
+/// Where a file's faces come from: element "face" (polygons), else "tristrips" (triangle
+/// strips), else "range_grid" (a range scanner's grid of samples, triangulated). The element
+/// itself is always written back untouched.
+struct FaceSource {
+    enum class Kind : std::uint8_t { none, polygons, triangle_strips, range_grid };
+    Kind kind = Kind::none;
+    std::int64_t element = -1;  ///< index in PlyFile::elements, -1 for none
+};
+FaceSource face_source(const PlyFile& ply);
+/// "face", "tristrips", "range_grid" or "none", for messages.
+const char* face_source_name(FaceSource::Kind kind);
+
+/// A range-grid triangle with an edge longer than this many median grid edges is dropped
+/// (it spans a depth jump, as in the Stanford scanning tools).
+constexpr double range_grid_edge_factor = 4.0;
+
+/// Extracts positions (x, y, z of element "vertex", any scalar type) and faces from
+/// face_source(): polygons (the first list property of element "face", "vertex_indices" or
+/// "vertex_index" preferred); triangle strips ("tristrips": -1 restarts a strip, the winding
+/// alternates, triangles with a repeated corner dropped); or a range grid ("range_grid", one
+/// cell per record listing 0 or 1 vertex, size from "obj_info num_cols N" and "num_rows M":
+/// each 2x2 square of existing samples becomes two triangles split along its shorter
+/// diagonal, or one from three samples, skipping triangles with an edge over
+/// range_grid_edge_factor median grid edges, oriented towards the scanner at the origin).
+/// Throws gls::Error naming `name` on missing x/y/z, NaN or infinite coordinates, faces with
+/// fewer than 3 corners, indices outside [0, vertex count), or a malformed grid.
 Mesh extract_mesh(const PlyFile& ply, const std::string& name);
 
 /// Writes `positions` (3 * vertex count) back into the x, y, z properties of `ply`'s vertex
 /// element, converting to their declared types. If the vertex element has nx, ny, nz they
-/// are recomputed as area-weighted face normals of the new geometry.
+/// are recomputed as area-weighted face normals of the new geometry; a vertex in no face (or
+/// only in degenerate ones) keeps its input normal.
 void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions);
 
 /// Reads a per-vertex property as doubles (e.g. a feature mask or confidence).
@@ -173,17 +161,21 @@ std::vector<double> vertex_property(const PlyFile& ply, const std::string& prope
 /// Appends the chunk's x, y, z to `positions` (3 per record); same checks as extract_mesh.
 void append_positions(const PlyElement& vertices, const std::string& name, std::uint64_t first,
                       std::vector<double>& positions);
-/// Appends the chunk's faces to `mesh.face_offsets` / `face_indices`; indices are checked
-/// against `vertex_count`.
+/// Appends the chunk's faces (polygons, or triangles of a "tristrips" chunk: each strip is one
+/// record) to `mesh.face_offsets` / `face_indices`; indices are checked against `vertex_count`.
+/// Range grids need the whole grid and the positions: append_range_grid.
 void append_faces(const PlyElement& faces, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
                   Mesh& mesh);
+/// Appends the triangles of the range grid `grid` of `ply` (see extract_mesh) over the
+/// positions already in `mesh`.
+void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::string& name, Mesh& mesh);
 /// One scalar vertex property of the chunk as doubles.
 std::vector<double> element_property(const PlyElement& vertices, const std::string& property_name,
                                      const std::string& name);
 /// True if the element has nx, ny and nz.
 bool has_normals(const PlyElement& vertices);
 /// Writes positions (3 per record) and, if not null, normals into the chunk's x, y, z and
-/// nx, ny, nz, converted to their declared types.
+/// nx, ny, nz, converted to their declared types; a zero normal leaves the record's as it was.
 void store_chunk_positions(PlyElement& vertices, const double* positions, const double* normals);
 /// Adds the area-weighted normal of the polygon `corners[0 .. count)` (Newell's method) to
 /// `normal`; store_positions sums these over each vertex's faces and normalises.

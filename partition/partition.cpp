@@ -172,6 +172,14 @@ std::uint32_t SpatialPartition::voxel_of(const double* position) {
 
 std::uint32_t SpatialPartition::patch_of_voxel(std::uint32_t voxel) const { return grids_->voxel_patch[voxel]; }
 
+std::uint64_t SpatialPartition::routed_vertices() const {
+    std::uint64_t total = 0;
+    std::size_t voxel = 0;
+    for (auto it = grids_->counts->cbeginValueOn(); it; ++it, ++voxel)
+        total += static_cast<std::uint64_t>(*it) * (grids_->near_offsets[voxel + 1] - grids_->near_offsets[voxel]);
+    return total;
+}
+
 std::pair<const std::uint32_t*, std::size_t> SpatialPartition::near(std::uint32_t voxel) const {
     const std::uint64_t begin = grids_->near_offsets[voxel], end = grids_->near_offsets[voxel + 1];
     return {grids_->near_patches.data() + begin, static_cast<std::size_t>(end - begin)};

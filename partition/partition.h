@@ -47,6 +47,9 @@ public:
     /// `voxel`, its own patch included: every patch with a voxel within
     /// ceil(margin / voxel size) voxels (Chebyshev) of it.
     std::pair<const std::uint32_t*, std::size_t> near(std::uint32_t voxel) const;
+    /// After set_halo(): the copies of vertices routing makes, the sum over voxels of their
+    /// count times their near() list's length (what the patches' halos hold together).
+    std::uint64_t routed_vertices() const;
 
 private:
     struct Grids;

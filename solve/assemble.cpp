@@ -4,6 +4,7 @@
 // containing a adds lambda^2 to all of its corners. No triplets, no A^T A product.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 
@@ -66,10 +67,16 @@ std::uint64_t root(std::vector<std::uint64_t>& parent, std::uint64_t v) {
     return v;
 }
 
+std::string describe_small(double value) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%g", value);
+    return text;
+}
+
 }  // namespace
 
 void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency, const std::vector<std::uint8_t>& feature,
-                                  const std::vector<std::uint8_t>& fixed, double omega) {
+                                  const std::vector<std::uint8_t>& fixed, double omega, double lambda) {
     const std::uint64_t n = mesh.vertex_count();
     std::vector<std::uint64_t> parent(n);
     std::iota(parent.begin(), parent.end(), 0);
@@ -84,10 +91,10 @@ void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adj
     for (std::uint64_t v = 0; v < n; ++v) {
         const bool free = (fixed.empty() || !fixed[v]) && adjacency.offsets[v + 1] > adjacency.offsets[v];
         if (free && !anchored[root(parent, v)])
-            throw Error("lambda (barycenter weight) is 0 and the connected component containing vertex " +
-                        std::to_string(v) +
+            throw Error("lambda (barycenter weight) is " + (lambda == 0 ? std::string("0") : describe_small(lambda)) +
+                        " and the connected component containing vertex " + std::to_string(v) +
                         " has no feature or fixed vertex: its system is singular (it would collapse to a point); "
-                        "use lambda > 0 or give feature vertices");
+                        "use lambda >= " + describe_small(min_barycenter_weight) + " or give feature vertices");
     }
 }
 

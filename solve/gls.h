@@ -41,6 +41,15 @@ struct SmoothOptions;
 /// Whether the CG solve of `options` uses IC(0) (automatic: lambda < 0.02).
 bool uses_incomplete_cholesky(const SmoothOptions& options);
 
+/// The smallest lambda at which the barycenter term still holds a mesh in place: below it,
+/// lambda^2 vanishes against the Laplacian's entries in double precision (at 1e-12 the solve
+/// puts vertices thousands of units away, at 1e-200 it underflows to 0 and collapses the
+/// mesh), so every connected component then needs a feature or fixed vertex, as at lambda = 0.
+constexpr double min_barycenter_weight = 1e-4;
+/// A solve whose true relative residual stays above this has not solved the system: smooth()
+/// throws rather than return its positions.
+constexpr double unsolved_residual = 1e-3;
+
 struct SmoothOptions {
     double barycenter_weight = 0.05;  ///< lambda: larger keeps more detail (paper: 0.03-0.3)
     double feature_weight = 5.0;      ///< omega: 5 almost interpolates feature vertices, 1 lets them drift
@@ -76,8 +85,10 @@ struct SmoothResult {
 };
 
 /// Smooths `mesh` (positions 3n, faces of >= 3 corners, or 2-corner edges for curves).
-/// Throws gls::Error if lambda = 0 leaves a connected component with no feature and no fixed
-/// vertex (the system is singular: that component would collapse to a point).
+/// Throws gls::Error if lambda < min_barycenter_weight leaves a connected component with no
+/// feature and no fixed vertex (the system is singular: that component would collapse to a
+/// point), and if the solve ends with a true relative residual above unsolved_residual or
+/// positions that are not finite.
 SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options);
 
 /// Automatic feature detection (the paper's point-type step), robust to noise because every

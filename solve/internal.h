@@ -5,9 +5,9 @@
 
 namespace gls::detail {
 
-/// With lambda = 0 a connected component without a feature or fixed vertex has a singular
-/// system: throws gls::Error naming a vertex of it.
+/// With lambda below min_barycenter_weight a connected component without a feature or fixed
+/// vertex has a (numerically) singular system: throws gls::Error naming a vertex of it.
 void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency, const std::vector<std::uint8_t>& feature,
-                                  const std::vector<std::uint8_t>& fixed, double omega);
+                                  const std::vector<std::uint8_t>& fixed, double omega, double lambda);
 
 }  // namespace gls::detail

@@ -1,6 +1,8 @@
 // GLS driver for one mesh or patch: boundary curves first (Ji, Liu, Wang 2005, sec. on open
 // meshes), then the surface with the curves held fixed.
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <memory>
 
@@ -29,8 +31,9 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     std::vector<std::uint8_t> held = fixed;
     for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
         if (adjacency.offsets[v + 1] == adjacency.offsets[v]) held[v] = 1;
-    if (options.barycenter_weight == 0)
-        detail::check_components_constrained(mesh, adjacency, feature, held, options.feature_weight);
+    if (options.barycenter_weight < min_barycenter_weight)
+        detail::check_components_constrained(mesh, adjacency, feature, held, options.feature_weight,
+                                             options.barycenter_weight);
     const std::vector<double> weights = laplacian_weights(mesh, data, adjacency, kind);
     Stage stage;
     if (options.solver == SolverKind::direct) {
@@ -60,6 +63,15 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
                                 ic.get(), use_ic ? &vertex_of_unknown : nullptr);
     }
     totals.solve_seconds += seconds_since(start);
+    const bool finite = std::all_of(stage.positions.begin(), stage.positions.end(), [](double x) { return std::isfinite(x); });
+    if (!(stage.report.residual <= unsolved_residual) || !finite) {
+        char message[256];
+        std::snprintf(message, sizeof message,
+                      "the GLS system was not solved: relative residual %.2e after %lld iterations (lambda %g)%s",
+                      stage.report.residual, static_cast<long long>(stage.report.iterations), options.barycenter_weight,
+                      finite ? "" : ", positions not finite");
+        throw Error(message);
+    }
     return stage;
 }
 

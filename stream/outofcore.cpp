@@ -24,6 +24,7 @@
 #include <fcntl.h>
 #include <omp.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -34,10 +35,10 @@
 #include <filesystem>
 #include <limits>
 #include <map>
-#include <random>
 #include <type_traits>
 
 #include "partition/partition.h"
+#include "memory.h"
 #include "stream.h"
 
 namespace gls {
@@ -226,27 +227,18 @@ private:
     std::size_t capacity_;
 };
 
-// A fresh directory for spill files, removed at the end unless kept.
+// A fresh directory for spill files, removed at the end (and on fatal signals) unless kept.
 class WorkDirectory {
 public:
-    WorkDirectory(const std::string& parent, bool keep) : keep_(keep) {
-        const std::string base = temporary_directory(parent);
-        std::random_device entropy;
-        path_ = base + "/gls-work-" + std::to_string(::getpid()) + "-" + std::to_string(entropy() % 1000000);
-        std::error_code error;
-        fs::create_directories(path_ + "/patches", error);
-        if (error) throw Error(path_ + ": cannot create the work directory: " + error.message());
+    WorkDirectory(const std::string& parent, bool keep)
+        : owned_(std::make_unique<TemporaryDirectory>(temporary_directory(parent), "gls-work-")),
+          path_(owned_->path()),
+          keep_(keep) {
+        if (keep) owned_->keep();
+        create_patches_directory();
     }
-    /// An existing directory (a staged run's), created if needed and never removed.
-    explicit WorkDirectory(const std::string& path) : path_(path), keep_(false), owned_(false) {
-        std::error_code error;
-        fs::create_directories(path_ + "/patches", error);
-        if (error) throw Error(path_ + ": cannot create the work directory: " + error.message());
-    }
-    ~WorkDirectory() {
-        std::error_code ignored;
-        if (owned_ && !keep_) fs::remove_all(path_, ignored);
-    }
+    /// An existing directory (a staged run's, the user's), created if needed and never removed.
+    explicit WorkDirectory(const std::string& path) : path_(path), keep_(false) { create_patches_directory(); }
     WorkDirectory(const WorkDirectory&) = delete;
     WorkDirectory& operator=(const WorkDirectory&) = delete;
     const std::string& path() const { return path_; }
@@ -259,9 +251,14 @@ public:
     }
 
 private:
+    void create_patches_directory() const {
+        std::error_code error;
+        fs::create_directories(path_ + "/patches", error);
+        if (error) throw Error(path_ + ": cannot create the work directory: " + error.message());
+    }
+    std::unique_ptr<TemporaryDirectory> owned_;
     std::string path_;
     bool keep_;
-    bool owned_ = true;
 };
 
 // Reads every element of a PLY file in chunks, in file order.
@@ -352,6 +349,7 @@ struct ResultHeader {
     std::int64_t iterations = 0;
     double residual = 0;
     std::uint64_t region = 0, truncated = 0, features = 0, fixed = 0;
+    double seconds = 0;  // the patch's assembly and solve, whichever process ran it
 };
 
 // What the passes after partition need, kept as the work directory's `manifest` (text,
@@ -365,6 +363,7 @@ struct Manifest {
     int output_format = -1, passes = 1;
     std::uint64_t patch_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     std::uint64_t constraints_checksum = 0;  // of the feature and fixed vertex lists
+    double read_seconds = 0, partition_seconds = 0, boundary_seconds = 0;  // of the partition stage
     Settings settings;
 
     template <typename Field>
@@ -386,6 +385,9 @@ struct Manifest {
         field("boundary_vertices", boundary_vertices);
         field("boundary_curves", boundary_curves);
         field("constraints_checksum", constraints_checksum);
+        field("read_seconds", read_seconds);
+        field("partition_seconds", partition_seconds);
+        field("boundary_seconds", boundary_seconds);
         field("patches", settings.patches);
         field("halo_rings", settings.rings);
         field("blend_rings", settings.blend_rings);
@@ -440,6 +442,9 @@ Manifest load_manifest(const std::string& directory) {
         values[text.substr(at, space - at)] = text.substr(space + 1, end - space - 1);
         at = end + 1;
     }
+    if (const auto version = values.find("version"); version == values.end() || version->second != GLS_VERSION)
+        throw Error(path + ": written by gls " + (version == values.end() ? std::string("before 0.2") : version->second) +
+                    ", this is gls " + GLS_VERSION + "; partition again with this version");
     Manifest manifest;
     manifest.fields([&](const char* key, auto& value) {
         const auto it = values.find(key);
@@ -450,9 +455,6 @@ Manifest load_manifest(const std::string& directory) {
         else if constexpr (std::is_enum_v<T>) value = static_cast<T>(std::stoi(it->second));
         else value = static_cast<T>(std::stoull(it->second));
     });
-    if (manifest.version != GLS_VERSION)
-        throw Error(path + ": written by gls " + manifest.version + ", this is gls " + GLS_VERSION +
-                    "; partition again with this version");
     return manifest;
 }
 
@@ -648,6 +650,7 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
     stats.iterations = solved.iterations;
     stats.residual = solved.residual;
     stats.region = m;
+    stats.seconds = solved.assemble_seconds + solved.solve_seconds;
 
     std::vector<ResultRecord> results;
     for (std::uint64_t k = 0; k < m; ++k) {
@@ -665,9 +668,18 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
     return stats;
 }
 
-std::uint64_t physical_memory() {
-    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
-    return pages > 0 && page > 0 ? static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page) : 8ull << 30;
+// Refuses to start what the spill file system cannot hold, rather than fill it and fail.
+void check_free_space(const WorkDirectory& work, double needed, const char* when) {
+    struct statvfs status {};
+    if (::statvfs(work.path().c_str(), &status) != 0) return;
+    const double free = static_cast<double>(status.f_bavail) * static_cast<double>(status.f_frsize);
+    if (needed <= free) return;
+    char message[512];
+    std::snprintf(message, sizeof message,
+                  ": %s, the spill files need about %.1f MiB and the file system has %.1f MiB free; give --tmp a "
+                  "directory with more space",
+                  when, needed / (1 << 20), free / (1 << 20));
+    throw Error(work.path() + message);
 }
 
 void report_progress(const StreamOptions& options, const char* stage, double done) {
@@ -682,6 +694,14 @@ Manifest plan(const StreamOptions& options) {
     if (patching.passes < 1) throw Error("passes must be at least 1");
     if (!(patching.smooth.barycenter_weight >= 0) || !std::isfinite(patching.smooth.barycenter_weight))
         throw Error("lambda (barycenter weight) must be a finite number >= 0");
+    // The halo grows like 1 / sqrt(lambda), and below the minimum the global system is singular.
+    if (patching.smooth.barycenter_weight < min_barycenter_weight)
+    {
+        char message[160];
+        std::snprintf(message, sizeof message, "out of core, lambda (barycenter weight) must be at least %g (it is %g)",
+                      min_barycenter_weight, patching.smooth.barycenter_weight);
+        throw Error(message);
+    }
     Manifest manifest;
     Settings& settings = manifest.settings;
     settings.rings = patching.halo_rings > 0 ? patching.halo_rings : default_halo_rings(patching.smooth.barycenter_weight);
@@ -707,12 +727,14 @@ Manifest plan(const StreamOptions& options) {
 Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
                         StreamReport& report, bool checksum) {
     const PatchOptions& patching = options.patches;
-    const std::uint64_t budget = report.memory_budget;
+    const std::uint64_t budget = working_budget(report.memory_budget);
     Manifest manifest = plan(options);
     Settings& settings = manifest.settings;
     report.halo_rings = settings.rings;
     report.passes = patching.passes;
-    const std::string input = input_path == "-" ? work.file("input.ply") : input_path;
+    // Pipes, FIFOs and process substitutions are read once, into the work directory.
+    const bool spooled = !is_rereadable(input_path);
+    const std::string input = spooled ? work.file("input.ply") : input_path;
     const std::string name = input_path == "-" ? std::string("<stdin>") : input_path;
     manifest.input = input;
     manifest.name = name;
@@ -720,7 +742,7 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     // --- read: positions, flags and faces to spill files; bounding box and edge lengths.
     auto start = std::chrono::steady_clock::now();
     report_progress(options, "read", 0);
-    if (input_path == "-") spool_stdin(input);
+    if (spooled) spool_input(input_path, input);
     std::size_t vertex_element = 0, face_element = 0;
     std::uint64_t n = 0, f = 0;
     bool has_faces = false, output_normals = false;
@@ -731,16 +753,18 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         if (v < 0) throw Error(name + ": no 'vertex' element");
         vertex_element = static_cast<std::size_t>(v);
         n = header.elements[vertex_element].count;
-        const std::int64_t fe = header.find("face");
-        has_faces = fe >= 0;
-        face_element = has_faces ? static_cast<std::size_t>(fe) : 0;
+        const FaceSource source = face_source(header);
+        if (source.kind == FaceSource::Kind::range_grid)
+            throw Error(name + ": its faces are a range_grid, which is triangulated in core only (a range scan fits in "
+                               "memory): run without --out-of-core");
+        has_faces = source.element >= 0;
+        face_element = has_faces ? static_cast<std::size_t>(source.element) : 0;
         f = has_faces ? header.elements[face_element].count : 0;
         output_normals = has_normals(header.elements[vertex_element]);
         if (!options.feature_property.empty() && header.elements[vertex_element].find(options.feature_property) < 0)
             throw Error(name + ": vertex element has no property '" + options.feature_property + "'");
     }
     report.vertices = n;
-    report.faces = f;
     std::vector<std::uint64_t> features = options.feature_vertices, fixed = options.fixed_vertices;
     std::sort(features.begin(), features.end());
     std::sort(fixed.begin(), fixed.end());
@@ -756,6 +780,7 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     // Sum of hash(a -> b) - hash(b -> a) over every face side: 0 when each side has a twin
     // running the other way, so there is no boundary (and no boundary pass), unless 2^-64.
     std::uint64_t unpaired_sides = 0;
+    std::uint64_t polygons = 0;  // faces, or the triangles of strips
     const bool constrained = settings.any_feature || !fixed.empty();
     {
         FileWriter positions(work.file("positions.bin"));
@@ -767,6 +792,7 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         std::size_t next_feature = 0, next_fixed = 0;
         bool positions_done = n == 0;
         auto measure = [&](const std::uint32_t* corners, std::uint32_t count) {
+            ++polygons;
             double previous[3];
             std::memcpy(previous, cache->get(corners[count - 1]), sizeof previous);
             for (std::uint32_t c = 0; c < count; ++c) {
@@ -800,6 +826,8 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
                 // After the reader's own checks on the first chunk (a count the file cannot hold).
                 if (n >= std::numeric_limits<std::uint32_t>::max())
                     throw Error(name + ": " + std::to_string(n) + " vertices: at most 2^32 - 2 are supported");
+                // Positions, flags and voxel indices; a spooled input is already written.
+                if (first == 0) check_free_space(work, 32.0 * static_cast<double>(n), "before reading");
                 xyz.clear();
                 append_positions(chunk, name, first, xyz);
                 std::vector<double> property;
@@ -839,9 +867,12 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         if (faces_seen_early) for_each_chunk(input, face_pass);
     }
     report.read_seconds = seconds_since(start);
+    // The output would be the input: say so instead.
+    if (polygons == 0 && n > 0) throw Error(name + ": no faces: nothing to smooth");
+    report.faces = polygons;
 
     manifest.vertices = n;
-    manifest.faces = f;
+    manifest.faces = polygons;
     manifest.vertex_element = vertex_element;
     manifest.face_element = face_element;
     manifest.has_faces = has_faces;
@@ -879,6 +910,19 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     partition.set_halo(margin);
     report.patches = settings.patches;
     report.partition_seconds = seconds_since(start);
+    // The patches' vertex and face copies (each face about as often as its corners), the
+    // results of every pass (blend zones overlap less than halos), the blended positions
+    // and normals; with the files of the read pass still there.
+    {
+        const double copies = static_cast<double>(partition.routed_vertices());
+        const double share = n ? copies / static_cast<double>(n) : 1.0;
+        const double corners = polygons ? static_cast<double>(edge_count) / static_cast<double>(polygons) : 3.0;
+        const double vertices = static_cast<double>(n), faces = static_cast<double>(polygons);
+        report.disk_estimate_bytes = static_cast<std::uint64_t>(
+            32.0 * vertices + copies * sizeof(VertexRecord) + share * faces * 4.0 * (1.0 + corners) +
+            patching.passes * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) + 24.0 * vertices);
+        check_free_space(work, static_cast<double>(report.disk_estimate_bytes) - 32.0 * vertices, "after partitioning");
+    }
 
     // --- route: vertices and faces to the patches whose halos may hold them.
     start = std::chrono::steady_clock::now();
@@ -1031,6 +1075,9 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     manifest.boundary_vertices = report.boundary_vertices;
     manifest.boundary_curves = report.boundary_curves;
     manifest.patch_vertices = report.patch_vertices;
+    manifest.read_seconds = report.read_seconds;
+    manifest.partition_seconds = report.partition_seconds;
+    manifest.boundary_seconds = report.boundary_seconds;
     save_boundary(work.file("boundary.bin"), boundary);
     save_manifest(work.file("manifest"), manifest);
     return manifest;
@@ -1103,6 +1150,7 @@ void blend_work(const Manifest& manifest, const WorkDirectory& work, int pass, s
         report.feature_vertices += header.features;
         report.fixed_vertices += header.fixed;
         iteration_sum += header.iterations;
+        report.patch_seconds += header.seconds;
     }
     report.mean_iterations = patches ? static_cast<double>(iteration_sum) / patches : 0.0;
 
@@ -1230,6 +1278,11 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.boundary_vertices = manifest.boundary_vertices;
     report.boundary_curves = manifest.boundary_curves;
     report.tolerance = manifest.settings.smooth.tolerance;
+    report.iteration_cap = manifest.settings.smooth.max_iterations;
+    report.faces_from = face_source_name(face_source(PlyReader(manifest.input).header()).kind);
+    report.read_seconds = manifest.read_seconds;
+    report.partition_seconds = manifest.partition_seconds;
+    report.boundary_seconds = manifest.boundary_seconds;
 }
 
 }  // namespace
@@ -1242,29 +1295,23 @@ std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const S
     return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
 }
 
-std::uint64_t default_memory_budget() { return physical_memory() / 4; }
 
-std::string temporary_directory(const std::string& chosen) {
-    if (!chosen.empty()) return chosen;
-    const char* tmp = std::getenv("TMPDIR");
-    return tmp && *tmp ? tmp : "/tmp";
-}
 
 StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options) {
     StreamReport report;
-    report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
+    report.memory_budget = resolve_memory_budget(options.memory_budget);
     const WorkDirectory work(options.work_directory, options.keep_work);
     if (options.keep_work) report.work_directory = work.path();
     const Manifest manifest = partition_work(input, work, options, report, false);
     fill_report(manifest, report);
     for (int pass = 1; pass <= manifest.passes; ++pass) {
-        solve_work(manifest, work, pass, all_patches(manifest), report.memory_budget, options, report);
+        solve_work(manifest, work, pass, all_patches(manifest), working_budget(report.memory_budget), options, report);
         work.discard("positions-" + std::to_string(pass - 1) + ".bin");
         if (pass == manifest.passes) work.discard("patches");
-        blend_work(manifest, work, pass, report.memory_budget, options, report);
+        blend_work(manifest, work, pass, working_budget(report.memory_budget), options, report);
         work.discard("pass" + std::to_string(pass));
     }
-    write_work(manifest, work, output, report.memory_budget, options, report);
+    write_work(manifest, work, output, working_budget(report.memory_budget), options, report);
     return report;
 }
 
@@ -1312,7 +1359,7 @@ std::uint32_t stream_partition(const std::string& input, const std::string& work
     }
     const WorkDirectory work(work_directory);
     StreamReport report;
-    report.memory_budget = options.memory_budget ? options.memory_budget : default_memory_budget();
+    report.memory_budget = resolve_memory_budget(options.memory_budget);
     return partition_work(planned.input, work, options, report, true).settings.patches;
 }
 
@@ -1343,7 +1390,7 @@ void stream_solve(const std::string& work_directory, int pass, std::uint32_t sha
     }
     std::sort(mine.begin(), mine.end());
     StreamReport report;
-    solve_work(manifest, work, pass, mine, runtime.memory_budget ? runtime.memory_budget : default_memory_budget(), runtime,
+    solve_work(manifest, work, pass, mine, working_budget(resolve_memory_budget(runtime.memory_budget)), runtime,
                report);
 }
 
@@ -1356,15 +1403,16 @@ StreamReport stream_blend(const std::string& work_directory, int pass, const std
         throw Error(work_directory + ": the output comes from the last pass, " + std::to_string(manifest.passes));
     const WorkDirectory work(work_directory);
     StreamReport report;
-    report.memory_budget = runtime.memory_budget ? runtime.memory_budget : default_memory_budget();
+    report.memory_budget = resolve_memory_budget(runtime.memory_budget);
     fill_report(manifest, report);
-    blend_work(manifest, work, pass, report.memory_budget, runtime, report);
+    blend_work(manifest, work, pass, working_budget(report.memory_budget), runtime, report);
+    report.solve_seconds = report.patch_seconds;  // the shards ran elsewhere: their solves added up
     if (output.empty()) return report;
     std::error_code error;
     if (fs::file_size(manifest.input, error) != manifest.input_bytes || error ||
         file_checksum(manifest.input) != manifest.input_checksum)
         throw Error(manifest.input + ": changed since it was partitioned (size or checksum differ); partition again");
-    write_work(manifest, work, output, report.memory_budget, runtime, report);
+    write_work(manifest, work, output, working_budget(report.memory_budget), runtime, report);
     return report;
 }
 

@@ -1,10 +1,7 @@
 // smooth_patches: the out-of-core driver for a mesh already in memory, through files, so
 // tests and benchmarks run exactly what `gls smooth --out-of-core` runs.
-#include <unistd.h>
-
+#include <cmath>
 #include <cstring>
-#include <filesystem>
-#include <random>
 
 #include "stream.h"
 
@@ -22,18 +19,9 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
         throw Error("smooth_patches: fixed vertices are held at their input positions; fixed_positions is not supported");
     if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw Error("fixed mask size != vertex count");
     if (!constraints.feature.empty() && constraints.feature.size() != n) throw Error("feature mask size != vertex count");
-    namespace fs = std::filesystem;
-    std::random_device entropy;
-    const fs::path directory = (work_directory.empty() ? fs::temp_directory_path() : fs::path(work_directory)) /
-                               ("gls-patches-" + std::to_string(::getpid()) + "-" + std::to_string(entropy()));
-    fs::create_directories(directory);
-    struct Remove {
-        fs::path path;
-        ~Remove() {
-            std::error_code ignored;
-            fs::remove_all(path, ignored);
-        }
-    } remove{directory};
+    // Every vertex isolated: nothing to stream (smooth_stream refuses such files), none moves.
+    if (mesh.face_count() == 0) return smooth(mesh, constraints, options.smooth);
+    const TemporaryDirectory directory(temporary_directory(work_directory), "gls-patches-");
 
     PlyFile ply;
     PlyElement vertices;
@@ -64,13 +52,13 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
         faces.data.insert(faces.data.end(), first, first + 4 * corners);
     }
     ply.elements = {std::move(vertices), std::move(faces)};
-    const std::string in = (directory / "in.ply").string(), out = (directory / "out.ply").string();
+    const std::string in = directory.path() + "/in.ply", out = directory.path() + "/out.ply";
     write_ply(ply, in, PlyFormat::binary_little_endian);
     ply = PlyFile{};
 
     StreamOptions stream;
     stream.patches = options;
-    stream.work_directory = directory.string();
+    stream.work_directory = directory.path();
     stream.progress = options.smooth.progress;
     for (std::uint64_t v = 0; v < n; ++v) {
         if (!constraints.feature.empty() && constraints.feature[v]) stream.feature_vertices.push_back(v);

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "io/files.h"
+#include "memory.h"
 #include "solve/gls.h"
 
 namespace gls {
@@ -37,7 +39,7 @@ int default_halo_rings(double lambda);
 /// its memory budget.
 struct StreamOptions {
     PatchOptions patches;
-    std::uint64_t memory_budget = 0;      ///< resident bytes to stay within; 0 = 1/4 of RAM
+    std::uint64_t memory_budget = 0;      ///< peak resident bytes of the process; 0 = default_memory_budget()
     std::string work_directory;           ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
     bool keep_work = false;               ///< keep the spill files (their directory is reported)
     std::string feature_property;         ///< vertices with this PLY property non-zero are features
@@ -50,21 +52,29 @@ struct StreamOptions {
 };
 
 struct StreamReport {
-    std::uint64_t vertices = 0, faces = 0;
+    std::uint64_t vertices = 0, faces = 0;  ///< faces: polygons, or triangles decoded from strips
+    std::string faces_from;                 ///< the input's face element: "face", "tristrips", "none"
     std::uint64_t patches = 0;
     std::uint64_t patch_vertices = 0;         ///< the core size aimed at
     int halo_rings = 0, passes = 0;
     std::int64_t max_iterations = 0;
     double mean_iterations = 0, max_residual = 0;
     double tolerance = 0;                      ///< the CG tolerance the patches were solved to
+    std::int64_t iteration_cap = 0;            ///< the CG iteration cap they were solved with
     std::uint64_t max_region_vertices = 0;     ///< largest patch system (core + halo)
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Halo vertices whose neighbours lay beyond the loaded halo (edges over 3x the mean
     /// length), held like the rim; 0 on regular scans.
     std::uint64_t truncated_vertices = 0;
     std::uint64_t memory_budget = 0;
+    /// Disk the spill files were estimated to need at their peak (checked against the free
+    /// space before the routing pass; see bench/disk_usage.sh for how it compares).
+    std::uint64_t disk_estimate_bytes = 0;
     double read_seconds = 0, partition_seconds = 0, boundary_seconds = 0, solve_seconds = 0, blend_seconds = 0,
            write_seconds = 0;
+    /// The patch solves of the last pass added up, across threads and the processes of a
+    /// staged run; a staged blend reports this as solve_seconds too (the shards ran elsewhere).
+    double patch_seconds = 0;
     std::string work_directory;  ///< where the spill files are, if kept
 };
 
@@ -72,7 +82,8 @@ struct StreamReport {
 /// `output` ("-" = standard output) patch by patch, holding at most a few patches and
 /// fixed-size buffers in memory: positions, patch buckets, faces and per-patch results are
 /// spilled to the work directory. The output keeps the input's vertex order, faces and
-/// every other property; nx, ny, nz are recomputed. It appears only when complete.
+/// every other property; nx, ny, nz are recomputed. It appears only when complete. Throws
+/// gls::Error for an input with vertices and no faces (there is nothing to smooth).
 StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options);
 
 // Staged runs for batch schedulers (Slurm, PBS, Kubernetes job arrays) and clusters: the same
@@ -106,10 +117,6 @@ StreamStatus stream_status(const std::string& work_directory);
 /// Bytes of memory an in-core smooth of `vertices` and `faces` with `options` needs (measured
 /// with the CG solver: 431 MiB for a 1M-vertex torus with Jacobi, 1074 MiB with IC(0)).
 std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options);
-/// A quarter of physical memory.
-std::uint64_t default_memory_budget();
-/// Where temporary files go: `chosen` if not empty, else $TMPDIR, else /tmp.
-std::string temporary_directory(const std::string& chosen);
 
 /// Smooths `mesh` with smooth_stream(), through files in a directory made inside
 /// `work_directory` ("" = the system's temporary directory) and removed at the end. Same

@@ -11,7 +11,14 @@ struct Case {
     std::string name;      // a file name for it
     std::string bytes;
     std::string expected;  // part of the message
+    bool reads = false;    // a valid file that `gls smooth` refuses (the reader accepts it)
 };
+
+inline std::string range_grid_header(const std::string& obj_info) {
+    return "ply\nformat ascii 1.0\n" + obj_info +
+           "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement range_grid 4\n"
+           "property list uchar int vertex_indices\nend_header\n";
+}
 
 inline std::vector<Case> cases() {
     const std::string header3 =
@@ -56,6 +63,17 @@ inline std::vector<Case> cases() {
          "more than the file can hold"},
         {"long_line.ply", "ply\nformat ascii 1.0\ncomment " + std::string(1u << 21, 'a') + "\nend_header\n",
          "longer than 1 MB"},
+        {"strip_index.ply", binary3.substr(0, binary3.size() - 11) + "element tristrips 1\nproperty list int int vertex_indices\nend_header\n" +
+             std::string(36, '\0') + std::string("\x04\0\0\0\0\0\0\0\x01\0\0\0\x02\0\0\0\x07\0\0\0", 20),
+         "triangle strip 0 refers to vertex 7"},
+        {"grid_size.ply", range_grid_header("") + "0 0 0\n1 0 0\n0 1 0\n1 0\n0\n1 1\n1 2\n",
+         "range_grid without 'obj_info num_cols' and 'num_rows'"},
+        {"grid_count.ply", range_grid_header("obj_info num_cols 2\nobj_info num_rows 3\n") + "0 0 0\n1 0 0\n0 1 0\n1 0\n0\n1 1\n1 2\n",
+         "range_grid has 4 cells, not num_cols x num_rows = 2 x 3"},
+        {"grid_cell.ply", range_grid_header("obj_info num_cols 2\nobj_info num_rows 2\n") + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n0\n1 1\n1 2\n",
+         "range_grid cell 0 lists 2 vertices"},
+        {"no_faces.ply", header3.substr(0, header3.find("element face")) + "end_header\n0 0 0\n1 0 0\n0 1 0\n",
+         "no faces: nothing to smooth", true},
     };
 }
 

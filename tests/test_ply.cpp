@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "bad_inputs.h"
+#include "face_elements.h"
 #include "io/ply.h"
 
 namespace {
@@ -207,6 +208,10 @@ std::string error_of(const std::string& text) {
 
 TEST(Ply, ErrorsNameTheFileAndTheProblem) {
     for (const auto& c : bad_inputs::cases()) {
+        if (c.reads) {
+            EXPECT_EQ(error_of(c.bytes), "") << c.name;
+            continue;
+        }
         const std::string message = error_of(c.bytes);
         EXPECT_NE(message.find("bad.ply"), std::string::npos) << c.name << ": " << message;
         EXPECT_NE(message.find(c.expected), std::string::npos)
@@ -218,6 +223,48 @@ TEST(Ply, TruncatedBinaryBodyIsAnError) {
     const auto bytes = gls::serialize_ply(every_type_file(), PlyFormat::binary_little_endian);
     for (std::size_t cut = 1; cut < 40; ++cut) {
         EXPECT_THROW(gls::parse_ply(bytes.data(), bytes.size() - cut, "cut.ply"), gls::Error) << cut;
+    }
+}
+
+gls::Mesh mesh_of(const std::string& text) {
+    return gls::extract_mesh(gls::parse_ply(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), "t.ply"),
+                             "t.ply");
+}
+
+TEST(Ply, TriangleStripsDecodeToTheTrianglesOfTheFaceList) {
+    const gls::Mesh strips = mesh_of(face_elements::strips_file(7, 5));
+    const gls::Mesh faces = mesh_of(face_elements::faces_file(7, 5));
+    EXPECT_EQ(strips.face_count(), 2u * 6 * 4);
+    EXPECT_EQ(strips.face_offsets, faces.face_offsets);
+    EXPECT_EQ(strips.face_indices, faces.face_indices) << "same triangles, same winding";
+    // A stitch (a repeated vertex) flips the parity but adds no triangle.
+    const std::string stitched = face_elements::header("ascii", 4, "element tristrips 1\nproperty list int int vertex_indices\n") +
+                                 "0 0 0\n1 0 0\n0 1 0\n1 1 0\n6 0 1 2 2 3 1\n";
+    const gls::Mesh mesh = mesh_of(stitched);
+    ASSERT_EQ(mesh.face_count(), 2u) << "(1 2 2) and (2 2 3) repeat a corner";
+    EXPECT_EQ(mesh.face_indices, (std::vector<std::uint32_t>{0, 1, 2, 3, 2, 1})) << "consistently oriented";
+}
+
+TEST(Ply, RangeGridTriangulatesSquaresSkipsHolesAndDepthJumps) {
+    // 4 x 4 samples: 9 squares, 18 triangles.
+    EXPECT_EQ(mesh_of(face_elements::range_grid_file(4, 4, 5, {})).face_count(), 18u);
+    // Cell 0 missing: its square keeps one triangle of three samples.
+    EXPECT_EQ(mesh_of(face_elements::range_grid_file(4, 4, 5, {0})).face_count(), 17u);
+    // Sample 15 far behind the others: the square's other triangle stays.
+    std::string vertices;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) vertices += std::to_string(c) + " " + std::to_string(r) + (r * 4 + c == 15 ? " 50\n" : " 5\n");
+    const gls::Mesh jump = mesh_of(face_elements::range_grid_file(4, 4, 5, {0}, vertices));
+    EXPECT_EQ(jump.face_count(), 16u);
+    for (std::uint32_t v : jump.face_indices) EXPECT_NE(v, 15u);
+    // Faces turn towards the scanner at the origin: normals point to -z for a grid at z = 5.
+    const gls::Mesh grid = mesh_of(face_elements::range_grid_file(6, 5, 5, {3, 17}));
+    for (std::uint64_t f = 0; f < grid.face_count(); ++f) {
+        const double* p[3];
+        for (int k = 0; k < 3; ++k) p[k] = &grid.positions[3 * grid.face_indices[grid.face_offsets[f] + k]];
+        double normal[3] = {0, 0, 0};
+        gls::add_face_normal(p, 3, normal);
+        EXPECT_LT(normal[2], 0) << "face " << f;
     }
 }
 
@@ -252,14 +299,25 @@ TEST(Ply, SeedCorpusForTheFuzzer) {
         EXPECT_NO_THROW(gls::parse_ply(bytes.data(), bytes.size(), names[f]));
         save(names[f], std::string(bytes.begin(), bytes.end()));
     }
+    // The other face elements in every encoding, for the fuzzer's mutations of their decoders.
+    const std::pair<const char*, std::string> decoded[] = {
+        {"strips", face_elements::strips_file(4, 3)}, {"grid", face_elements::range_grid_file(4, 3, 5, {2})}};
+    for (const auto& [stem, text] : decoded)
+        for (int f = 0; f < 3; ++f) {
+            const auto ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), stem);
+            EXPECT_GT(gls::extract_mesh(ply, stem).face_count(), 0u) << stem;
+            const auto bytes = gls::serialize_ply(ply, formats[f]);
+            save(std::string(stem) + "_" + names[f], std::string(bytes.begin(), bytes.end()));
+        }
     for (const auto& c : bad_inputs::cases()) {
         if (c.bytes.size() > 4096) continue;  // the fuzzer's input limit
+        save(c.name, c.bytes);
+        if (c.reads) continue;
         EXPECT_THROW(gls::extract_mesh(gls::parse_ply(reinterpret_cast<const std::uint8_t*>(c.bytes.data()),
                                                       c.bytes.size(), c.name),
                                        c.name),
                      gls::Error)
             << c.name;
-        save(c.name, c.bytes);
     }
     EXPECT_GE(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 20);
 }

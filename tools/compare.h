@@ -17,12 +17,16 @@ struct Comparison {
     double rms_h = 0, max_h = 0, rms_diagonal = 0, max_diagonal = 0;  ///< vertex-to-vertex (equal counts)
     double normal_angle_degrees = 0;  ///< mean angle between corresponding face normals (equal faces)
     double volume_change_percent = 0; ///< (V_result - V_reference) / |V_reference|, closed references
-    double surface_rms_h = 0, surface_max_h = 0;  ///< result vertex to reference surface
-    double mean_signed_offset_h = 0;  ///< along the reference's face normals; negative = shrinkage
+    double surface_rms_h = 0, surface_max_h = 0;  ///< result vertices (in faces) to reference surface
+    double mean_signed_offset_h = 0;  ///< along the closest reference triangle's normal (the first in
+                                      ///< face order of equally close ones); negative = shrinkage
 };
 
 /// Compares `result` with `reference`. Vertex-to-vertex and normal figures need equal counts;
-/// surface figures use the closest point on the reference's triangles (polygons fanned).
+/// surface figures take every result vertex in a face (stray points are skipped) to its exact
+/// closest point on the reference's triangles (polygons fanned): O(m log m) for m reference
+/// triangles, then typically O(log m) a vertex, near the reference or far from it (more only for
+/// points nearly equidistant from much of the reference, such as a sphere's centre).
 Comparison compare_meshes(const Mesh& result, const Mesh& reference);
 
 /// One JSON line with every figure of `c`.

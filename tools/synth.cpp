@@ -7,6 +7,7 @@
 #include <cstring>
 #include <memory>
 
+#include "io/files.h"
 #include "synth_eight.h"
 
 namespace gls {

@@ -1,0 +1,303 @@
+// Output files, temporaries and their removal on fatal signals.
+#include "files.h"
+
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <climits>
+#include <csignal>
+#include <cstdlib>
+#include <exception>
+#include <cstring>
+#include <random>
+#include <system_error>
+#include <vector>
+
+namespace gls {
+namespace {
+
+// Paths for the signal handler: fixed storage, so the handler only reads memory and makes
+// async-signal-safe system calls.
+constexpr int max_temporaries = 64;
+char temporaries[max_temporaries][PATH_MAX];
+std::atomic<bool> temporary_is_directory[max_temporaries];
+std::atomic<bool> temporary_used[max_temporaries];
+
+int register_temporary(const std::string& path, bool directory) {
+    if (path.size() >= sizeof temporaries[0]) return -1;
+    for (int i = 0; i < max_temporaries; ++i) {
+        bool expected = false;
+        if (temporary_used[i].compare_exchange_strong(expected, true)) {
+            std::memcpy(temporaries[i], path.c_str(), path.size() + 1);
+            temporary_is_directory[i] = directory;
+            return i;
+        }
+    }
+    return -1;
+}
+
+void unregister_temporary(int slot) {
+    if (slot >= 0) temporary_used[slot] = false;
+}
+
+struct DirectoryEntry {  // the kernel's linux_dirent64
+    std::uint64_t inode;
+    std::int64_t offset;
+    unsigned short length;
+    unsigned char type;
+    char name[1];
+};
+
+// Removes `name` in directory `parent` and, for a directory, everything below it, with
+// system calls only (openat, getdents64, unlinkat), so that a signal handler can call it.
+void remove_tree(int parent, const char* name, int depth) {
+    if (::unlinkat(parent, name, 0) == 0 || errno == ENOENT || depth > 32) return;
+    const int directory = ::openat(parent, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    if (directory < 0) return;
+    // Entries are removed while the directory is read: read it again until a pass finds none.
+    for (bool found = true; found;) {
+        found = false;
+        ::lseek(directory, 0, SEEK_SET);
+        alignas(8) char buffer[4096];
+        for (long got; (got = ::syscall(SYS_getdents64, directory, buffer, sizeof buffer)) > 0;) {
+            for (long at = 0; at < got;) {
+                const auto* entry = reinterpret_cast<const DirectoryEntry*>(buffer + at);
+                at += entry->length;
+                const char* entry_name = entry->name;
+                if (std::strcmp(entry_name, ".") == 0 || std::strcmp(entry_name, "..") == 0) continue;
+                remove_tree(directory, entry_name, depth + 1);
+                found = true;
+            }
+        }
+    }
+    ::close(directory);
+    ::unlinkat(parent, name, AT_REMOVEDIR);
+}
+
+std::atomic<bool> removing{false};
+
+// Waits for the signal handler, running on another thread, to end the process.
+[[noreturn]] void wait_for_the_handler() {
+    for (;;) ::pause();
+}
+
+extern "C" void remove_temporaries_and_exit(int signal_number) {
+    if (removing.exchange(true)) wait_for_the_handler();
+    for (int i = 0; i < max_temporaries; ++i) {
+        if (!temporary_used[i]) continue;
+        if (temporary_is_directory[i]) remove_tree(AT_FDCWD, temporaries[i], 0);
+        else ::unlink(temporaries[i]);
+    }
+    ::_exit(128 + signal_number);
+}
+
+std::string random_suffix() {
+    static const char letters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    std::random_device entropy;
+    std::string suffix(10, 'x');
+    for (char& c : suffix) c = letters[entropy() % (sizeof letters - 1)];
+    return suffix;
+}
+
+// Creates `prefix` + random + `suffix` exclusively (never through a symbolic link) with
+// `mode`; returns its path and sets `descriptor`.
+std::string create_exclusive(const std::string& prefix, const std::string& suffix, mode_t mode, int& descriptor) {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+        const std::string path = prefix + random_suffix() + suffix;
+        descriptor = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode);
+        if (descriptor >= 0) return path;
+        if (errno != EEXIST) throw Error(path + ": cannot create: " + std::strerror(errno));
+    }
+    throw Error(prefix + "*: cannot create a unique temporary name");
+}
+
+std::string parent_of(const std::string& path) {
+    const auto slash = path.find_last_of('/');
+    if (slash == std::string::npos) return ".";
+    return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+struct OutputTarget {
+    std::string file;  // what is renamed over; empty: write `path` directly
+};
+
+// Follows symbolic links by hand so that a dangling link's target is still the one replaced.
+OutputTarget resolve_output(const std::string& path) {
+    struct stat status {};
+    if (::stat(path.c_str(), &status) == 0) {
+        if (S_ISDIR(status.st_mode)) throw Error(path + ": is a directory");
+        if (!S_ISREG(status.st_mode)) return {};
+    }
+    std::string current = path;
+    for (int hops = 0; hops < 40; ++hops) {
+        // /dev/fd/N, /proc/self/fd/N: the descriptor's file is the shell's to manage.
+        char parent[PATH_MAX];
+        if (::realpath(parent_of(current).c_str(), parent) && std::strncmp(parent, "/proc/", 6) == 0) return {};
+        char buffer[PATH_MAX];
+        const ssize_t length = ::readlink(current.c_str(), buffer, sizeof buffer - 1);
+        if (length < 0) return {current};
+        const std::string target(buffer, static_cast<std::size_t>(length));
+        current = target[0] == '/' ? target : parent_of(current) + "/" + target;
+    }
+    throw Error(path + ": too many levels of symbolic links");
+}
+
+std::string display_name(const std::string& path) { return path == "-" ? std::string("<stdout>") : path; }
+
+}  // namespace
+
+void remove_temporaries_on_signals() {
+    for (int signal_number : {SIGINT, SIGTERM, SIGHUP, SIGPIPE}) {
+        struct sigaction action {}, previous {};
+        action.sa_handler = remove_temporaries_and_exit;
+        sigemptyset(&action.sa_mask);
+        ::sigaction(signal_number, &action, &previous);
+        // A signal ignored at start (nohup, background jobs of a script) stays ignored.
+        if (previous.sa_handler == SIG_IGN) ::sigaction(signal_number, &previous, nullptr);
+    }
+    // Past a file-size limit, writes then fail with EFBIG and take the normal error path.
+    std::signal(SIGXFSZ, SIG_IGN);
+    // Worker threads whose files the handler has just removed fail; their errors must not
+    // end the process before the handler has removed everything and set the exit status.
+    std::set_terminate([] {
+        if (removing) wait_for_the_handler();
+        std::abort();
+    });
+}
+
+void finish_signal_cleanup() {
+    if (removing) wait_for_the_handler();
+}
+
+OutputFile::OutputFile(const std::string& path) : path_(path) {
+    if (path == "-") {
+        file_ = stdout;
+        return;
+    }
+    target_ = resolve_output(path).file;
+    if (target_.empty()) {
+        file_ = std::fopen(path.c_str(), "wb");
+        if (!file_) throw Error(path + ": cannot open for writing: " + std::strerror(errno));
+        return;
+    }
+    struct stat replaced {};
+    const bool replaces = ::stat(target_.c_str(), &replaced) == 0;
+    int descriptor = -1;
+    temporary_ = create_exclusive(target_ + ".tmp-", "", 0666, descriptor);
+    if (replaces) ::fchmod(descriptor, replaced.st_mode & 07777);
+    slot_ = register_temporary(temporary_, false);
+    file_ = ::fdopen(descriptor, "wb");
+    if (!file_) {
+        ::close(descriptor);
+        ::unlink(temporary_.c_str());
+        unregister_temporary(slot_);
+        throw Error(path + ": cannot create: " + std::strerror(errno));
+    }
+}
+
+OutputFile::~OutputFile() {
+    if (file_ && file_ != stdout) {
+        std::fclose(file_);
+        if (!temporary_.empty()) ::unlink(temporary_.c_str());
+    }
+    unregister_temporary(slot_);
+}
+
+void OutputFile::write(const void* data, std::size_t size) {
+    if (std::fwrite(data, 1, size, file_) != size)
+        throw Error(display_name(path_) + ": write error: " + std::strerror(errno));
+}
+
+void OutputFile::commit() {
+    const std::string name = display_name(path_);
+    if (std::fflush(file_) != 0) throw Error(name + ": write error: " + std::strerror(errno));
+    if (file_ == stdout) return;
+    const int closed = std::fclose(file_);
+    file_ = nullptr;
+    if (temporary_.empty()) {
+        if (closed != 0) throw Error(name + ": write error: " + std::strerror(errno));
+        return;
+    }
+    const bool renamed = closed == 0 && std::rename(temporary_.c_str(), target_.c_str()) == 0;
+    const std::string reason = std::strerror(errno);
+    if (!renamed) ::unlink(temporary_.c_str());
+    // Only now: a signal before the rename must still remove the temporary.
+    unregister_temporary(slot_);
+    slot_ = -1;
+    if (!renamed) throw Error(name + ": cannot finish the output: " + reason);
+}
+
+TemporaryFile::TemporaryFile(const std::string& directory, const std::string& prefix, const std::string& suffix) {
+    int descriptor = -1;
+    path_ = create_exclusive(directory + "/" + prefix, suffix, 0600, descriptor);
+    ::close(descriptor);
+    slot_ = register_temporary(path_, false);
+}
+
+TemporaryFile::~TemporaryFile() {
+    ::unlink(path_.c_str());
+    unregister_temporary(slot_);
+}
+
+TemporaryDirectory::TemporaryDirectory(const std::string& parent, const std::string& prefix) {
+    std::string pattern = parent + "/" + prefix + "XXXXXX";
+    std::vector<char> buffer(pattern.begin(), pattern.end());
+    buffer.push_back('\0');
+    if (!::mkdtemp(buffer.data()))
+        throw Error(pattern + ": cannot create a temporary directory: " + std::strerror(errno));
+    path_ = buffer.data();
+    slot_ = register_temporary(path_, true);
+}
+
+TemporaryDirectory::~TemporaryDirectory() {
+    if (slot_ == -2) return;
+    unregister_temporary(slot_);
+    remove_tree(AT_FDCWD, path_.c_str(), 0);
+}
+
+void TemporaryDirectory::keep() {
+    unregister_temporary(slot_);
+    slot_ = -2;
+}
+
+std::string temporary_directory(const std::string& chosen) {
+    if (!chosen.empty()) return chosen;
+    const char* tmp = std::getenv("TMPDIR");
+    return tmp && *tmp ? tmp : "/tmp";
+}
+
+bool is_rereadable(const std::string& path) {
+    struct stat status {};
+    return path != "-" && ::stat(path.c_str(), &status) == 0 && S_ISREG(status.st_mode);
+}
+
+void spool_input(const std::string& source, const std::string& destination) {
+    const std::string source_name = source == "-" ? std::string("<stdin>") : source;
+    std::FILE* in = source == "-" ? stdin : std::fopen(source.c_str(), "rb");
+    if (!in) throw Error(source_name + ": cannot open: " + std::strerror(errno));
+    const int descriptor = ::open(destination.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0600);
+    std::FILE* out = descriptor >= 0 ? ::fdopen(descriptor, "wb") : nullptr;
+    if (!out) {
+        const std::string reason = std::strerror(errno);
+        if (descriptor >= 0) ::close(descriptor);
+        if (in != stdin) std::fclose(in);
+        throw Error(destination + ": cannot open: " + reason);
+    }
+    std::vector<std::uint8_t> buffer(1u << 20);
+    bool failed = false;
+    for (std::size_t got; !failed && (got = std::fread(buffer.data(), 1, buffer.size(), in)) > 0;)
+        failed = std::fwrite(buffer.data(), 1, got, out) != got;
+    const std::string reason = std::strerror(errno);
+    const bool read_failed = std::ferror(in) != 0;
+    if (in != stdin) std::fclose(in);
+    failed = std::fclose(out) != 0 || failed;
+    if (read_failed) throw Error(source_name + ": read error: " + reason);
+    if (failed) throw Error(destination + ": write error: " + reason);
+}
+
+}  // namespace gls

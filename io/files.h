@@ -1,0 +1,96 @@
+// gls io: output files that appear whole or not at all, and temporaries that never outlive
+// the process. Every file gls creates goes through here: outputs keep what they replace
+// (devices, FIFOs and symbolic links stay what they are), temporaries are created
+// exclusively with unpredictable names (mkstemp / mkdtemp semantics, modes 0600 / 0700) and
+// are removed on every error path and, in programs that ask for it, on fatal signals.
+#pragma once
+
+#include <cstdio>
+#include <string>
+
+#include "io/error.h"
+
+namespace gls {
+
+/// An output file that appears only when complete. Where the bytes go depends on `path`:
+/// - "-": standard output, directly;
+/// - an existing device, FIFO or socket, or a path through /proc (/dev/stdout, /dev/fd/N,
+///   bash's >(cmd)): written directly, streaming, with no temporary;
+/// - a symbolic link (even a dangling one): its final target, replaced as below, the link kept;
+/// - otherwise: a temporary beside the file (exclusive, unpredictable name), renamed over it
+///   by commit(), with the mode of the file it replaces.
+/// Destroyed without commit() (an error, an exception), it removes the temporary.
+class OutputFile {
+public:
+    explicit OutputFile(const std::string& path);
+    ~OutputFile();
+    OutputFile(const OutputFile&) = delete;
+    OutputFile& operator=(const OutputFile&) = delete;
+    void write(const void* data, std::size_t size);
+    void commit();
+    const std::string& path() const { return path_; }
+
+private:
+    std::string path_;       // as given
+    std::string target_;     // the file renamed over at commit(); empty when written directly
+    std::string temporary_;
+    std::FILE* file_ = nullptr;
+    int slot_ = -1;  // in the signal handler's list of temporaries
+};
+
+/// An empty file created exclusively in `directory` (mode 0600, name `prefix` + random +
+/// `suffix`), removed when destroyed and on fatal signals.
+class TemporaryFile {
+public:
+    TemporaryFile(const std::string& directory, const std::string& prefix, const std::string& suffix);
+    ~TemporaryFile();
+    TemporaryFile(const TemporaryFile&) = delete;
+    TemporaryFile& operator=(const TemporaryFile&) = delete;
+    const std::string& path() const { return path_; }
+
+private:
+    std::string path_;
+    int slot_ = -1;
+};
+
+/// A new directory created exclusively in `parent` (mode 0700, name `prefix` + random),
+/// removed with everything in it when destroyed and on fatal signals, unless keep() was
+/// called.
+class TemporaryDirectory {
+public:
+    TemporaryDirectory(const std::string& parent, const std::string& prefix);
+    ~TemporaryDirectory();
+    TemporaryDirectory(const TemporaryDirectory&) = delete;
+    TemporaryDirectory& operator=(const TemporaryDirectory&) = delete;
+    const std::string& path() const { return path_; }
+    /// Leaves the directory in place at the end (and on signals).
+    void keep();
+
+private:
+    std::string path_;
+    int slot_ = -1;
+};
+
+/// Makes SIGINT, SIGTERM, SIGHUP and SIGPIPE remove every temporary still registered (output
+/// temporaries, TemporaryFile, TemporaryDirectory) and exit with status 128 + the signal
+/// number; ignores SIGXFSZ so that a file-size limit is an ordinary write error. For
+/// command-line programs: the library never installs handlers by itself. Signals ignored at
+/// start (nohup) stay ignored. A SIGKILL cannot be caught: the finished output then simply
+/// does not exist, and an `OUT.tmp-*` file or a spill directory may remain.
+void remove_temporaries_on_signals();
+/// For a program's error path: if a fatal signal's cleanup is running (whose removals may be
+/// what failed), waits for it to end the process instead of exiting with the error.
+void finish_signal_cleanup();
+
+/// Where temporary files go: `chosen` if not empty, else $TMPDIR, else /tmp.
+std::string temporary_directory(const std::string& chosen);
+
+/// True if `path` can be read more than once: a regular file (not "-", a pipe, a FIFO, a
+/// device or a process substitution).
+bool is_rereadable(const std::string& path);
+
+/// Copies `source` ("-" = standard input) into `destination` (created with mode 0600 or
+/// truncated, never through a symbolic link), for input that must be read more than once.
+void spool_input(const std::string& source, const std::string& destination);
+
+}  // namespace gls
