@@ -58,13 +58,17 @@ vertex towards the centroid of its neighbours while keeping each face's barycent
 feature vertex) where the scan put it, so the result does not shrink. IN or OUT may be '-'
 for standard input / output. The output keeps the input's vertex order, faces, comments and
 every other property; only x, y, z change, and vertex normals (nx, ny, nz), if present, are
-recomputed from the smoothed faces. OUT is written under a temporary name and renamed at the
-end, so it never exists half-written.
+recomputed from the smoothed faces (a vertex in no face keeps its own). Faces may be polygons,
+triangle strips (element tristrips) or a range scanner's grid (element range_grid). A regular
+OUT is written under a temporary name and renamed at the end, so it never exists
+half-written; a device, FIFO or /dev/stdout is written directly, and a symbolic link keeps
+pointing at its target, which is replaced.
 
 Options (defaults are the paper's):
   --lambda L         barycenter weight lambda (default 0.05). Larger keeps more detail, smaller
                      smooths more. Paper: 0.3 bird, 0.1 "8" shape, 0.06 dragon, 0.05 Venus,
-                     0.03 dog. lambda = 0 needs feature or fixed vertices in every component.
+                     0.03 dog. Below 1e-4 (and at 0) every connected component needs a
+                     feature or fixed vertex; out of core it must be at least 1e-4.
   --omega W          feature-vertex weight omega (default 5: features almost interpolated;
                      1 lets them drift)
   --features SPEC    none (default) | auto | FILE | prop:NAME
@@ -87,9 +91,9 @@ Options (defaults are the paper's):
                      interior vertices and are pulled inwards)
   --threads N        worker threads (default: all cores)
   --ascii | --binary output encoding (default: the input's; --binary = little endian)
-  --memory-budget SIZE  resident memory to stay within, e.g. 512M, 8G (default: a quarter
-                     of physical memory). Scans whose in-core solve would need more are
-                     smoothed out of core.
+  --memory-budget SIZE  peak resident memory of the whole process, e.g. 512M, 8G (default:
+                     a quarter of what the machine, its cgroup or the Slurm job allows).
+                     Scans whose in-core solve would need more are smoothed out of core.
   --in-core          solve the whole mesh as one system, whatever its size
   --out-of-core      stream the scan through spill files: overlapping patches with held rims,
                      solved in parallel and blended back (partition of unity); memory stays
@@ -132,7 +136,7 @@ bounding-box diagonals (_diagonal):
   rms_h, max_h, rms_diagonal, max_diagonal   vertex-to-vertex distance (equal vertex counts)
   normal_angle_degrees   mean angle between corresponding face normals (same faces)
   volume_change_percent  enclosed volume change (both meshes closed)
-  surface_rms_h, surface_max_h   distance from RESULT's vertices to REFERENCE's surface
+  surface_rms_h, surface_max_h   distance from RESULT's vertices in faces to REFERENCE's faces
   mean_signed_offset_h   mean offset along REFERENCE's normals (negative = shrinkage; valid on
                          open scans, where volume is not)
 Figures that do not apply are null.

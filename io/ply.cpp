@@ -254,7 +254,7 @@ public:
     /// how many there were.
     std::size_t read(std::uint8_t* out, std::size_t n) {
         std::size_t done = std::min(n, size_ - pos_);
-        std::memcpy(out, data(), done);
+        if (done > 0) std::memcpy(out, data(), done);  // `out` may be null when n is 0
         advance(done);
         if (done < n && file_ && !at_end_) {
             const std::size_t got = std::fread(out + done, 1, n - done, file_);
@@ -294,6 +294,9 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
     if (!element.has_lists()) {
         const std::size_t record = element.record_size();
         const std::uint64_t remaining = in.remaining();
+        // Records of no bytes would let any count through, and every copy of them cost.
+        if (first == 0 && record == 0 && element.count > 0)
+            throw Error(declares(name, element) + " but declares no properties for them");
         if (first == 0 && record > 0 && element.count > remaining / record)
             throw Error(declares(name, element) + " but the file holds only " + std::to_string(remaining / record) +
                         " (truncated body or count larger than the file)");

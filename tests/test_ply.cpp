@@ -268,6 +268,26 @@ TEST(Ply, RangeGridTriangulatesSquaresSkipsHolesAndDepthJumps) {
     }
 }
 
+// Inputs the fuzzer found (tests/fuzz/README); the sanitizer build runs them under
+// AddressSanitizer and UndefinedBehaviorSanitizer.
+TEST(Ply, FuzzRegressions) {
+    // An empty element followed by data: the reader copied 0 bytes to a null pointer.
+    const std::string empty_element = "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nend_header\n0 0\n";
+    const gls::PlyFile ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(empty_element.data()),
+                                            empty_element.size(), "fuzz");
+    EXPECT_EQ(ply.elements[0].count, 0u);
+    // Billions of records without properties in a binary file: nothing to read, but each
+    // would have been a line of an ASCII copy.
+    const std::string no_properties =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 2238994010196672511\nend_header\n";
+    try {
+        gls::parse_ply(reinterpret_cast<const std::uint8_t*>(no_properties.data()), no_properties.size(), "fuzz");
+        ADD_FAILURE() << "accepted";
+    } catch (const gls::Error& e) {
+        EXPECT_NE(std::string(e.what()).find("declares no properties"), std::string::npos) << e.what();
+    }
+}
+
 TEST(Ply, RealScanRoundTripsByteForByte) {
     const std::string path = std::string(GLS_SHARED_DATA) + "/bunny_zipper_res2.ply";
     std::ifstream in(path, std::ios::binary);

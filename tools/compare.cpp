@@ -1,5 +1,6 @@
 // Result-versus-reference figures. Closest points on triangles: C. Ericson, "Real-Time
-// Collision Detection" (2005), sec. 5.1.5, over a uniform grid of the reference's triangles.
+// Collision Detection" (2005), sec. 5.1.5, over a bounding-volume hierarchy of the reference's
+// triangles.
 #include "compare.h"
 
 #include <algorithm>
@@ -7,6 +8,8 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "solve/gls.h"
 
@@ -50,99 +53,213 @@ Vec closest_on_triangle(const Vec& p, const Vec& a, const Vec& b, const Vec& c) 
     return add(a, add(scale(ab, v), scale(ac, w)));
 }
 
-// Reference triangles (polygons fanned) binned in a uniform grid.
-class TriangleGrid {
+// Reference triangles (polygons fanned) in a bounding-volume hierarchy. Each node's triangles
+// are split at the median of their centroids along the longest axis, down to leaves of at most
+// `leaf_size`, so the tree is O(log m) deep and built in O(m log m). A node bounds its triangles
+// by a box oriented along their mean normal: thin across a patch however it is tilted, so the
+// bound stays tight for points far from a curved surface, where axis-aligned boxes would leave
+// hundreds of leaves in reach. A query descends branch and bound, nearer child first, skipping
+// nodes farther than the best triangle so far: a few dozen to a few hundred nodes, near the
+// surface or far from it. Only points nearly equidistant from much of the surface (within about
+// an edge length of a sphere's centre) see many leaves in reach, up to all of them.
+class TriangleTree {
 public:
-    TriangleGrid(const Mesh& mesh, double cell) : mesh_(mesh), cell_(cell) {
+    explicit TriangleTree(const Mesh& mesh) : mesh_(mesh) {
+        std::uint64_t count = 0;
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
-            for (std::uint64_t c = mesh.face_offsets[f] + 1; c + 1 < mesh.face_offsets[f + 1]; ++c)
-                triangles_.push_back({mesh.face_indices[mesh.face_offsets[f]], mesh.face_indices[c], mesh.face_indices[c + 1]});
-        lo_ = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
-        for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
-            for (int k = 0; k < 3; ++k) lo_[k] = std::min(lo_[k], mesh.positions[3 * v + k]);
-        std::vector<std::pair<std::uint64_t, std::uint32_t>> entries;
-        for (std::uint32_t t = 0; t < triangles_.size(); ++t) {
-            std::array<std::int64_t, 3> a{}, b{};
-            for (int k = 0; k < 3; ++k) {
-                double mn = std::numeric_limits<double>::max(), mx = -mn;
-                for (std::uint32_t v : triangles_[t]) {
-                    mn = std::min(mn, mesh.positions[3 * v + k]);
-                    mx = std::max(mx, mesh.positions[3 * v + k]);
+            count += std::max<std::uint64_t>(mesh.face_offsets[f + 1] - mesh.face_offsets[f], 2) - 2;
+        std::vector<Item> items;
+        items.reserve(count);
+        for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
+            for (std::uint64_t c = mesh.face_offsets[f] + 1; c + 1 < mesh.face_offsets[f + 1]; ++c) {
+                Item item;
+                item.triangle = {{mesh.face_indices[mesh.face_offsets[f]], mesh.face_indices[c], mesh.face_indices[c + 1]},
+                                 static_cast<std::uint32_t>(items.size())};
+                for (int k = 0; k < 3; ++k) {
+                    double sum = 0;
+                    for (std::uint32_t v : item.triangle.v) {
+                        sum += mesh.positions[3 * v + k];
+                        extent_ = std::max(extent_, std::fabs(mesh.positions[3 * v + k]));
+                    }
+                    item.centroid[k] = sum;
                 }
-                a[k] = coordinate(mn, k);
-                b[k] = coordinate(mx, k);
-                cells_ = std::max(cells_, b[k]);
+                items.push_back(item);
             }
-            for (std::int64_t x = a[0]; x <= b[0]; ++x)
-                for (std::int64_t y = a[1]; y <= b[1]; ++y)
-                    for (std::int64_t z = a[2]; z <= b[2]; ++z) entries.push_back({key(x, y, z), t});
-        }
-        std::sort(entries.begin(), entries.end());
-        for (const auto& entry : entries) {
-            if (keys_.empty() || keys_.back() != entry.first) {
-                keys_.push_back(entry.first);
-                starts_.push_back(items_.size());
-            }
-            items_.push_back(entry.second);
-        }
-        starts_.push_back(items_.size());
+        if (items.empty()) return;
+        nodes_.resize(subtree_nodes(items.size())[0]);
+#pragma omp parallel
+#pragma omp single
+        build(items, 0, items.size(), 0);
+        triangles_.reserve(items.size());
+        for (const Item& item : items) triangles_.push_back(item.triangle);
     }
 
-    /// Closest point of the reference to p, and the unit normal of its triangle.
-    bool closest(const Vec& p, Vec& point, Vec& normal) const {
-        if (triangles_.empty()) return false;
-        const std::int64_t cx = coordinate(p[0], 0), cy = coordinate(p[1], 1), cz = coordinate(p[2], 2);
-        double best = std::numeric_limits<double>::max();
-        std::int64_t best_triangle = -1;
-        for (std::int64_t ring = 0; ring < (1 << 20); ++ring) {
-            for (std::int64_t x = cx - ring; x <= cx + ring; ++x)
-                for (std::int64_t y = cy - ring; y <= cy + ring; ++y)
-                    for (std::int64_t z = cz - ring; z <= cz + ring; ++z) {
-                        if (std::max({std::llabs(x - cx), std::llabs(y - cy), std::llabs(z - cz)}) != ring) continue;
-                        visit(key(x, y, z), p, best, best_triangle, point);
-                    }
-            // Every triangle not yet seen lies at least `ring` cells away.
-            if (best_triangle >= 0 && best <= static_cast<double>(ring) * cell_) break;
-            if (ring > std::max({std::llabs(cx), std::llabs(cy), std::llabs(cz)}) + cells_) break;
+    /// Closest point of the reference to p, and the unit normal of its triangle. Of triangles
+    /// at the same distance, the first in face order wins, whatever the traversal order.
+    /// `guess` names a triangle to start from, any will do (the search is exact whatever it is;
+    /// the answer for a nearby point prunes most): it is set to the answer's.
+    bool closest(const Vec& p, Vec& point, Vec& normal, std::uint32_t& guess) const {
+        if (nodes_.empty()) return false;
+        // A triangle's computed distance, and a node's bound, are off by rounding: nodes are
+        // only skipped when farther than the best by more than that.
+        const double slack = 64 * std::numeric_limits<double>::epsilon() *
+                             (extent_ + std::max({std::fabs(p[0]), std::fabs(p[1]), std::fabs(p[2])}));
+        std::uint32_t best_slot = guess < triangles_.size() ? guess : 0;  // in triangles_
+        const Triangle& first = triangles_[best_slot];
+        point = closest_on_triangle(p, at(mesh_, first.v[0]), at(mesh_, first.v[1]), at(mesh_, first.v[2]));
+        double best = norm(sub(p, point)), reach = (best + slack) * (best + slack);  // reach: squared, with slack
+        // Nodes to search, with their bounds; the nearer child of a node goes on top.
+        std::array<std::pair<double, std::uint32_t>, max_depth> stack{};
+        std::size_t size = 0;
+        stack[size++] = {bound(nodes_[0], p), 0};
+        while (size > 0) {
+            const auto [at_least, node] = stack[--size];
+            if (at_least > reach) continue;  // the best improved since the push
+            const Node& n = nodes_[node];
+            if (n.count == 0) {
+                const std::pair<double, std::uint32_t> a{bound(nodes_[node + 1], p), node + 1}, b{bound(nodes_[n.first], p), n.first};
+                stack[size++] = a.first < b.first ? b : a;
+                stack[size++] = a.first < b.first ? a : b;
+                continue;
+            }
+            for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
+                const Triangle& t = triangles_[i];
+                const Vec q = closest_on_triangle(p, at(mesh_, t.v[0]), at(mesh_, t.v[1]), at(mesh_, t.v[2]));
+                const double d = norm(sub(p, q));
+                if (d < best || (d == best && t.id < triangles_[best_slot].id)) {
+                    best = d;
+                    best_slot = i;
+                    point = q;
+                    reach = (best + slack) * (best + slack);
+                }
+            }
         }
-        if (best_triangle < 0) return false;
-        const auto& t = triangles_[best_triangle];
-        const Vec n = cross(sub(at(mesh_, t[1]), at(mesh_, t[0])), sub(at(mesh_, t[2]), at(mesh_, t[0])));
-        const double length = norm(n);
-        normal = length > 0 ? scale(n, 1 / length) : Vec{0, 0, 0};
+        if (!(best < std::numeric_limits<double>::infinity())) return false;
+        guess = best_slot;
+        const std::array<std::uint32_t, 3>& v = triangles_[best_slot].v;
+        const Vec m = cross(sub(at(mesh_, v[1]), at(mesh_, v[0])), sub(at(mesh_, v[2]), at(mesh_, v[0])));
+        const double length = norm(m);
+        normal = length > 0 ? scale(m, 1 / length) : Vec{0, 0, 0};
         return true;
     }
 
 private:
-    std::int64_t coordinate(double value, int k) const { return static_cast<std::int64_t>(std::floor((value - lo_[k]) / cell_)); }
-    static std::uint64_t key(std::int64_t x, std::int64_t y, std::int64_t z) {
-        const auto wrap = [](std::int64_t c) { return static_cast<std::uint64_t>(c + (1 << 20)) & 0x1fffff; };
-        return wrap(x) << 42 | wrap(y) << 21 | wrap(z);
-    }
-    void visit(std::uint64_t k, const Vec& p, double& best, std::int64_t& best_triangle, Vec& point) const {
-        const auto it = std::lower_bound(keys_.begin(), keys_.end(), k);
-        if (it == keys_.end() || *it != k) return;
-        const std::size_t slot = static_cast<std::size_t>(it - keys_.begin());
-        for (std::size_t i = starts_[slot]; i < starts_[slot + 1]; ++i) {
-            const auto& t = triangles_[items_[i]];
-            const Vec q = closest_on_triangle(p, at(mesh_, t[0]), at(mesh_, t[1]), at(mesh_, t[2]));
-            const double d = norm(sub(p, q));
-            if (d < best) {
-                best = d;
-                best_triangle = items_[i];
-                point = q;
-            }
+    static constexpr std::size_t leaf_size = 4;
+    static constexpr std::size_t parallel_size = 1 << 14;  // triangles worth a task
+    static constexpr std::size_t max_depth = 64;  // the median split halves: depth < 32
+
+    struct Triangle {
+        std::array<std::uint32_t, 3> v;
+        std::uint32_t id;  // position in face order
+    };
+    struct Item {
+        Triangle triangle;
+        Vec centroid;  // times 3
+    };
+    // Inner nodes have count 0, their first child next in the array and the second at `first`;
+    // leaves hold triangles_[first, first + count). Every triangle of the node lies in the box
+    // of centre `centre` and half-sides `half` along `normal`, `tangent` and their cross product.
+    struct Node {
+        Vec centre, half, normal, tangent;
+        std::uint32_t first = 0, count = 0;
+    };
+
+    // A lower bound on the squared distance from p to the node's triangles.
+    static double bound(const Node& n, const Vec& p) {
+        const Vec d = sub(p, n.centre);
+        const std::array<double, 3> along{dot(n.normal, d), dot(n.tangent, d), dot(cross(n.normal, n.tangent), d)};
+        double sum = 0;
+        for (int k = 0; k < 3; ++k) {
+            const double gap = std::fabs(along[k]) - n.half[k];
+            if (gap > 0) sum += gap * gap;
         }
+        return sum;
+    }
+
+    // {nodes of the subtree of s triangles, of s + 1}. The ranges of one depth differ by one at
+    // most, so this takes O(log s).
+    static std::array<std::size_t, 2> subtree_nodes(std::size_t s) {
+        if (s + 1 <= leaf_size) return {1, 1};
+        const std::size_t t = s / 2;
+        const std::array<std::size_t, 2> below = subtree_nodes(t);  // of t and t + 1 triangles
+        const auto nodes = [&](std::size_t k) {
+            return k <= leaf_size ? std::size_t{1} : 1 + below[k / 2 - t] + below[(k + 1) / 2 - t];
+        };
+        return {nodes(s), nodes(s + 1)};
+    }
+
+    // Builds the subtree of items[begin, end) (reordering them) at nodes_[index], depth first;
+    // returns the sum of its triangles' normals (times twice their areas). Large halves are built
+    // as tasks of the enclosing OpenMP parallel region.
+    Vec build(std::vector<Item>& items, std::size_t begin, std::size_t end, std::size_t index) {
+        Node& node = nodes_[index];
+        Vec sum{0, 0, 0};
+        if (end - begin <= leaf_size) {
+            node.first = static_cast<std::uint32_t>(begin);
+            node.count = static_cast<std::uint32_t>(end - begin);
+            for (std::size_t i = begin; i < end; ++i) {
+                const std::array<std::uint32_t, 3>& v = items[i].triangle.v;
+                sum = add(sum, cross(sub(at(mesh_, v[1]), at(mesh_, v[0])), sub(at(mesh_, v[2]), at(mesh_, v[0]))));
+            }
+        } else {
+            Vec low, high;
+            low.fill(std::numeric_limits<double>::infinity());
+            high.fill(-std::numeric_limits<double>::infinity());
+            for (std::size_t i = begin; i < end; ++i)
+                for (int k = 0; k < 3; ++k) {
+                    low[k] = std::min(low[k], items[i].centroid[k]);
+                    high[k] = std::max(high[k], items[i].centroid[k]);
+                }
+            int axis = 0;
+            for (int k = 1; k < 3; ++k)
+                if (high[k] - low[k] > high[axis] - low[axis]) axis = k;
+            const std::size_t middle = begin + (end - begin) / 2;
+            const auto offset = [&items](std::size_t i) { return items.begin() + static_cast<std::ptrdiff_t>(i); };
+            std::nth_element(offset(begin), offset(middle), offset(end),
+                             [axis](const Item& a, const Item& b) { return a.centroid[axis] < b.centroid[axis]; });
+            const std::size_t second = index + 1 + subtree_nodes(middle - begin)[0];
+            node.first = static_cast<std::uint32_t>(second);
+            Vec first_sum;
+#pragma omp task default(shared) if (middle - begin > parallel_size)
+            first_sum = build(items, begin, middle, index + 1);
+            const Vec second_sum = build(items, middle, end, second);
+#pragma omp taskwait
+            sum = add(first_sum, second_sum);
+        }
+        // The box's frame: the mean normal (any axis if none) and a unit vector across it.
+        const double length = norm(sum);
+        node.normal = length > 0 ? scale(sum, 1 / length) : Vec{1, 0, 0};
+        int least = 0;
+        for (int k = 1; k < 3; ++k)
+            if (std::fabs(node.normal[k]) < std::fabs(node.normal[least])) least = k;
+        Vec e{0, 0, 0};
+        e[least] = 1;
+        const Vec t = cross(node.normal, e);
+        node.tangent = scale(t, 1 / norm(t));
+        const std::array<Vec, 3> frame{node.normal, node.tangent, cross(node.normal, node.tangent)};
+        const double infinity = std::numeric_limits<double>::infinity();
+        Vec lo{infinity, infinity, infinity}, hi = scale(lo, -1);
+        for (std::size_t i = begin; i < end; ++i)
+            for (std::uint32_t v : items[i].triangle.v)
+                for (int k = 0; k < 3; ++k) {
+                    const double x = dot(frame[k], at(mesh_, v));
+                    lo[k] = std::min(lo[k], x);
+                    hi[k] = std::max(hi[k], x);
+                }
+        // Padded by far more than the rounding of the projections and of the centre.
+        const double pad = 32 * std::numeric_limits<double>::epsilon() * extent_;
+        node.centre = {0, 0, 0};
+        for (int k = 0; k < 3; ++k) {
+            node.centre = add(node.centre, scale(frame[k], (lo[k] + hi[k]) / 2));
+            node.half[k] = (hi[k] - lo[k]) / 2 + pad;
+        }
+        return sum;
     }
 
     const Mesh& mesh_;
-    double cell_;
-    Vec lo_{};
-    std::int64_t cells_ = 0;  // largest cell coordinate in use
-    std::vector<std::array<std::uint32_t, 3>> triangles_;
-    std::vector<std::uint64_t> keys_;
-    std::vector<std::size_t> starts_;
-    std::vector<std::uint32_t> items_;
+    double extent_ = 0;  // largest |coordinate| of a triangle corner
+    std::vector<Node> nodes_;
+    std::vector<Triangle> triangles_;  // in leaf order
 };
 
 Vec face_normal(const Mesh& mesh, std::uint64_t f) {
@@ -232,16 +349,20 @@ Comparison compare_meshes(const Mesh& result, const Mesh& reference) {
     }
 
     c.surface_rms_h = c.surface_max_h = c.mean_signed_offset_h = nan;
-    if (reference.face_count() > 0 && result.vertex_count() > 0) {
-        const TriangleGrid grid(reference, 2 * h);
+    if (reference.face_count() > 0 && result.face_count() > 0) {
+        const TriangleTree tree(reference);
+        // Only the result's surface counts: vertices in none of its faces are skipped.
+        std::vector<char> in_face(result.vertex_count(), 0);
+        for (std::uint32_t v : result.face_indices) in_face[v] = 1;
         const auto n = static_cast<std::int64_t>(result.vertex_count());
         double sum = 0, worst = 0, signed_sum = 0;
         std::uint64_t counted = 0;
-#pragma omp parallel for schedule(dynamic, 1024) reduction(+ : sum, signed_sum, counted) reduction(max : worst)
+        std::uint32_t guess = 0;  // each thread's last answer: its chunks are runs of vertices
+#pragma omp parallel for schedule(dynamic, 1024) firstprivate(guess) reduction(+ : sum, signed_sum, counted) reduction(max : worst)
         for (std::int64_t v = 0; v < n; ++v) {
             Vec point{}, normal{};
             const Vec p = at(result, static_cast<std::uint32_t>(v));
-            if (!grid.closest(p, point, normal)) continue;
+            if (!in_face[v] || !tree.closest(p, point, normal, guess)) continue;
             const Vec d = sub(p, point);
             const double distance = norm(d);
             sum += distance * distance;
