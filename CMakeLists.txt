@@ -1,23 +1,35 @@
 cmake_minimum_required(VERSION 3.25)
-project(gls VERSION 0.2.0 LANGUAGES CXX)
+project(gls VERSION 0.2.0 DESCRIPTION "Global Laplacian Smoothing of huge triangle-mesh scans" LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
+# The optional parts; tests and benchmarks only by default when gls is the project being built.
+option(GLS_BUILD_TESTS "Build the test suite (needs GoogleTest)" ${PROJECT_IS_TOP_LEVEL})
+option(GLS_BUILD_BENCH "Build the benchmark gls_bench" ${PROJECT_IS_TOP_LEVEL})
+option(GLS_WERROR "Treat compiler warnings as errors" OFF)
 option(GLS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GLS_FUZZ "Build the libFuzzer target fuzz_ply (needs clang)" OFF)
 if(GLS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+# OpenVDB installs its find module in a folder of its own: look for it on the usual prefixes.
+find_path(GLS_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+  PATH_SUFFIXES lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB lib/cmake/OpenVDB lib64/cmake/OpenVDB share/cmake/OpenVDB
+  DOC "Folder of OpenVDB's FindOpenVDB.cmake" REQUIRED)
+list(APPEND CMAKE_MODULE_PATH ${GLS_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)
 # PCL's CMake config drags in VTK and Qt; only four of its libraries are used, found directly.
 find_path(PCL_INCLUDE_DIR pcl/point_types.h PATH_SUFFIXES pcl-1.13 pcl-1.12 pcl-1.11 REQUIRED)
@@ -31,29 +43,48 @@ find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FLANN REQUIRED IMPORTED_TARGET flann)
 
-add_compile_options(-Wall -Wextra)
+# Warnings for gls's own targets only, never for a project that builds gls as a part.
+function(gls_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra $<$<BOOL:${GLS_WERROR}>:-Werror>)
+endfunction()
 
-# io: PLY reading and writing, the mesh arrays every stage exchanges.
-add_library(gls_io STATIC io/ply.cpp io/files.cpp)
-target_include_directories(gls_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# A library stage: gls_NAME, exported and aliased as gls::NAME. Headers are included as
+# "io/ply.h" inside the tree and as <gls/io/ply.h> once installed.
+function(gls_library name)
+  add_library(gls_${name} STATIC ${ARGN})
+  add_library(gls::${name} ALIAS gls_${name})
+  set_target_properties(gls_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(gls_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/gls>)
+  gls_warnings(gls_${name})
+endfunction()
+
+# io: PLY reading and writing, output files and temporaries, the mesh arrays every stage exchanges.
+gls_library(io io/ply.cpp io/files.cpp)
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
-add_library(gls_solve STATIC solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
+gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
 target_link_libraries(gls_solve PUBLIC gls_io OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
 target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 
 # partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).
-add_library(gls_partition STATIC partition/partition.cpp)
+gls_library(partition partition/partition.cpp)
 target_link_libraries(gls_partition PUBLIC gls_io PRIVATE OpenVDB::openvdb)
 
 # stream: the patch driver over partition and solve.
-add_library(gls_stream STATIC stream/patches.cpp stream/outofcore.cpp stream/memory.cpp)
+gls_library(stream stream/patches.cpp stream/outofcore.cpp stream/memory.cpp)
 target_link_libraries(gls_stream PUBLIC gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
-add_library(gls_tools STATIC tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)
+gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)
 target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb OpenMP::OpenMP_CXX)
+
+# gls::gls: every stage.
+add_library(gls_all INTERFACE)
+add_library(gls::gls ALIAS gls_all)
+set_target_properties(gls_all PROPERTIES EXPORT_NAME gls)
+target_link_libraries(gls_all INTERFACE gls_io gls_solve gls_partition gls_stream gls_tools)
 
 # MPI (Open MPI from Debian): `mpirun -n N gls smooth` over the staged out-of-core functions.
 find_package(MPI COMPONENTS CXX QUIET)
@@ -66,13 +97,17 @@ if(GLS_MPI)
   target_compile_definitions(gls PRIVATE GLS_MPI=1)
 endif()
 target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}")
-set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
-add_executable(gls_bench bench/bench.cpp)
-target_link_libraries(gls_bench PRIVATE gls_stream gls_solve gls_tools)
+gls_warnings(gls)
+
+if(GLS_BUILD_BENCH)
+  add_executable(gls_bench bench/bench.cpp)
+  target_link_libraries(gls_bench PRIVATE gls_stream gls_solve gls_tools)
+  gls_warnings(gls_bench)
+endif()
 
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.
-option(GLS_FUZZ "Build the libFuzzer target fuzz_ply (needs clang)" OFF)
 if(GLS_FUZZ)
   add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp io/ply.cpp io/files.cpp)
   target_include_directories(fuzz_ply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -80,5 +115,21 @@ if(GLS_FUZZ)
   target_link_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
 
-enable_testing()
-add_subdirectory(tests)
+# Installed: the gls binary, the libraries with their headers under <gls/...>, and a CMake
+# package (find_package(gls CONFIG) and target_link_libraries(app gls::gls)).
+install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
+  FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE)
+install(EXPORT glsTargets NAMESPACE gls:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+configure_package_config_file(cmake/glsConfig.cmake.in ${PROJECT_BINARY_DIR}/glsConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/glsConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/glsConfig.cmake ${PROJECT_BINARY_DIR}/glsConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+
+if(GLS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -297,16 +297,20 @@ void warn_unconverged(std::int64_t iterations, std::int64_t iteration_cap, doubl
 enum class Mode { automatic, in_core, out_of_core };
 
 struct InputCounts {
-    std::uint64_t vertices = 0, faces = 0;  // faces: records of the face element (faces, strips or grid cells)
+    std::uint64_t vertices = 0, faces = 0;  // faces: polygons, or about 2 triangles a vertex from strips or a grid
+    gls::FaceSource::Kind faces_from = gls::FaceSource::Kind::none;
 };
 
 // The counts in `path`'s header.
 InputCounts input_counts(const std::string& path, const std::string& name) {
     const gls::PlyReader reader(path);
     const gls::PlyFile& header = reader.header();
-    const auto v = header.find("vertex"), f = gls::face_source(header).element;
+    const auto v = header.find("vertex");
     if (v < 0) throw gls::Error(name + ": no 'vertex' element");
-    return {header.elements[v].count, f >= 0 ? header.elements[f].count : 0};
+    const gls::FaceSource source = gls::face_source(header);
+    const std::uint64_t vertices = header.elements[v].count;
+    const std::uint64_t records = source.element >= 0 ? header.elements[source.element].count : 0;
+    return {vertices, source.kind == gls::FaceSource::Kind::polygons ? records : 2 * vertices, source.kind};
 }
 
 // --threads, --memory-budget and --quiet, which every command that computes takes.
@@ -527,7 +531,8 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
         files.push_back(a);
     }
     if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply (see gls smooth --help)");
-    if (files[1] == "-" && command.report_file == "-")
+    if (!command.report_file.empty() && gls::descriptor_of_path(files[1]) == 1 &&
+        gls::descriptor_of_path(command.report_file) == 1)
         throw UsageError("--report - and OUT - would both write standard output; give the report a file");
     command.validate();
     if (mpi.size() > 1) return run_smooth_mpi(command, files[0], files[1], mpi);
@@ -562,9 +567,15 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
         const InputCounts counts = input_counts(input, in_name);
         vertex_count = counts.vertices;
         const std::uint64_t faces = counts.faces;
-        // The direct solve is asked for by name: it stays in core (and the budget is the user's risk).
+        // Stays in core, whatever the budget: the direct solve (asked for by name), range grids
+        // and triangle strips (decoded whole: a strip record can hold every triangle), and
+        // lambda below the minimum (only in core can every component be checked).
+        const bool in_core_only = options.solver == gls::SolverKind::direct ||
+                                  counts.faces_from == gls::FaceSource::Kind::range_grid ||
+                                  counts.faces_from == gls::FaceSource::Kind::triangle_strips ||
+                                  options.barycenter_weight < gls::min_barycenter_weight;
         if (mode == Mode::automatic)
-            out_of_core = options.solver != gls::SolverKind::direct && gls::in_core_bytes(vertex_count, faces, options) > gls::working_budget(budget);
+            out_of_core = !in_core_only && gls::in_core_bytes(vertex_count, faces, options) > gls::working_budget(budget);
         if (out_of_core) progress.phase("out of core: " + std::to_string(vertex_count) + " vertices, budget " +
                                         std::to_string(budget >> 20) + " MiB");
     }
@@ -796,7 +807,8 @@ int run_blend(Arguments& args) {
         return true;
     });
     if (plain.size() > 1) throw UsageError("blend takes at most one output file");
-    if (!plain.empty() && plain[0] == "-" && report_file == "-")
+    if (!plain.empty() && !report_file.empty() && gls::descriptor_of_path(plain[0]) == 1 &&
+        gls::descriptor_of_path(report_file) == 1)
         throw UsageError("--report - and OUT - would both write standard output; give the report a file");
     const gls::StreamStatus status = gls::stream_status(work);
     if (pass == 0) pass = static_cast<std::uint64_t>(status.passes);
@@ -900,14 +912,16 @@ int main(int argc, char** argv) {
             std::printf("gls %s\n", GLS_VERSION);
             return 0;
         }
-        if (command == "smooth") return run_smooth(args, mpi);
-        if (command == "synth") return run_synth(args);
-        if (command == "compare") return run_compare(args);
-        if (command == "partition") return run_partition(args);
-        if (command == "solve-patches") return run_solve_patches(args);
-        if (command == "blend") return run_blend(args);
-        if (command == "status") return run_status(args);
-        throw UsageError("unknown command '" + command + "'");
+        const std::map<std::string, std::function<int()>> commands = {
+            {"smooth", [&] { return run_smooth(args, mpi); }},  {"synth", [&] { return run_synth(args); }},
+            {"compare", [&] { return run_compare(args); }},     {"partition", [&] { return run_partition(args); }},
+            {"solve-patches", [&] { return run_solve_patches(args); }}, {"blend", [&] { return run_blend(args); }},
+            {"status", [&] { return run_status(args); }}};
+        const auto found = commands.find(command);
+        if (found == commands.end()) throw UsageError("unknown command '" + command + "'");
+        const int status = found->second();
+        gls::finish_signal_cleanup();  // a signal's cleanup under way ends the process, not us
+        return status;
     } catch (const UsageError& e) {
         std::fprintf(stderr, "gls: %s\n(see gls --help)\n", e.what());
         return 2;

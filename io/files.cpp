@@ -22,19 +22,22 @@ namespace gls {
 namespace {
 
 // Paths for the signal handler: fixed storage, so the handler only reads memory and makes
-// async-signal-safe system calls.
-constexpr int max_temporaries = 64;
+// async-signal-safe system calls. A slot is claimed, then filled, then published as ready;
+// the handler only touches ready slots.
+constexpr int max_temporaries = 256;
+enum SlotState : int { slot_free, slot_claimed, slot_ready };
 char temporaries[max_temporaries][PATH_MAX];
-std::atomic<bool> temporary_is_directory[max_temporaries];
-std::atomic<bool> temporary_used[max_temporaries];
+bool temporary_is_directory[max_temporaries];
+std::atomic<int> slot_state[max_temporaries];
 
 int register_temporary(const std::string& path, bool directory) {
     if (path.size() >= sizeof temporaries[0]) return -1;
     for (int i = 0; i < max_temporaries; ++i) {
-        bool expected = false;
-        if (temporary_used[i].compare_exchange_strong(expected, true)) {
+        int expected = slot_free;
+        if (slot_state[i].compare_exchange_strong(expected, slot_claimed)) {
             std::memcpy(temporaries[i], path.c_str(), path.size() + 1);
             temporary_is_directory[i] = directory;
+            slot_state[i].store(slot_ready, std::memory_order_release);
             return i;
         }
     }
@@ -42,7 +45,10 @@ int register_temporary(const std::string& path, bool directory) {
 }
 
 void unregister_temporary(int slot) {
-    if (slot >= 0) temporary_used[slot] = false;
+    if (slot < 0) return;
+    slot_state[slot].store(slot_claimed);
+    temporaries[slot][0] = '\0';
+    slot_state[slot].store(slot_free, std::memory_order_release);
 }
 
 struct DirectoryEntry {  // the kernel's linux_dirent64
@@ -55,30 +61,32 @@ struct DirectoryEntry {  // the kernel's linux_dirent64
 
 // Removes `name` in directory `parent` and, for a directory, everything below it, with
 // system calls only (openat, getdents64, unlinkat), so that a signal handler can call it.
-void remove_tree(int parent, const char* name, int depth) {
-    if (::unlinkat(parent, name, 0) == 0 || errno == ENOENT || depth > 32) return;
+// Returns whether `name` is gone. Entries that cannot be removed (busy on NFS, no permission,
+// too deep) are left, and the removal still ends.
+bool remove_tree(int parent, const char* name, int depth) {
+    if (::unlinkat(parent, name, 0) == 0 || errno == ENOENT) return true;
+    if (depth > 32) return false;
     const int directory = ::openat(parent, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
-    if (directory < 0) return;
-    // Entries are removed while the directory is read: read it again until a pass finds none.
-    for (bool found = true; found;) {
-        found = false;
+    if (directory < 0) return false;
+    // Entries are removed while the directory is read: read it again while a pass removes some.
+    for (bool removed = true; removed;) {
+        removed = false;
         ::lseek(directory, 0, SEEK_SET);
         alignas(8) char buffer[4096];
         for (long got; (got = ::syscall(SYS_getdents64, directory, buffer, sizeof buffer)) > 0;) {
             for (long at = 0; at < got;) {
                 const auto* entry = reinterpret_cast<const DirectoryEntry*>(buffer + at);
                 at += entry->length;
-                const char* entry_name = entry->name;
-                if (std::strcmp(entry_name, ".") == 0 || std::strcmp(entry_name, "..") == 0) continue;
-                remove_tree(directory, entry_name, depth + 1);
-                found = true;
+                if (std::strcmp(entry->name, ".") == 0 || std::strcmp(entry->name, "..") == 0) continue;
+                removed = remove_tree(directory, entry->name, depth + 1) || removed;
             }
         }
     }
     ::close(directory);
-    ::unlinkat(parent, name, AT_REMOVEDIR);
+    return ::unlinkat(parent, name, AT_REMOVEDIR) == 0 || errno == ENOENT;
 }
 
+constexpr int cleanup_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
 std::atomic<bool> removing{false};
 
 // Waits for the signal handler, running on another thread, to end the process.
@@ -86,13 +94,24 @@ std::atomic<bool> removing{false};
     for (;;) ::pause();
 }
 
-extern "C" void remove_temporaries_and_exit(int signal_number) {
+// The other cleanup signals are blocked while it runs (sa_mask), so it is entered once a thread.
+extern "C" void remove_temporaries_and_die(int signal_number) {
     if (removing.exchange(true)) wait_for_the_handler();
     for (int i = 0; i < max_temporaries; ++i) {
-        if (!temporary_used[i]) continue;
+        if (slot_state[i].load(std::memory_order_acquire) != slot_ready) continue;
         if (temporary_is_directory[i]) remove_tree(AT_FDCWD, temporaries[i], 0);
         else ::unlink(temporaries[i]);
     }
+    // Die of the signal, so that the parent sees it (a shell loop stops on Ctrl-C; $? is 128 + it).
+    struct sigaction action {};
+    action.sa_handler = SIG_DFL;
+    sigemptyset(&action.sa_mask);
+    ::sigaction(signal_number, &action, nullptr);
+    sigset_t pending;
+    sigemptyset(&pending);
+    sigaddset(&pending, signal_number);
+    ::sigprocmask(SIG_UNBLOCK, &pending, nullptr);
+    ::raise(signal_number);
     ::_exit(128 + signal_number);
 }
 
@@ -135,9 +154,17 @@ OutputTarget resolve_output(const std::string& path) {
     }
     std::string current = path;
     for (int hops = 0; hops < 40; ++hops) {
-        // /dev/fd/N, /proc/self/fd/N: the descriptor's file is the shell's to manage.
+        // Another process's descriptors (/proc/PID/fd/N): their files are theirs to manage.
         char parent[PATH_MAX];
         if (::realpath(parent_of(current).c_str(), parent) && std::strncmp(parent, "/proc/", 6) == 0) return {};
+        struct stat link {};
+        if (::lstat(current.c_str(), &link) != 0 || !S_ISLNK(link.st_mode)) return {current};
+        // The kernel's fs.protected_symlinks rule: a link in a sticky world-writable directory
+        // (/tmp) is followed only if it is ours or the directory owner's.
+        struct stat folder {};
+        if (::stat(parent, &folder) == 0 && (folder.st_mode & S_ISVTX) && (folder.st_mode & S_IWOTH) &&
+            link.st_uid != ::geteuid() && link.st_uid != folder.st_uid)
+            throw Error(path + ": a symbolic link of another user in a shared directory; not followed");
         char buffer[PATH_MAX];
         const ssize_t length = ::readlink(current.c_str(), buffer, sizeof buffer - 1);
         if (length < 0) return {current};
@@ -151,11 +178,27 @@ std::string display_name(const std::string& path) { return path == "-" ? std::st
 
 }  // namespace
 
+int descriptor_of_path(const std::string& path) {
+    if (path == "-" || path == "/dev/stdout") return 1;
+    if (path == "/dev/stderr") return 2;
+    for (const std::string prefix : {"/dev/fd/", "/proc/self/fd/"}) {
+        if (path.compare(0, prefix.size(), prefix) != 0 || path.size() == prefix.size()) continue;
+        int descriptor = 0;
+        for (std::size_t k = prefix.size(); k < path.size(); ++k) {
+            if (path[k] < '0' || path[k] > '9' || descriptor > 1000000) return -1;
+            descriptor = 10 * descriptor + (path[k] - '0');
+        }
+        return descriptor;
+    }
+    return -1;
+}
+
 void remove_temporaries_on_signals() {
-    for (int signal_number : {SIGINT, SIGTERM, SIGHUP, SIGPIPE}) {
+    for (int signal_number : cleanup_signals) {
         struct sigaction action {}, previous {};
-        action.sa_handler = remove_temporaries_and_exit;
+        action.sa_handler = remove_temporaries_and_die;
         sigemptyset(&action.sa_mask);
+        for (int other : cleanup_signals) sigaddset(&action.sa_mask, other);
         ::sigaction(signal_number, &action, &previous);
         // A signal ignored at start (nohup, background jobs of a script) stays ignored.
         if (previous.sa_handler == SIG_IGN) ::sigaction(signal_number, &previous, nullptr);
@@ -177,6 +220,16 @@ void finish_signal_cleanup() {
 OutputFile::OutputFile(const std::string& path) : path_(path) {
     if (path == "-") {
         file_ = stdout;
+        return;
+    }
+    // Our own descriptors are written through a copy, so that `>>` appends and a pipe streams.
+    if (const int descriptor = descriptor_of_path(path); descriptor >= 0) {
+        const int copy = ::dup(descriptor);
+        file_ = copy >= 0 ? ::fdopen(copy, "wb") : nullptr;
+        if (!file_) {
+            if (copy >= 0) ::close(copy);
+            throw Error(path + ": cannot open for writing: " + std::strerror(errno));
+        }
         return;
     }
     target_ = resolve_output(path).file;
@@ -256,8 +309,9 @@ TemporaryDirectory::TemporaryDirectory(const std::string& parent, const std::str
 
 TemporaryDirectory::~TemporaryDirectory() {
     if (slot_ == -2) return;
-    unregister_temporary(slot_);
+    // Registered until gone: a signal during a long removal finishes it.
     remove_tree(AT_FDCWD, path_.c_str(), 0);
+    unregister_temporary(slot_);
 }
 
 void TemporaryDirectory::keep() {
@@ -292,11 +346,18 @@ void spool_input(const std::string& source, const std::string& destination) {
     bool failed = false;
     for (std::size_t got; !failed && (got = std::fread(buffer.data(), 1, buffer.size(), in)) > 0;)
         failed = std::fwrite(buffer.data(), 1, got, out) != got;
-    const std::string reason = std::strerror(errno);
+    std::string reason = std::strerror(errno);
     const bool read_failed = std::ferror(in) != 0;
     if (in != stdin) std::fclose(in);
-    failed = std::fclose(out) != 0 || failed;
-    if (read_failed) throw Error(source_name + ": read error: " + reason);
+    if (read_failed) {
+        std::fclose(out);
+        throw Error(source_name + ": read error: " + reason);
+    }
+    // A full disk may only show when the last buffer is written, at close.
+    if (std::fclose(out) != 0 && !failed) {
+        failed = true;
+        reason = std::strerror(errno);
+    }
     if (failed) throw Error(destination + ": write error: " + reason);
 }
 

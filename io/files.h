@@ -14,9 +14,13 @@ namespace gls {
 
 /// An output file that appears only when complete. Where the bytes go depends on `path`:
 /// - "-": standard output, directly;
-/// - an existing device, FIFO or socket, or a path through /proc (/dev/stdout, /dev/fd/N,
-///   bash's >(cmd)): written directly, streaming, with no temporary;
+/// - /dev/stdout, /dev/stderr, /dev/fd/N, /proc/self/fd/N (bash's >(cmd)): a copy of that
+///   descriptor of this process, written directly (a file opened with >> is appended to);
+/// - an existing device, FIFO or socket, or a path through another process's /proc: written
+///   directly, streaming, with no temporary;
 /// - a symbolic link (even a dangling one): its final target, replaced as below, the link kept;
+///   a link of another user in a sticky world-writable directory (/tmp) is refused, as the
+///   kernel's fs.protected_symlinks refuses to follow it;
 /// - otherwise: a temporary beside the file (exclusive, unpredictable name), renamed over it
 ///   by commit(), with the mode of the file it replaces.
 /// Destroyed without commit() (an error, an exception), it removes the temporary.
@@ -72,8 +76,8 @@ private:
 };
 
 /// Makes SIGINT, SIGTERM, SIGHUP and SIGPIPE remove every temporary still registered (output
-/// temporaries, TemporaryFile, TemporaryDirectory) and exit with status 128 + the signal
-/// number; ignores SIGXFSZ so that a file-size limit is an ordinary write error. For
+/// temporaries, TemporaryFile, TemporaryDirectory), then die of the signal (status 128 + its
+/// number in a shell); ignores SIGXFSZ so that a file-size limit is an ordinary write error. For
 /// command-line programs: the library never installs handlers by itself. Signals ignored at
 /// start (nohup) stay ignored. A SIGKILL cannot be caught: the finished output then simply
 /// does not exist, and an `OUT.tmp-*` file or a spill directory may remain.
@@ -81,6 +85,10 @@ void remove_temporaries_on_signals();
 /// For a program's error path: if a fatal signal's cleanup is running (whose removals may be
 /// what failed), waits for it to end the process instead of exiting with the error.
 void finish_signal_cleanup();
+
+/// The descriptor an output path names in this process: 1 for "-" and /dev/stdout, 2 for
+/// /dev/stderr, N for /dev/fd/N and /proc/self/fd/N; -1 for any other path.
+int descriptor_of_path(const std::string& path);
 
 /// Where temporary files go: `chosen` if not empty, else $TMPDIR, else /tmp.
 std::string temporary_directory(const std::string& chosen);

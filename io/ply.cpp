@@ -294,9 +294,6 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
     if (!element.has_lists()) {
         const std::size_t record = element.record_size();
         const std::uint64_t remaining = in.remaining();
-        // Records of no bytes would let any count through, and every copy of them cost.
-        if (first == 0 && record == 0 && element.count > 0)
-            throw Error(declares(name, element) + " but declares no properties for them");
         if (first == 0 && record > 0 && element.count > remaining / record)
             throw Error(declares(name, element) + " but the file holds only " + std::to_string(remaining / record) +
                         " (truncated body or count larger than the file)");
@@ -677,6 +674,10 @@ namespace {
 // Decodes the next `count` records of element `e` of `ply` from `in`, appending to `out`.
 void decode_records(const PlyFile& ply, std::size_t e, std::uint64_t first, std::uint64_t count, ByteInput& in,
                     std::vector<std::uint8_t>& out, const std::string& name) {
+    // Records of no properties take no bytes in binary, so any count would pass, and every
+    // copy of them would cost: refused in every encoding, so that encodings convert freely.
+    if (first == 0 && count > 0 && ply.elements[e].properties.empty())
+        throw Error(declares(name, ply.elements[e]) + " but declares no properties for them");
     if (ply.format == PlyFormat::ascii) {
         AsciiTokens tokens(in);
         decode_ascii(ply.elements[e], first, count, tokens, out, name);
@@ -901,12 +902,17 @@ void append_strips(const PlyElement& strips, const std::string& name, std::uint6
     const std::size_t list = index_list(strips, name);
     const PlyType type = strips.properties[list].type;
     const std::size_t item_size = ply_type_size(type);
+    const std::int64_t restart = type == PlyType::uint8    ? 0xff
+                                 : type == PlyType::uint16 ? 0xffff
+                                 : type == PlyType::uint32 ? 0xffffffffll
+                                                           : -1;
     for_each_index_list(strips, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t count) {
         std::uint32_t window[2] = {0, 0};
         std::int64_t in_strip = 0;
         for (std::int64_t c = 0; c < count; ++c) {
             const std::int64_t index = load_integer(items + c * item_size, type);
-            if (index == -1) {
+            // -1 restarts a strip; written into an unsigned list it reads as the type's maximum.
+            if (index == -1 || index == restart) {
                 in_strip = 0;
                 continue;
             }
@@ -925,13 +931,17 @@ void append_strips(const PlyElement& strips, const std::string& name, std::uint6
 }  // namespace
 
 FaceSource face_source(const PlyFile& ply) {
+    // The first of these with records, else the first present.
+    FaceSource found;
     for (const auto& [kind, element] :
          {std::pair{FaceSource::Kind::polygons, "face"}, std::pair{FaceSource::Kind::triangle_strips, "tristrips"},
           std::pair{FaceSource::Kind::range_grid, "range_grid"}}) {
         const std::int64_t index = ply.find(element);
-        if (index >= 0) return {kind, index};
+        if (index < 0) continue;
+        if (ply.elements[static_cast<std::size_t>(index)].count > 0) return {kind, index};
+        if (found.element < 0) found = {kind, index};
     }
-    return {};
+    return found;
 }
 
 const char* face_source_name(FaceSource::Kind kind) {
@@ -975,7 +985,7 @@ std::uint64_t grid_size(const PlyFile& ply, const std::string& key, const std::s
         if (keyword != "obj_info" || field != key) continue;
         char* end = nullptr;
         const unsigned long long number = std::strtoull(value.c_str(), &end, 10);
-        if (value.empty() || *end != '\0' || number == 0 || number > (1ull << 32))
+        if (value.empty() || *end != '\0' || number == 0 || number >= (1ull << 32))
             throw Error(name + ": obj_info " + key + " '" + value + "' is not a grid size");
         return number;
     }
@@ -992,7 +1002,8 @@ double distance(const std::vector<double>& p, std::uint32_t a, std::uint32_t b) 
 void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::string& name, Mesh& mesh) {
     const std::uint64_t columns = grid_size(ply, "num_cols", name), rows = grid_size(ply, "num_rows", name);
     if (columns == 0 || rows == 0) throw Error(name + ": range_grid without 'obj_info num_cols' and 'num_rows'");
-    if (columns * rows != grid.count)
+    std::uint64_t cells = 0;
+    if (__builtin_mul_overflow(columns, rows, &cells) || cells != grid.count)
         throw Error(name + ": range_grid has " + std::to_string(grid.count) + " cells, not num_cols x num_rows = " +
                     std::to_string(columns) + " x " + std::to_string(rows));
     const std::uint64_t n = mesh.vertex_count();
@@ -1020,7 +1031,10 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
         }
     if (edges.empty()) return;
     std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
-    const double longest = range_grid_edge_factor * edges[edges.size() / 2];
+    // Duplicate samples can make the median 0; then only depth jumps of the largest edges are
+    // unknowable, and nothing is dropped.
+    const double median = edges[edges.size() / 2];
+    const double longest = median > 0 ? range_grid_edge_factor * median : std::numeric_limits<double>::infinity();
     const std::size_t first_face = mesh.face_offsets.size() - 1;
     auto add = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
         const auto& p = mesh.positions;

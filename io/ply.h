@@ -118,8 +118,8 @@ struct Mesh {
 };
 
 /// Where a file's faces come from: element "face" (polygons), else "tristrips" (triangle
-/// strips), else "range_grid" (a range scanner's grid of samples, triangulated). The element
-/// itself is always written back untouched.
+/// strips), else "range_grid" (a range scanner's grid of samples, triangulated); the first of
+/// them with records. The element itself is always written back untouched.
 struct FaceSource {
     enum class Kind : std::uint8_t { none, polygons, triangle_strips, range_grid };
     Kind kind = Kind::none;

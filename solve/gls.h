@@ -46,8 +46,9 @@ bool uses_incomplete_cholesky(const SmoothOptions& options);
 /// puts vertices thousands of units away, at 1e-200 it underflows to 0 and collapses the
 /// mesh), so every connected component then needs a feature or fixed vertex, as at lambda = 0.
 constexpr double min_barycenter_weight = 1e-4;
-/// A solve whose true relative residual stays above this has not solved the system: smooth()
-/// throws rather than return its positions.
+/// A solve that ends, before the iteration cap, with a true relative residual above this (or
+/// 100 x the tolerance, if larger) has not solved the system: smooth() throws rather than
+/// return its positions. At the cap the result is returned, for the caller to warn.
 constexpr double unsolved_residual = 1e-3;
 
 struct SmoothOptions {
@@ -87,8 +88,8 @@ struct SmoothResult {
 /// Smooths `mesh` (positions 3n, faces of >= 3 corners, or 2-corner edges for curves).
 /// Throws gls::Error if lambda < min_barycenter_weight leaves a connected component with no
 /// feature and no fixed vertex (the system is singular: that component would collapse to a
-/// point), and if the solve ends with a true relative residual above unsolved_residual or
-/// positions that are not finite.
+/// point), and if the solve ends before the iteration cap with a true relative residual above
+/// unsolved_residual, or with positions that are not finite.
 SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options);
 
 /// Automatic feature detection (the paper's point-type step), robust to noise because every

@@ -64,7 +64,11 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     }
     totals.solve_seconds += seconds_since(start);
     const bool finite = std::all_of(stage.positions.begin(), stage.positions.end(), [](double x) { return std::isfinite(x); });
-    if (!(stage.report.residual <= unsolved_residual) || !finite) {
+    // Stopped by the iteration cap, the user's choice: the caller warns. Otherwise a large
+    // true residual means the solver believed it converged on a system it could not solve.
+    const bool capped = options.solver == SolverKind::conjugate_gradient && stage.report.iterations >= options.max_iterations;
+    const double unsolved = std::max(unsolved_residual, 100 * options.tolerance);
+    if ((!(stage.report.residual <= unsolved) && !capped) || !finite) {
         char message[256];
         std::snprintf(message, sizeof message,
                       "the GLS system was not solved: relative residual %.2e after %lld iterations (lambda %g)%s",

@@ -29,8 +29,21 @@ std::uint64_t limit_in(const std::string& file) {
     return *end == '\0' && value > 0 ? value : unlimited;
 }
 
+// The smallest limit `file` sets on the cgroup `path` or any of its ancestors (a systemd slice,
+// a Slurm job above its steps, a Kubernetes pod above its containers).
+std::uint64_t hierarchy_limit(const std::string& root, std::string path, const std::string& file) {
+    std::uint64_t limit = unlimited;
+    for (;;) {
+        limit = std::min(limit, limit_in(root + (path == "/" ? "" : path) + "/" + file));
+        if (path.empty() || path == "/") return limit;
+        const auto slash = path.find_last_of('/');
+        path = slash == 0 || slash == std::string::npos ? "/" : path.substr(0, slash);
+    }
+}
+
 // The cgroup limits of every line of /proc/self/cgroup ("ID:CONTROLLERS:PATH"): v2 has an
-// empty controller list, v1 names "memory".
+// empty controller list, v1 names "memory". A path missing under the mount (v1 in a
+// container without a cgroup namespace) still reaches the mount's own limit.
 std::uint64_t cgroup_limit(const std::string& proc_self_cgroup, const std::string& root) {
     std::uint64_t limit = unlimited;
     std::istringstream lines(proc_self_cgroup);
@@ -39,9 +52,10 @@ std::uint64_t cgroup_limit(const std::string& proc_self_cgroup, const std::strin
         if (first == std::string::npos || second == std::string::npos) continue;
         const std::string controllers = line.substr(first + 1, second - first - 1), path = line.substr(second + 1);
         if (controllers.empty()) {
-            limit = std::min({limit, limit_in(root + path + "/memory.max"), limit_in(root + "/unified" + path + "/memory.max")});
+            limit = std::min({limit, hierarchy_limit(root, path, "memory.max"),
+                              hierarchy_limit(root + "/unified", path, "memory.max")});
         } else if (("," + controllers + ",").find(",memory,") != std::string::npos) {
-            limit = std::min(limit, limit_in(root + "/memory" + path + "/memory.limit_in_bytes"));
+            limit = std::min(limit, hierarchy_limit(root + "/memory", path, "memory.limit_in_bytes"));
         }
     }
     return limit;
@@ -57,12 +71,22 @@ std::uint64_t mebibytes(const char* text) {
     return value > 0 && scale ? value * scale : unlimited;
 }
 
+std::uint64_t count_in(const char* text) {
+    return text && *text ? std::strtoull(text, nullptr, 10) : 0;  // "2(x3)" reads as 2
+}
+
+// This task's share of the job's memory on this node: per node divided among the node's tasks,
+// or per CPU times the task's CPUs.
 std::uint64_t slurm_limit(const std::function<const char*(const char*)>& environment) {
+    std::uint64_t tasks = count_in(environment("SLURM_NTASKS_PER_NODE"));
+    if (tasks == 0) tasks = count_in(environment("SLURM_TASKS_PER_NODE"));
+    tasks = std::max<std::uint64_t>(tasks, 1);
     const std::uint64_t per_node = mebibytes(environment("SLURM_MEM_PER_NODE"));
     const std::uint64_t per_cpu = mebibytes(environment("SLURM_MEM_PER_CPU"));
-    const char* cpus = environment("SLURM_CPUS_ON_NODE");
-    const std::uint64_t cpu_count = cpus && *cpus ? std::strtoull(cpus, nullptr, 10) : 0;
-    return std::min(per_node, per_cpu != unlimited && cpu_count > 0 ? per_cpu * cpu_count : unlimited);
+    std::uint64_t cpus = count_in(environment("SLURM_CPUS_PER_TASK"));
+    if (cpus == 0) cpus = count_in(environment("SLURM_CPUS_ON_NODE")) / tasks;
+    return std::min(per_node == unlimited ? unlimited : per_node / tasks,
+                    per_cpu != unlimited && cpus > 0 ? per_cpu * cpus : unlimited);
 }
 
 }  // namespace

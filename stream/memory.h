@@ -10,8 +10,10 @@
 namespace gls {
 
 /// Memory this process may use: the smallest of physical memory, the cgroup's limit (v2
-/// `memory.max`, v1 `memory.limit_in_bytes`, of the cgroup in /proc/self/cgroup) and Slurm's
-/// allocation (`SLURM_MEM_PER_NODE` MiB, or `SLURM_MEM_PER_CPU` MiB x `SLURM_CPUS_ON_NODE`).
+/// `memory.max`, v1 `memory.limit_in_bytes`, of the cgroup in /proc/self/cgroup and its
+/// ancestors) and this task's share of the Slurm job (`SLURM_MEM_PER_NODE` MiB divided among
+/// the node's tasks, or `SLURM_MEM_PER_CPU` MiB x `SLURM_CPUS_PER_TASK`, else x the node's
+/// CPUs divided among its tasks).
 std::uint64_t available_memory();
 /// The same from given sources, for tests: `physical` bytes, the text of /proc/self/cgroup,
 /// the cgroup file system's root (/sys/fs/cgroup) and an environment lookup.

@@ -697,8 +697,10 @@ Manifest plan(const StreamOptions& options) {
     // The halo grows like 1 / sqrt(lambda), and below the minimum the global system is singular.
     if (patching.smooth.barycenter_weight < min_barycenter_weight)
     {
-        char message[160];
-        std::snprintf(message, sizeof message, "out of core, lambda (barycenter weight) must be at least %g (it is %g)",
+        char message[256];
+        std::snprintf(message, sizeof message,
+                      "out of core, lambda (barycenter weight) must be at least %g (it is %g); smaller lambda runs in "
+                      "core (--in-core), with a feature or fixed vertex in every component",
                       min_barycenter_weight, patching.smooth.barycenter_weight);
         throw Error(message);
     }
@@ -911,8 +913,8 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     report.patches = settings.patches;
     report.partition_seconds = seconds_since(start);
     // The patches' vertex and face copies (each face about as often as its corners), the
-    // results of every pass (blend zones overlap less than halos), the blended positions
-    // and normals; with the files of the read pass still there.
+    // results and blended positions of two passes (blend zones overlap less than halos; older
+    // passes are deleted) and the normals; with the files of the read pass still there.
     {
         const double copies = static_cast<double>(partition.routed_vertices());
         const double share = n ? copies / static_cast<double>(n) : 1.0;
@@ -920,7 +922,8 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         const double vertices = static_cast<double>(n), faces = static_cast<double>(polygons);
         report.disk_estimate_bytes = static_cast<std::uint64_t>(
             32.0 * vertices + copies * sizeof(VertexRecord) + share * faces * 4.0 * (1.0 + corners) +
-            patching.passes * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) + 24.0 * vertices);
+            std::min(patching.passes, 2) * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) +
+            24.0 * vertices);
         check_free_space(work, static_cast<double>(report.disk_estimate_bytes) - 32.0 * vertices, "after partitioning");
     }
 
@@ -1137,6 +1140,7 @@ void blend_work(const Manifest& manifest, const WorkDirectory& work, int pass, s
     }
     // Figures of the pass, from the result headers.
     std::int64_t iteration_sum = 0;
+    report.patch_seconds = 0;
     report.max_iterations = 0;
     report.max_residual = 0;
     report.truncated_vertices = report.feature_vertices = report.fixed_vertices = 0;

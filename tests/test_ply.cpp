@@ -277,7 +277,10 @@ TEST(Ply, FuzzRegressions) {
                                             empty_element.size(), "fuzz");
     EXPECT_EQ(ply.elements[0].count, 0u);
     // Billions of records without properties in a binary file: nothing to read, but each
-    // would have been a line of an ASCII copy.
+    // would have been a line of an ASCII copy. Refused in ASCII too, so encodings convert.
+    const std::string ascii_empty = "ply\nformat ascii 1.0\nelement face 2\nend_header\n\n\n";
+    EXPECT_THROW(gls::parse_ply(reinterpret_cast<const std::uint8_t*>(ascii_empty.data()), ascii_empty.size(), "fuzz"),
+                 gls::Error);
     const std::string no_properties =
         "ply\nformat binary_little_endian 1.0\nelement vertex 2238994010196672511\nend_header\n";
     try {

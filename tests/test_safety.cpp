@@ -1,6 +1,7 @@
 // What gls must never do to a user's files: replace a device, FIFO or symbolic link with a
 // regular file, leave temporaries behind on a signal, write through a planted link, or fail
 // on input that can be read only once.
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 
@@ -54,6 +55,9 @@ TEST_F(Safety, CharacterDeviceOutputStaysADevice) {
     if (::geteuid() != 0) GTEST_SKIP() << "mknod needs root";
     // A null device of our own (the same numbers as /dev/null), never /dev/null itself.
     ASSERT_EQ(::mknod(path("null").c_str(), S_IFCHR | 0666, makedev(1, 3)), 0);
+    const int usable = ::open(path("null").c_str(), O_WRONLY);
+    if (usable < 0) GTEST_SKIP() << "device nodes cannot be opened here (a nodev mount)";
+    ::close(usable);
     const Outcome run = cli("smooth " + path("in.ply") + " " + path("null") + " --quiet --report " + path("null"));
     EXPECT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(kind(path("null")), S_IFCHR);
@@ -92,10 +96,33 @@ TEST_F(Safety, DevStdoutAndProcessSubstitutionOutputs) {
     EXPECT_EQ(kind(path("stdout")), S_IFLNK);
     ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " /dev/fd/1 --quiet > " + path("c.ply")), 0);
     EXPECT_TRUE(read(path("c.ply")) == expected_);
+    // Appended to, as `>>` asks, not truncated.
+    write("log.ply", "before\n");
+    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " /dev/stdout --quiet >> " + path("log.ply")), 0);
+    EXPECT_TRUE(read(path("log.ply")) == "before\n" + expected_);
+    // bash's >(cmd): the reader may finish after gls; wait for its file to be whole.
     ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " >(cat > " + path("b.ply") +
-                    ") --quiet; sleep 0.5"),
+                    ") --quiet; for i in $(seq 200); do [ $(stat -c %s " + path("b.ply") +
+                    " 2>/dev/null || echo 0) -ge " + std::to_string(expected_.size()) + " ] && break; sleep 0.05; done"),
               0);
     EXPECT_TRUE(read(path("b.ply")) == expected_);
+}
+
+TEST_F(Safety, AnotherUsersLinkInASharedDirectoryIsNotFollowed) {
+    if (::geteuid() != 0) GTEST_SKIP() << "giving a link to another user needs root";
+    fs::create_directories(path("shared"));
+    fs::permissions(path("shared"), fs::perms::all | fs::perms::sticky_bit);
+    write("victim.txt", "precious");
+    fs::create_symlink(path("victim.txt"), path("shared/out.ply"));
+    ASSERT_EQ(::lchown(path("shared/out.ply").c_str(), 12345, 12345), 0);
+    const Outcome run = cli("smooth " + path("in.ply") + " " + path("shared/out.ply"));
+    EXPECT_EQ(run.code, 1);
+    EXPECT_NE(run.err.find("not followed"), std::string::npos) << run.err;
+    EXPECT_EQ(read(path("victim.txt")), "precious");
+    // Our own link there is followed.
+    ASSERT_EQ(::lchown(path("shared/out.ply").c_str(), 0, 0), 0);
+    EXPECT_EQ(cli("smooth " + path("in.ply") + " " + path("shared/out.ply") + " --quiet").code, 0);
+    EXPECT_TRUE(read(path("victim.txt")) == expected_);
 }
 
 TEST_F(Safety, PipesAndProcessSubstitutionAsInputInEveryMode) {
@@ -122,7 +149,9 @@ TEST_F(Safety, SigpipeOnStandardOutputLeavesNoSpool) {
     ASSERT_EQ(shell("set -o pipefail; " + std::string(GLS_BINARY) + " smooth - - --quiet --tmp " + path("tmp") + " < " +
                     path("in.ply") + " | head -c 100 > /dev/null; echo ${PIPESTATUS[0]} > " + path("status.txt")),
               0);
-    EXPECT_EQ(std::stoi(read(path("status.txt"))), 128 + SIGPIPE);
+    // Killed by SIGPIPE, or (where the test runner ignores it, which gls keeps) a write error.
+    const int status = std::stoi(read(path("status.txt")));
+    EXPECT_TRUE(status == 128 + SIGPIPE || status == 1) << status;
     EXPECT_TRUE(entries(path("tmp")).empty());
 }
 
@@ -181,10 +210,13 @@ TEST_F(Safety, UnconvergedWarningSaysWhatHappened) {
     const Outcome capped = cli("smooth " + path("in.ply") + " " + path("out.ply") + " --max-iterations 30");
     EXPECT_EQ(capped.code, 0) << capped.err;
     EXPECT_NE(capped.err.find("stopped at --max-iterations 30 "), std::string::npos) << capped.err;
-    const Outcome unsolved = cli("smooth " + path("in.ply") + " " + path("none.ply") + " --max-iterations 1");
-    EXPECT_EQ(unsolved.code, 1) << unsolved.err;
-    EXPECT_NE(unsolved.err.find("not solved"), std::string::npos) << unsolved.err;
-    expect_no_output("none.ply");
+    // A cap asked for is the user's choice, however far from converged: a warning, not an error.
+    const Outcome one = cli("smooth " + path("in.ply") + " " + path("one.ply") + " --max-iterations 1");
+    EXPECT_EQ(one.code, 0) << one.err;
+    EXPECT_NE(one.err.find("stopped at --max-iterations 1 "), std::string::npos) << one.err;
+    // A loose tolerance is met, not refused.
+    const Outcome loose = cli("smooth " + path("in.ply") + " " + path("loose.ply") + " --tolerance 0.05 --quiet");
+    EXPECT_EQ(loose.code, 0) << loose.err;
 }
 
 std::vector<double> positions_of(const std::string& file) { return gls::extract_mesh(gls::read_ply(file), file).positions; }
@@ -292,8 +324,16 @@ TEST_F(Safety, DefaultBudgetFollowsTheCgroupAndTheSlurmJob) {
     EXPECT_EQ(gls::available_memory(physical, "4:memory:/v1job\n", root, lookup), 2ull << 30) << "cgroup v1";
     write("cg/job/memory.max", "max\n");
     EXPECT_EQ(gls::available_memory(physical, "0::/job\n", root, lookup), physical) << "no v2 limit";
+    EXPECT_EQ(gls::available_memory(physical, "4:memory:/gone\n", root, lookup), physical) << "no v1 limit anywhere";
     environment["SLURM_MEM_PER_NODE"] = "512";
     EXPECT_EQ(gls::available_memory(physical, "4:memory:/v1job\n", root, lookup), 512ull << 20);
+    environment["SLURM_TASKS_PER_NODE"] = "4(x2)";
+    EXPECT_EQ(gls::available_memory(physical, "", root, lookup), 128ull << 20) << "a quarter for each of 4 tasks";
+    // A limit on an ancestor (a Slurm job above its step) binds the step too.
+    fs::create_directories(path("cg/job/step_0"));
+    write("cg/job/memory.max", "1073741824\n");
+    EXPECT_EQ(gls::available_memory(physical, "0::/job/step_0\n", root, [](const char*) -> const char* { return nullptr; }),
+              1ull << 30);
     environment.clear();
     environment["SLURM_MEM_PER_CPU"] = "100";
     environment["SLURM_CPUS_ON_NODE"] = "3";
