@@ -992,7 +992,7 @@ std::uint64_t grid_size(const PlyFile& ply, const std::string& key, const std::s
     return 0;
 }
 
-double distance(const std::vector<double>& p, std::uint32_t a, std::uint32_t b) {
+double distance(const std::vector<double>& p, std::size_t a, std::size_t b) {
     const double dx = p[3 * a] - p[3 * b], dy = p[3 * a + 1] - p[3 * b + 1], dz = p[3 * a + 2] - p[3 * b + 2];
     return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
@@ -1068,7 +1068,7 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
     double facing = 0;
     for (std::size_t f = first_face; f + 1 < mesh.face_offsets.size(); ++f) {
         const double* corners[3];
-        for (int k = 0; k < 3; ++k) corners[k] = &mesh.positions[3 * mesh.face_indices[mesh.face_offsets[f] + k]];
+        for (int k = 0; k < 3; ++k) corners[k] = &mesh.positions[3 * std::size_t{mesh.face_indices[mesh.face_offsets[f] + k]}];
         double normal[3] = {0, 0, 0};
         add_face_normal(corners, 3, normal);
         for (int k = 0; k < 3; ++k) facing -= normal[k] * corners[0][k];
@@ -1144,11 +1144,11 @@ void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& 
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
             const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
             corners.clear();
-            for (std::uint64_t c = begin; c < end; ++c) corners.push_back(&positions[3 * mesh.face_indices[c]]);
+            for (std::uint64_t c = begin; c < end; ++c) corners.push_back(&positions[3 * std::size_t{mesh.face_indices[c]}]);
             double nf[3] = {0, 0, 0};
             add_face_normal(corners.data(), corners.size(), nf);
             for (std::uint64_t c = begin; c < end; ++c)
-                for (int k = 0; k < 3; ++k) normals[3 * mesh.face_indices[c] + k] += nf[k];
+                for (int k = 0; k < 3; ++k) normals[3 * std::size_t{mesh.face_indices[c]} + k] += nf[k];
         }
         normalize_normals(normals.data(), vertices.count);
     }

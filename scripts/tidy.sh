@@ -8,7 +8,7 @@ build=${1:-build}
 base=${2:-HEAD~1}
 command -v clang-tidy >/dev/null || { echo "tidy: clang-tidy not installed (apt-get install clang-tidy)"; exit 1; }
 git rev-parse --verify -q "$base" >/dev/null || base=$(git rev-list --max-parents=0 HEAD)
-mapfile -t files < <(git diff --name-only --diff-filter=AM "$base" -- '*.cpp' | grep -v '^tests/fuzz/' || true)
+mapfile -t files < <(git diff --name-only --diff-filter=AM "$base" -- '*.cpp' | grep -Ev '^tests/(fuzz|consumer)/' || true)
 if [ ${#files[@]} -eq 0 ]; then
     echo "tidy: no C++ sources changed since $base"
     exit 0

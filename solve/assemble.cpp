@@ -159,7 +159,7 @@ std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double
     if (kind == LaplacianWeights::edge_length) {
         for (std::uint64_t v = 0; v < n; ++v)
             for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e)
-                w[e] = 1.0 / std::max(distance(x + 3 * v, x + 3 * adjacency.neighbours[e]), 1e-300);
+                w[e] = 1.0 / std::max(distance(x + 3 * std::size_t{v}, x + 3 * std::size_t{adjacency.neighbours[e]}), 1e-300);
     } else {
         // Polygons are fanned from their first corner for the angles.
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {

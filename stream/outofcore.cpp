@@ -521,7 +521,7 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
     std::uint64_t slots = 2;
     while (slots < 2 * n) slots *= 2;
     std::vector<std::uint32_t> table(slots, std::numeric_limits<std::uint32_t>::max());
-    auto slot_of = [&](std::uint32_t id) { return (id * 0x9e3779b1u) & (slots - 1); };
+    auto slot_of = [&](std::uint32_t id) { return static_cast<std::uint32_t>(id * 0x9e3779b1u) & (slots - 1); };  // wraps on purpose
     for (std::uint64_t i = 0; i < n; ++i) {
         std::uint64_t h = slot_of(input.vertices[i].id);
         while (table[h] != std::numeric_limits<std::uint32_t>::max()) h = (h + 1) & (slots - 1);
@@ -1218,11 +1218,11 @@ void write_work(const Manifest& manifest, const WorkDirectory& work, const std::
                 bool touches = false;
                 for (std::uint32_t c = 0; c < k && !touches; ++c) touches = face[c] >= first && face[c] < first + count;
                 if (!touches) return;
-                corners.resize(3 * k);
+                corners.resize(3 * std::size_t{k});
                 pointers.resize(k);
                 for (std::uint32_t c = 0; c < k; ++c) {
-                    std::memcpy(&corners[3 * c], cache.get(face[c]), 3 * sizeof(double));
-                    pointers[c] = &corners[3 * c];
+                    std::memcpy(&corners[3 * std::size_t{c}], cache.get(face[c]), 3 * sizeof(double));
+                    pointers[c] = &corners[3 * std::size_t{c}];
                 }
                 double normal[3] = {0, 0, 0};
                 add_face_normal(pointers.data(), k, normal);

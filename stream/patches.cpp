@@ -49,7 +49,7 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
         const auto* count = reinterpret_cast<const std::uint8_t*>(&corners);
         faces.data.insert(faces.data.end(), count, count + 4);
         const auto* first = reinterpret_cast<const std::uint8_t*>(&mesh.face_indices[mesh.face_offsets[f]]);
-        faces.data.insert(faces.data.end(), first, first + 4 * corners);
+        faces.data.insert(faces.data.end(), first, first + 4 * std::size_t{corners});
     }
     ply.elements = {std::move(vertices), std::move(faces)};
     const std::string in = directory.path() + "/in.ply", out = directory.path() + "/out.ply";

@@ -23,7 +23,7 @@ using gls::Mesh;
 using Vec = std::array<double, 3>;
 
 Vec at(const Mesh& mesh, std::uint32_t v) {
-    return {mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]};
+    return {mesh.positions[3 * std::size_t{v}], mesh.positions[3 * std::size_t{v} + 1], mesh.positions[3 * std::size_t{v} + 2]};
 }
 Vec minus(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 Vec along(const Vec& a, const Vec& d, double t) { return {a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]}; }

@@ -261,7 +261,7 @@ TEST(Ply, RangeGridTriangulatesSquaresSkipsHolesAndDepthJumps) {
     const gls::Mesh grid = mesh_of(face_elements::range_grid_file(6, 5, 5, {3, 17}));
     for (std::uint64_t f = 0; f < grid.face_count(); ++f) {
         const double* p[3];
-        for (int k = 0; k < 3; ++k) p[k] = &grid.positions[3 * grid.face_indices[grid.face_offsets[f] + k]];
+        for (int k = 0; k < 3; ++k) p[k] = &grid.positions[3 * std::size_t{grid.face_indices[grid.face_offsets[f] + k]}];
         double normal[3] = {0, 0, 0};
         gls::add_face_normal(p, 3, normal);
         EXPECT_LT(normal[2], 0) << "face " << f;

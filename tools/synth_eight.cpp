@@ -79,12 +79,12 @@ void mesh_eight(std::uint64_t target_vertices, std::vector<double>& positions, s
     // Orient outward: compare the first triangles' normals with the implicit's gradient.
     double agreement = 0;
     for (std::size_t f = 0; f < triangles.size() / 3; ++f) {
-        const double* a = &positions[3 * triangles[3 * f]];
-        const double* b = &positions[3 * triangles[3 * f + 1]];
-        const double* c = &positions[3 * triangles[3 * f + 2]];
+        const double* a = &positions[3 * std::size_t{triangles[3 * f]}];
+        const double* b = &positions[3 * std::size_t{triangles[3 * f + 1]}];
+        const double* c = &positions[3 * std::size_t{triangles[3 * f + 2]}];
         const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
         const double n[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
-        const double* g = &normals[3 * triangles[3 * f]];
+        const double* g = &normals[3 * std::size_t{triangles[3 * f]}];
         agreement += n[0] * g[0] + n[1] * g[1] + n[2] * g[2];
     }
     if (agreement < 0)
