@@ -59,21 +59,25 @@ function(gls_library name)
   gls_warnings(gls_${name})
 endfunction()
 
-# io: PLY reading and writing, output files and temporaries, the mesh arrays every stage exchanges.
+# core: the mesh arrays and errors every stage exchanges, small geometry.
+gls_library(core core/geometry.cpp)
+
+# io: PLY reading and writing, output files and temporaries.
 gls_library(io io/ply.cpp io/files.cpp)
+target_link_libraries(gls_io PUBLIC gls_core)
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
 gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
-target_link_libraries(gls_solve PUBLIC gls_io OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
+target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
 target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 
 # partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).
 gls_library(partition partition/partition.cpp)
-target_link_libraries(gls_partition PUBLIC gls_io PRIVATE OpenVDB::openvdb)
+target_link_libraries(gls_partition PUBLIC gls_core PRIVATE OpenVDB::openvdb)
 
 # stream: the patch driver over partition and solve.
 gls_library(stream stream/patches.cpp stream/outofcore.cpp stream/memory.cpp)
-target_link_libraries(gls_stream PUBLIC gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
+target_link_libraries(gls_stream PUBLIC gls_io gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
@@ -84,7 +88,7 @@ target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb
 add_library(gls_all INTERFACE)
 add_library(gls::gls ALIAS gls_all)
 set_target_properties(gls_all PROPERTIES EXPORT_NAME gls)
-target_link_libraries(gls_all INTERFACE gls_io gls_solve gls_partition gls_stream gls_tools)
+target_link_libraries(gls_all INTERFACE gls_core gls_io gls_solve gls_partition gls_stream gls_tools)
 
 # MPI (Open MPI from Debian): `mpirun -n N gls smooth` over the staged out-of-core functions.
 find_package(MPI COMPONENTS CXX QUIET)
@@ -109,7 +113,7 @@ endif()
 
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.
 if(GLS_FUZZ)
-  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp io/ply.cpp io/files.cpp)
+  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp core/geometry.cpp io/ply.cpp io/files.cpp)
   target_include_directories(fuzz_ply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
   target_link_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -118,9 +122,9 @@ endif()
 # Installed: the gls binary, the libraries with their headers under <gls/...>, and a CMake
 # package (find_package(gls CONFIG) and target_link_libraries(app gls::gls)).
 install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
+install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
+install(DIRECTORY core io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
   FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE)
 install(EXPORT glsTargets NAMESPACE gls:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
 configure_package_config_file(cmake/glsConfig.cmake.in ${PROJECT_BINARY_DIR}/glsConfig.cmake

@@ -15,7 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "io/error.h"
+#include "core/error.h"
+#include "core/geometry.h"
+#include "core/mesh.h"
 
 namespace gls {
 
@@ -107,16 +109,6 @@ std::vector<std::uint8_t> encode_element(const PlyElement& element, PlyFormat fo
 /// Serialises `ply` into bytes (what write_ply writes).
 std::vector<std::uint8_t> serialize_ply(const PlyFile& ply, PlyFormat format);
 
-/// Polygon mesh as plain arrays: what the solver stages exchange.
-struct Mesh {
-    std::vector<double> positions;             ///< 3 * vertex_count, x y z interleaved
-    std::vector<std::uint64_t> face_offsets;   ///< face_count + 1 offsets into face_indices
-    std::vector<std::uint32_t> face_indices;   ///< corners of every face, back to back
-
-    std::uint64_t vertex_count() const { return positions.size() / 3; }
-    std::uint64_t face_count() const { return face_offsets.empty() ? 0 : face_offsets.size() - 1; }
-};
-
 /// Where a file's faces come from: element "face" (polygons), else "tristrips" (triangle
 /// strips), else "range_grid" (a range scanner's grid of samples, triangulated); the first of
 /// them with records. The element itself is always written back untouched.
@@ -177,10 +169,4 @@ bool has_normals(const PlyElement& vertices);
 /// Writes positions (3 per record) and, if not null, normals into the chunk's x, y, z and
 /// nx, ny, nz, converted to their declared types; a zero normal leaves the record's as it was.
 void store_chunk_positions(PlyElement& vertices, const double* positions, const double* normals);
-/// Adds the area-weighted normal of the polygon `corners[0 .. count)` (Newell's method) to
-/// `normal`; store_positions sums these over each vertex's faces and normalises.
-void add_face_normal(const double* const* corners, std::size_t count, double normal[3]);
-/// Scales each of `n` 3-vectors to unit length (zero stays zero).
-void normalize_normals(double* normals, std::uint64_t n);
-
 }  // namespace gls

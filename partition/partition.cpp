@@ -8,7 +8,7 @@
 
 #include <openvdb/openvdb.h>
 
-#include "io/ply.h"
+#include "core/error.h"
 
 namespace gls {
 

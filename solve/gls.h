@@ -22,7 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "../io/ply.h"
+#include "core/error.h"
+#include "core/mesh.h"
 
 namespace gls {
 

@@ -6,15 +6,13 @@
 #include <cmath>
 #include <memory>
 
+#include "core/geometry.h"
 #include "gls.h"
 #include "internal.h"
 
 namespace gls {
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 struct Stage {
     std::vector<double> positions;

@@ -37,8 +37,10 @@
 #include <map>
 #include <type_traits>
 
-#include "partition/partition.h"
+#include "core/geometry.h"
+#include "io/ply.h"
 #include "memory.h"
+#include "partition/partition.h"
 #include "stream.h"
 
 namespace gls {
@@ -46,9 +48,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
 constexpr std::uint64_t chunk_records = 1u << 16;

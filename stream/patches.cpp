@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "io/ply.h"
 #include "stream.h"
 
 namespace gls {

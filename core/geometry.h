@@ -1,0 +1,21 @@
+// gls core: small geometry every stage needs.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+
+namespace gls {
+
+/// Adds the area-weighted normal of the polygon `corners[0 .. count)` (Newell's method) to
+/// `normal`: summed over a vertex's faces, the area-weighted vertex normal.
+void add_face_normal(const double* const* corners, std::size_t count, double normal[3]);
+/// Scales each of `n` 3-vectors to unit length (zero stays zero).
+void normalize_normals(double* normals, std::uint64_t n);
+
+/// Seconds since `start` on the steady clock.
+inline double seconds_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace gls
