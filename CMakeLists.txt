@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # The optional parts; tests and benchmarks only by default when gls is the project being built.
 option(GLS_BUILD_TESTS "Build the test suite (needs GoogleTest)" ${PROJECT_IS_TOP_LEVEL})
 option(GLS_BUILD_BENCH "Build the benchmark gls_bench" ${PROJECT_IS_TOP_LEVEL})
+option(GLS_INSTALL "Install the gls binary, libraries, headers and CMake package" ${PROJECT_IS_TOP_LEVEL})
 option(GLS_WERROR "Treat compiler warnings as errors" OFF)
 option(GLS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GLS_FUZZ "Build the libFuzzer target fuzz_ply (needs clang)" OFF)
@@ -23,25 +24,10 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenMP REQUIRED COMPONENTS CXX)
-# OpenVDB installs its find module in a folder of its own: look for it on the usual prefixes.
-find_path(GLS_OPENVDB_MODULE_DIR FindOpenVDB.cmake
-  PATH_SUFFIXES lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB lib/cmake/OpenVDB lib64/cmake/OpenVDB share/cmake/OpenVDB
-  DOC "Folder of OpenVDB's FindOpenVDB.cmake" REQUIRED)
-list(APPEND CMAKE_MODULE_PATH ${GLS_OPENVDB_MODULE_DIR})
-find_package(OpenVDB REQUIRED)
-# PCL's CMake config drags in VTK and Qt; only four of its libraries are used, found directly.
-find_path(PCL_INCLUDE_DIR pcl/point_types.h PATH_SUFFIXES pcl-1.13 pcl-1.12 pcl-1.11 REQUIRED)
-set(PCL_LIBRARIES)
-foreach(component features search kdtree common)
-  find_library(PCL_${component}_LIBRARY NAMES pcl_${component} REQUIRED)
-  list(APPEND PCL_LIBRARIES ${PCL_${component}_LIBRARY})
-endforeach()
-find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
-find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(FLANN REQUIRED IMPORTED_TARGET flann)
+include(cmake/glsDependencies.cmake)
+if(NOT GLS_DEPENDENCIES_FOUND)
+  message(FATAL_ERROR "gls needs: ${GLS_DEPENDENCIES_MISSING} (scripts/install-deps.sh installs them on Debian)")
+endif()
 
 # Warnings for gls's own targets only, never for a project that builds gls as a part.
 function(gls_warnings target)
@@ -68,8 +54,7 @@ target_link_libraries(gls_io PUBLIC gls_core)
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
 gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
-target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen ${PCL_LIBRARIES} PkgConfig::FLANN ${CHOLMOD_LIBRARY})
-target_include_directories(gls_solve PRIVATE ${PCL_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::pcl PkgConfig::FLANN gls_deps::cholmod)
 
 # partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).
 gls_library(partition partition/partition.cpp)
@@ -121,17 +106,19 @@ endif()
 
 # Installed: the gls binary, the libraries with their headers under <gls/...>, and a CMake
 # package (find_package(gls CONFIG) and target_link_libraries(app gls::gls)).
-install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY core io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
-  FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE)
-install(EXPORT glsTargets NAMESPACE gls:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
-configure_package_config_file(cmake/glsConfig.cmake.in ${PROJECT_BINARY_DIR}/glsConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
-write_basic_package_version_file(${PROJECT_BINARY_DIR}/glsConfigVersion.cmake COMPATIBILITY SameMinorVersion)
-install(FILES ${PROJECT_BINARY_DIR}/glsConfig.cmake ${PROJECT_BINARY_DIR}/glsConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+if(GLS_INSTALL)
+  install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY core io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
+    FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE)
+  install(EXPORT glsTargets NAMESPACE gls:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+  configure_package_config_file(cmake/glsConfig.cmake.in ${PROJECT_BINARY_DIR}/glsConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/glsConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/glsConfig.cmake ${PROJECT_BINARY_DIR}/glsConfigVersion.cmake
+    cmake/glsDependencies.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
+endif()
 
 if(GLS_BUILD_TESTS)
   enable_testing()

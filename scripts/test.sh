@@ -3,6 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cmake -B build -S . -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -B build -S . -DCMAKE_BUILD_TYPE=Release -DGLS_BUILD_TESTS=ON >/dev/null
 cmake --build build -j"$(nproc)"
-ctest --test-dir build --output-on-failure -j2 --timeout 900
+ctest --test-dir build --output-on-failure --no-tests=error -j2 --timeout 900

@@ -1,7 +1,9 @@
 find_package(GTest REQUIRED)
+set(GLS_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+  "Real scans for the tests (shared/data beside the checkout); tests that need them skip when absent")
 add_executable(gls_tests test_ply.cpp test_solve.cpp test_stream.cpp test_cli.cpp test_safety.cpp test_compare.cpp)
 target_link_libraries(gls_tests PRIVATE gls_stream gls_solve gls_tools GTest::gtest GTest::gtest_main Eigen3::Eigen)
-target_compile_definitions(gls_tests PRIVATE GLS_BINARY="$<TARGET_FILE:gls>" GLS_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+target_compile_definitions(gls_tests PRIVATE GLS_BINARY="$<TARGET_FILE:gls>" GLS_SHARED_DATA="${GLS_TEST_DATA_DIR}"
   GLS_FUZZ_CORPUS="${PROJECT_BINARY_DIR}/fuzz-corpus" GLS_MPIRUN="$<IF:$<BOOL:${GLS_MPI}>,${MPIEXEC_EXECUTABLE},>")
 add_dependencies(gls_tests gls)
 gls_warnings(gls_tests)
@@ -9,10 +11,15 @@ include(GoogleTest)
 gtest_discover_tests(gls_tests DISCOVERY_TIMEOUT 60)
 
 # The package as a consumer sees it: installed into a temporary prefix, found with
-# find_package(gls CONFIG REQUIRED), linked as gls::gls, smoothing a mesh.
+# find_package(gls CONFIG REQUIRED), linked as gls::gls, smoothing a mesh. Not for sanitized
+# builds: a consumer of sanitized static libraries would need the sanitizers too.
+if(GLS_SANITIZE OR NOT GLS_INSTALL)
+  return()
+endif()
 add_test(NAME Package.InstallAndBuildAConsumer
-  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
-          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -DGENERATOR=${CMAKE_GENERATOR}
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DROOT=${PROJECT_SOURCE_DIR}
+          -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
+          -DGENERATOR=${CMAKE_GENERATOR} -DCOMPILER=${CMAKE_CXX_COMPILER}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
 set_tests_properties(Package.InstallAndBuildAConsumer PROPERTIES TIMEOUT 600)
 # gls itself configures with its tests off where GoogleTest cannot be found.
