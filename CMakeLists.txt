@@ -34,14 +34,19 @@ function(gls_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra $<$<BOOL:${GLS_WERROR}>:-Werror>)
 endfunction()
 
-# A library stage: gls_NAME, exported and aliased as gls::NAME. Headers are included as
-# "io/ply.h" inside the tree and as <gls/io/ply.h> once installed.
+# Users include <gls/io/ply.h>, in the tree as well as installed: a "gls" link to the sources in
+# the build tree stands for the installed include/gls. Headers include each other relatively.
+file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/include)
+file(CREATE_LINK ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/include/gls SYMBOLIC)
+
+# A library stage: gls_NAME, exported and aliased as gls::NAME.
 function(gls_library name)
   add_library(gls_${name} STATIC ${ARGN})
   add_library(gls::${name} ALIAS gls_${name})
   set_target_properties(gls_${name} PROPERTIES EXPORT_NAME ${name})
   target_include_directories(gls_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/gls>)
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(gls_${name} PUBLIC cxx_std_17)
   gls_warnings(gls_${name})
 endfunction()
 

@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <string>
 
-#include "core/error.h"
+#include "../core/error.h"
 
 namespace gls {
 

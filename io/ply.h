@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
-#include "core/geometry.h"
-#include "core/mesh.h"
+#include "../core/error.h"
+#include "../core/geometry.h"
+#include "../core/mesh.h"
 
 namespace gls {
 

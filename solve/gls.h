@@ -22,8 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
-#include "core/mesh.h"
+#include "../core/error.h"
+#include "../core/mesh.h"
 
 namespace gls {
 

@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "io/files.h"
+#include "../io/files.h"
 #include "memory.h"
-#include "solve/gls.h"
+#include "../solve/gls.h"
 
 namespace gls {
 

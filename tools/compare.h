@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "io/ply.h"
+#include "../io/ply.h"
 
 namespace gls {
 

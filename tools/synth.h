@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "io/ply.h"
+#include "../io/ply.h"
 
 namespace gls {
 

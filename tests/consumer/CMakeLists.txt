@@ -1,7 +1,6 @@
 # A project that uses gls as a user would: through its installed CMake package.
 cmake_minimum_required(VERSION 3.25)
 project(gls_consumer LANGUAGES CXX)
-set(CMAKE_CXX_STANDARD 17)
 find_package(gls CONFIG REQUIRED)
 message(STATUS "gls from ${gls_DIR}")
 add_executable(app app.cpp)

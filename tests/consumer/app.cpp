@@ -1,6 +1,8 @@
 // Smooths IN.ply into OUT.ply with the installed library: what `gls smooth --in-core` does.
 #include <gls/io/ply.h>
 #include <gls/solve/gls.h>
+#include <gls/stream/stream.h>
+#include <gls/tools/compare.h>
 
 #include <cstdio>
 
@@ -15,6 +17,16 @@ int main(int argc, char** argv) {
         const gls::SmoothResult result = gls::smooth(mesh, {}, gls::SmoothOptions{});
         gls::store_positions(ply, mesh, result.positions);
         gls::write_ply(ply, argv[2], ply.format);
+        // The other stages link too: the out-of-core driver on the same mesh, and the comparison.
+        gls::PatchOptions patches;
+        patches.patch_vertices = 500;
+        const gls::SmoothResult streamed = gls::smooth_patches(mesh, {}, patches);
+        gls::Mesh in_core = mesh, out_of_core = mesh;
+        in_core.positions = result.positions;
+        out_of_core.positions = streamed.positions;
+        const gls::Comparison difference = gls::compare_meshes(out_of_core, in_core);
+        std::printf("out of core vs in core: %.2e mean edge lengths at most\n", difference.max_h);
+        if (!(difference.max_h < 1e-3)) return 1;
     } catch (const gls::Error& e) {
         std::fprintf(stderr, "app: %s\n", e.what());
         return 1;
