@@ -359,6 +359,7 @@ struct Manifest {
     std::uint64_t input_bytes = 0, input_checksum = 0;  // 0: not recorded
     std::uint64_t vertices = 0, faces = 0, vertex_element = 0, face_element = 0;
     bool has_faces = false, output_normals = false;
+    std::string faces_from = "none";  // face_source_name() of the input's faces
     int output_format = -1, passes = 1;
     std::uint64_t patch_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     std::uint64_t constraints_checksum = 0;  // of the feature and fixed vertex lists
@@ -377,6 +378,7 @@ struct Manifest {
         field("vertex_element", vertex_element);
         field("face_element", face_element);
         field("has_faces", has_faces);
+        field("faces_from", faces_from);
         field("output_normals", output_normals);
         field("output_format", output_format);
         field("passes", passes);
@@ -755,6 +757,7 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
         vertex_element = static_cast<std::size_t>(v);
         n = header.elements[vertex_element].count;
         const FaceSource source = face_source(header);
+        manifest.faces_from = face_source_name(source.kind);
         if (source.kind == FaceSource::Kind::range_grid)
             throw Error(name + ": its faces are a range_grid, which is triangulated in core only (a range scan fits in "
                                "memory): run without --out-of-core");
@@ -1282,7 +1285,7 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.boundary_curves = manifest.boundary_curves;
     report.tolerance = manifest.settings.smooth.tolerance;
     report.iteration_cap = manifest.settings.smooth.max_iterations;
-    report.faces_from = face_source_name(face_source(PlyReader(manifest.input).header()).kind);
+    report.faces_from = manifest.faces_from;
     report.read_seconds = manifest.read_seconds;
     report.partition_seconds = manifest.partition_seconds;
     report.boundary_seconds = manifest.boundary_seconds;
