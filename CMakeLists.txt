@@ -66,7 +66,9 @@ gls_library(partition partition/partition.cpp)
 target_link_libraries(gls_partition PUBLIC gls_core PRIVATE OpenVDB::openvdb)
 
 # stream: the patch driver over partition and solve.
-gls_library(stream stream/patches.cpp stream/outofcore.cpp stream/memory.cpp)
+gls_library(stream stream/memory.cpp stream/spill.cpp stream/work.cpp stream/patch.cpp stream/pass_read.cpp
+  stream/pass_partition.cpp stream/pass_boundary.cpp stream/pass_solve.cpp stream/pass_blend.cpp stream/pass_write.cpp
+  stream/driver.cpp stream/staged.cpp stream/patches.cpp)
 target_link_libraries(gls_stream PUBLIC gls_io gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
@@ -116,7 +118,7 @@ if(GLS_INSTALL)
   install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY core io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
-    FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE)
+    FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE PATTERN "detail" EXCLUDE)
   install(EXPORT glsTargets NAMESPACE gls:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
   configure_package_config_file(cmake/glsConfig.cmake.in ${PROJECT_BINARY_DIR}/glsConfig.cmake
     INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)

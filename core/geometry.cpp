@@ -3,6 +3,10 @@
 #include "geometry.h"
 
 #include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "error.h"
 
 namespace gls {
 
@@ -23,6 +27,23 @@ void normalize_normals(double* normals, std::uint64_t n) {
         const double length = std::sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
         for (int k = 0; k < 3; ++k) nv[k] = length > 0 ? nv[k] / length : 0.0;
     }
+}
+
+VertexFaces vertex_faces(const Mesh& mesh) {
+    const std::uint64_t n = mesh.vertex_count();
+    if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())
+        throw InputError("mesh has too many faces for one system (2^32)");
+    VertexFaces incidence;
+    std::vector<std::uint64_t>& offsets = incidence.offsets;
+    offsets.assign(n + 1, 0);
+    for (std::uint32_t v : mesh.face_indices) ++offsets[v + 1];
+    std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
+    incidence.faces.resize(mesh.face_indices.size());
+    std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            incidence.faces[cursor[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
+    return incidence;
 }
 
 }  // namespace gls

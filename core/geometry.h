@@ -4,6 +4,9 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <vector>
+
+#include "mesh.h"
 
 namespace gls {
 
@@ -12,6 +15,15 @@ namespace gls {
 void add_face_normal(const double* const* corners, std::size_t count, double normal[3]);
 /// Scales each of `n` 3-vectors to unit length (zero stays zero).
 void normalize_normals(double* normals, std::uint64_t n);
+
+/// Vertex -> incident faces: `faces[offsets[v] .. offsets[v + 1])`, ascending, one entry per
+/// corner occurrence (a face listing a vertex twice appears twice, next to itself).
+struct VertexFaces {
+    std::vector<std::uint64_t> offsets;  ///< vertex_count + 1
+    std::vector<std::uint32_t> faces;
+};
+/// Throws gls::InputError for 2^32 faces or more (face numbers are 32-bit).
+VertexFaces vertex_faces(const Mesh& mesh);
 
 /// Seconds since `start` on the steady clock.
 inline double seconds_since(std::chrono::steady_clock::time_point start) {

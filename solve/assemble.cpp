@@ -45,20 +45,6 @@ double distance(const double* a, const double* b) {
 
 }  // namespace
 
-void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::vector<std::uint32_t>& faces) {
-    const std::uint64_t n = mesh.vertex_count();
-    if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())
-        throw Error("mesh has too many faces for one system (2^32)");
-    offsets.assign(n + 1, 0);
-    for (std::uint32_t v : mesh.face_indices) ++offsets[v + 1];
-    std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
-    faces.resize(mesh.face_indices.size());
-    std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
-    for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            faces[cursor[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
-}
-
 namespace {
 
 // Union-find root with path halving.
@@ -246,9 +232,9 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const st
         }
     const std::uint64_t unknowns = system.vertex_of_unknown.size();
 
-    std::vector<std::uint64_t> face_offsets_of_vertex;
-    std::vector<std::uint32_t> faces_of_vertex;
-    vertex_faces(mesh, face_offsets_of_vertex, faces_of_vertex);
+    const VertexFaces incidence = vertex_faces(mesh);
+    const std::vector<std::uint64_t>& face_offsets_of_vertex = incidence.offsets;
+    const std::vector<std::uint32_t>& faces_of_vertex = incidence.faces;
     std::vector<double> face_sum(3 * mesh.face_count(), 0.0);
 #pragma omp parallel for schedule(dynamic, 4096)
     for (std::int64_t f = 0; f < static_cast<std::int64_t>(mesh.face_count()); ++f)

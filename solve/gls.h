@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "../core/error.h"
+#include "../core/geometry.h"
 #include "../core/mesh.h"
 
 namespace gls {
@@ -66,6 +67,21 @@ struct SmoothOptions {
     /// (0..1), one call at a time; empty = silent.
     std::function<void(const char* stage, double fraction)> progress;
 };
+
+/// The SmoothOptions fields a smoothed result depends on, listed once for everything that
+/// records or compares them (a staged run's manifest and its check that a rerun uses the same
+/// options, the run report): visit(key, what, field) with the key files use and the words
+/// messages use. The solver is left out: out of core always uses CG.
+template <typename Options, typename Visit>
+void for_each_smoothing_field(Options& options, Visit&& visit) {
+    visit("lambda", "lambda", options.barycenter_weight);
+    visit("omega", "omega", options.feature_weight);
+    visit("weights", "weighting", options.weights);
+    visit("tolerance", "tolerance", options.tolerance);
+    visit("max_iterations", "iteration limit", options.max_iterations);
+    visit("preconditioner", "preconditioner", options.preconditioner);
+    visit("smooth_boundaries", "boundary handling", options.smooth_boundaries);
+}
 
 /// Per-vertex flags; an empty vector means "none".
 struct Constraints {
@@ -153,10 +169,6 @@ struct Adjacency {
 /// Uses only the faces of `mesh`.
 Adjacency build_adjacency(const Mesh& mesh);
 
-/// Vertex -> incident faces: `faces[offsets[v] .. offsets[v+1])`, ascending, one entry per
-/// corner occurrence (a face listing a vertex twice appears twice, next to itself).
-void vertex_faces(const Mesh& mesh, std::vector<std::uint64_t>& offsets, std::vector<std::uint32_t>& faces);
-
 /// Normalised umbrella weights w_ij, one per adjacency entry (sum_j w_ij = 1 in each row),
 /// from `positions` (3n). Uniform weights return an empty vector: w_ij = 1 / deg(i) needs no
 /// storage. Rows whose cotangent or edge weights degenerate fall back to uniform.
@@ -197,8 +209,7 @@ private:
     const std::vector<double>& weights_;
     std::vector<double> transposed_;             // w_ji at entry (i, j); empty when uniform
     bool ring_only_ = true;                      // all faces are triangles with distinct corners
-    std::vector<std::uint64_t> incidence_offsets_;
-    std::vector<std::uint32_t> incident_faces_;  // one entry per corner occurrence
+    VertexFaces incidence_;
     std::vector<std::uint8_t> feature_;
     double lambda2_, omega2_;
     mutable std::vector<double> scratch_;        // L p

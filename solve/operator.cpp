@@ -19,7 +19,7 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
         const std::uint32_t* t = &mesh.face_indices[c];
         ring_only_ = mesh.face_offsets[f + 1] - c == 3 && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
     }
-    if (!ring_only_) vertex_faces(mesh, incidence_offsets_, incident_faces_);
+    if (!ring_only_) incidence_ = vertex_faces(mesh);
     if (!weights.empty()) {
         // w_ji stored at entry (i, j), found in j's sorted row.
         transposed_.resize(weights.size());
@@ -58,8 +58,8 @@ void NormalOperator::barycenter_term(std::uint64_t a, const double* v, double z[
         for (int c = 0; c < 3; ++c) z[c] += faces * v[3 * a + c];
         return;
     }
-    for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
-        const std::uint32_t f = incident_faces_[k];
+    for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
+        const std::uint32_t f = incidence_.faces[k];
         for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c) {
             const double* q = v + 3 * static_cast<std::uint64_t>(mesh_.face_indices[c]);
             z[0] += q[0];
@@ -127,8 +127,8 @@ std::vector<double> NormalOperator::diagonal() const {
             for (std::uint64_t e = begin; e < end; ++e) sides += adjacency_.edge_faces[e];
             sum += lambda2_ * 0.5 * static_cast<double>(sides);
         } else {
-            for (std::uint64_t k = incidence_offsets_[a]; k < incidence_offsets_[a + 1]; ++k) {
-                const std::uint32_t f = incident_faces_[k];
+            for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
+                const std::uint32_t f = incidence_.faces[k];
                 for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
                     sum += mesh_.face_indices[c] == static_cast<std::uint32_t>(a) ? lambda2_ : 0.0;
             }

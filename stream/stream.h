@@ -106,6 +106,11 @@ void stream_solve(const std::string& work_directory, int pass, std::uint32_t sha
 /// pass and a non-empty `output`, also writes the output.
 StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output,
                           const StreamOptions& runtime);
+/// The patches of shard `shard` (0-based) of `shards`, ascending, given each patch's size:
+/// dealt out largest first (ties by patch number) to the shard with the least load so far,
+/// so shards finish together whatever the patch sizes.
+std::vector<std::uint32_t> shard_patches(const std::vector<std::uint64_t>& sizes, std::uint32_t shard,
+                                         std::uint32_t shards);
 struct StreamStatus {
     std::uint32_t patches = 0;
     int passes = 0;

@@ -1,0 +1,51 @@
+// gls stream, internal: every share of the memory budget the out-of-core passes use, in one
+// place, so that what they hold together stays within the budget.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+
+#include "../memory.h"
+
+namespace gls::stream_detail {
+
+class WorkBudget {
+public:
+    /// Resident bytes per core vertex of a patch being solved (its halo, mesh, solver and
+    /// IC(0) factor included), measured.
+    static constexpr std::uint64_t patch_bytes_per_vertex = 3000;
+
+    /// From the whole process's budget (working_budget(): less the fixed overhead).
+    explicit WorkBudget(std::uint64_t process_budget) : bytes_(working_budget(process_budget)) {}
+    std::uint64_t bytes() const { return bytes_; }
+
+    /// Block cache of positions (read pass edge lengths, normals pass corners): an eighth.
+    std::uint64_t position_cache() const { return bytes_ / 8; }
+    /// Block cache of vertex voxels while faces are routed: an eighth.
+    std::uint64_t voxel_cache() const { return bytes_ / 8; }
+    /// Each patch's routing buffer: an eighth shared by the patches, at most 1 MiB.
+    std::size_t bucket_bytes(std::uint32_t patches) const {
+        return static_cast<std::size_t>(std::min<std::uint64_t>(1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches)));
+    }
+    /// Largest default core: two patches in flight, between 1000 and 200000 vertices.
+    std::uint64_t default_patch_cap() const {
+        return std::clamp<std::uint64_t>(bytes_ / (2 * patch_bytes_per_vertex), 1000, 200000);
+    }
+    /// Patches solved at once: as many as the budget holds, at most `threads`.
+    int patches_in_flight(std::uint64_t patch_vertices, int threads) const {
+        return static_cast<int>(std::clamp<std::uint64_t>(
+            bytes_ / (patch_bytes_per_vertex * std::max<std::uint64_t>(1, patch_vertices)), 1,
+            static_cast<std::uint64_t>(threads)));
+    }
+    /// Each solving thread's block cache of the previous pass's positions: a sixteenth shared.
+    std::uint64_t previous_cache(int in_flight) const { return bytes_ / 16 / static_cast<std::uint64_t>(in_flight); }
+    /// Vertices blended at once: 40 bytes each (sums, weights, held positions) in a quarter.
+    std::uint64_t blend_range() const { return std::max<std::uint64_t>(1, bytes_ / 4 / 40); }
+    /// Vertices whose normals are summed at once: 24 bytes each in a quarter.
+    std::uint64_t normals_range() const { return std::max<std::uint64_t>(1, bytes_ / 4 / 24); }
+
+private:
+    std::uint64_t bytes_;
+};
+
+}  // namespace gls::stream_detail

@@ -1,0 +1,84 @@
+// gls stream, internal: the out-of-core passes, one file each, in the order a run makes them
+// (see driver.cpp for the sequence and for what each spill file holds).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "../../partition/partition.h"
+#include "budget.h"
+#include "patch.h"
+#include "work.h"
+
+namespace gls::stream_detail {
+
+/// What the read pass learns about the input.
+struct InputScan {
+    std::string input;  ///< the file read (the spooled copy of a pipe)
+    std::string name;   ///< the input as messages name it
+    std::size_t vertex_element = 0, face_element = 0;
+    bool has_faces = false, output_normals = false, any_feature = false, constrained = false;
+    std::string faces_from = "none";
+    std::uint64_t vertices = 0;
+    std::uint64_t face_records = 0;  ///< records of the face element
+    std::uint64_t polygons = 0;      ///< faces, or the triangles of strips
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  ///< bounding box
+    double edge_sum = 0, edge_max = 0;
+    std::uint64_t edge_count = 0;  ///< face sides, counted once per face
+    /// Sum of hash(a -> b) - hash(b -> a) over every face side: 0 when each side has a twin
+    /// running the other way, so there is no boundary (and no boundary pass), unless 2^-64.
+    std::uint64_t unpaired_sides = 0;
+    double mean_edge() const { return edge_count ? edge_sum / static_cast<double>(edge_count) : 0.0; }
+};
+
+/// read: positions.bin (3 doubles per vertex), flags.bin (if any vertex is constrained), the
+/// bounding box and edge lengths (corners looked up in a block cache). Spools a pipe first.
+InputScan read_pass(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
+                    const WorkBudget& budget, StreamReport& report);
+
+/// partition: voxel counts of positions.bin, recursive bisection into patches, halo lists;
+/// checks the disk holds what routing and solving will write.
+SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work, const StreamOptions& options,
+                                Settings& settings, const WorkBudget& budget, StreamReport& report);
+
+/// route: every vertex to every patch whose halo may hold it (patches/P.vtx), then the
+/// input's faces likewise (patches/P.fac, a second read of the input: cheaper than spilling).
+void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition,
+                const Settings& settings, const WorkBudget& budget, const StreamOptions& options);
+
+/// boundary: sides used by one face, found at their smaller end's home patch, and the curves
+/// solved as one small system (they are O(sqrt n)).
+Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, const InputScan& scan,
+                       const StreamOptions& options, StreamReport& report);
+
+/// One patch of the spill files: patches/P.vtx and patches/P.fac, faces as local indices.
+PatchInput load_patch(const std::string& directory, std::uint32_t patch);
+
+/// solve: the patches of `patches` of pass `pass` that have no result yet, in parallel
+/// (passK/P.res, each atomic).
+void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass, const std::vector<std::uint32_t>& patches,
+                const WorkBudget& budget, const StreamOptions& options, StreamReport& report);
+
+/// blend: the results of pass `pass`, in vertex ranges that fit the budget, summed in patch
+/// order (any thread count gives the same bits) -> positions-K.bin.
+void blend_pass(const Manifest& manifest, const WorkDirectory& work, int pass, const WorkBudget& budget,
+                const StreamOptions& options, StreamReport& report);
+
+/// normals (if the output has nx, ny, nz) and write: the input again, record by record, x y z
+/// and normals replaced, everything else as it was -> `output` (atomic).
+void write_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& output, const WorkBudget& budget,
+                const StreamOptions& options, StreamReport& report);
+
+/// Every patch of a run, ascending.
+std::vector<std::uint32_t> all_patches(const Manifest& manifest);
+
+/// Reports `done` of `stage` (clamped to [0, 1]) if the options ask for progress.
+void report_progress(const StreamOptions& options, const char* stage, double done);
+
+/// Read, partition, route and boundary into `work`, and its manifest (with the input's size
+/// and checksum if `checksum`); returns the manifest.
+Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
+                        StreamReport& report, bool checksum);
+
+}  // namespace gls::stream_detail

@@ -1,0 +1,163 @@
+// gls stream, internal: spill files. Sequential and buffered writers and readers, a block
+// cache for random access to per-vertex files, per-patch buckets, and chunked PLY visits.
+// Every failure throws gls::IoError naming the file.
+#pragma once
+
+#include <sys/types.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../../core/error.h"
+#include "../../core/mesh.h"
+#include "../../io/ply.h"
+
+namespace gls::stream_detail {
+
+/// Records per chunk when a PLY file or a spill file is read sequentially.
+constexpr std::uint64_t chunk_records = 1u << 16;
+
+[[noreturn]] void file_error(const std::string& path, const char* what);
+
+class FileWriter {
+public:
+    explicit FileWriter(std::string path, const char* mode = "wb");
+    ~FileWriter();
+    FileWriter(const FileWriter&) = delete;
+    FileWriter& operator=(const FileWriter&) = delete;
+    void write(const void* data, std::size_t size);
+    void close();
+
+private:
+    std::string path_;
+    std::FILE* file_ = nullptr;
+};
+
+class FileReader {
+public:
+    explicit FileReader(std::string path);
+    ~FileReader();
+    FileReader(const FileReader&) = delete;
+    FileReader& operator=(const FileReader&) = delete;
+    /// Reads up to `size` bytes; returns how many there were.
+    std::size_t read(void* data, std::size_t size);
+    void read_exactly(void* data, std::size_t size);
+    void seek(std::uint64_t offset);
+
+private:
+    std::string path_;
+    std::FILE* file_;
+};
+
+/// Every record of a spill file; none when it does not exist (a patch that received nothing).
+template <typename T>
+std::vector<T> read_records(const std::string& path);
+
+/// Random access to the K-value records of a per-vertex spill file through a direct-mapped
+/// cache of blocks: scans store neighbours close together, so faces hit it almost always.
+template <typename T, std::size_t K>
+class BlockCache {
+public:
+    BlockCache(const std::string& path, std::uint64_t vertices, std::uint64_t bytes);
+    ~BlockCache();
+    BlockCache(const BlockCache&) = delete;
+    BlockCache& operator=(const BlockCache&) = delete;
+    /// Record of vertex v; valid until the next call.
+    const T* get(std::uint64_t v);
+
+private:
+    static constexpr std::uint64_t block = 1024;
+    std::string path_;
+    std::uint64_t vertices_;
+    int fd_;
+    std::uint64_t slots_;
+    std::vector<std::uint64_t> tags_;
+    std::vector<T> data_;
+};
+using PositionCache = BlockCache<double, 3>;
+using VoxelCache = BlockCache<std::uint32_t, 1>;
+
+/// patches/000042.vtx and the like.
+std::string patch_path(const std::string& directory, std::uint32_t patch, const char* extension);
+
+/// Appends records to one file per patch through a bounded buffer each.
+class Buckets {
+public:
+    Buckets(std::string directory, const char* extension, std::uint32_t count, std::size_t buffer_bytes);
+    void add(std::uint32_t bucket, const void* data, std::size_t size);
+    /// Flushes every buffer and frees them.
+    void finish();
+
+private:
+    void flush(std::uint32_t bucket);
+    std::string directory_;
+    const char* extension_;
+    std::vector<std::vector<std::uint8_t>> buffers_;
+    std::size_t capacity_;
+};
+
+/// Per-vertex constraint flags from flags.bin, chunk by chunk, or zeros if no vertex is
+/// constrained (and there is no file).
+class SequentialFlags {
+public:
+    SequentialFlags(const std::string& path, bool present);
+    const std::uint32_t* next(std::uint64_t vertices);
+
+private:
+    std::unique_ptr<FileReader> in_;
+    std::vector<std::uint32_t> buffer_;
+};
+
+/// Three doubles per vertex, in order, from a file, chunk by chunk.
+class SequentialPositions {
+public:
+    explicit SequentialPositions(const std::string& path);
+    const double* next(std::uint64_t vertices);
+
+private:
+    FileReader in_;
+    std::vector<double> buffer_;
+};
+
+/// A 64-bit checksum of a file's bytes (word-wise multiply-xorshift; not cryptographic).
+std::uint64_t file_checksum(const std::string& path);
+
+/// Reads every element of a PLY file in chunks, in file order: visit(element, chunk, index of
+/// its first record).
+template <typename Visit>
+void for_each_chunk(const std::string& path, Visit visit) {
+    PlyReader reader(path);
+    PlyElement chunk;
+    std::vector<std::uint64_t> first(reader.header().elements.size(), 0);
+    for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
+        visit(static_cast<std::size_t>(e), chunk, first[e]);
+        first[e] += chunk.count;
+    }
+}
+
+/// Every face of a chunk of face records: visit(corners, corner count); `faces` is scratch.
+template <typename Visit>
+void visit_faces(const PlyElement& chunk, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
+                 Mesh& faces, Visit& visit) {
+    faces.face_offsets.clear();
+    faces.face_indices.clear();
+    append_faces(chunk, name, first, vertex_count, faces);
+    for (std::uint64_t k = 0; k + 1 < faces.face_offsets.size(); ++k)
+        visit(&faces.face_indices[faces.face_offsets[k]],
+              static_cast<std::uint32_t>(faces.face_offsets[k + 1] - faces.face_offsets[k]));
+}
+
+/// Every face of the input's face element, in order.
+template <typename Visit>
+void for_each_face(const std::string& path, std::size_t face_element, const std::string& name,
+                   std::uint64_t vertex_count, Visit visit) {
+    Mesh faces;
+    for_each_chunk(path, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
+        if (e == face_element) visit_faces(chunk, name, first, vertex_count, faces, visit);
+    });
+}
+
+}  // namespace gls::stream_detail

@@ -1,0 +1,121 @@
+// gls stream, the out-of-core driver: a PLY file in, a PLY file out, with memory bounded by a
+// budget whatever the scan's size. Every per-vertex or per-face array lives in a spill file;
+// memory holds fixed-size buffers, a sparse voxel index and the patches being solved.
+//
+// The passes (n vertices, f faces; sequential unless noted), one file each:
+//   read      input -> positions.bin (3 doubles per vertex), flags.bin (if any vertex is
+//             constrained), bounding box and edge lengths                     pass_read.cpp
+//   partition positions.bin -> voxel counts -> recursive bisection           pass_partition.cpp
+//   route     every vertex and face -> patches/P.vtx, P.fac of each patch whose halo may
+//             hold it (the input is read a second time)                      pass_partition.cpp
+//   boundary  open sides per patch -> the curves solved -> boundary.bin      pass_boundary.cpp
+//   solve     per patch, in parallel: rings, GLS with the outer two rings held -> passK/P.res
+//                                                                            pass_solve.cpp
+//   blend     patch results summed in patch order -> positions-K.bin        pass_blend.cpp
+//   normals   in vertex ranges, if the output has nx, ny, nz                 pass_write.cpp
+//   write     the input again, x y z (and normals) replaced -> OUT (atomic)  pass_write.cpp
+// The per-patch mathematics (rings, held rim, blend weights) is in patch.cpp, apart from
+// the files.
+#include <chrono>
+#include <filesystem>
+
+#include "../core/geometry.h"
+#include "detail/passes.h"
+#include "detail/spill.h"
+
+namespace gls {
+namespace stream_detail {
+
+void report_progress(const StreamOptions& options, const char* stage, double done) {
+    if (options.progress) options.progress(stage, std::min(1.0, std::max(0.0, done)));
+}
+
+std::vector<std::uint32_t> all_patches(const Manifest& manifest) {
+    std::vector<std::uint32_t> patches(manifest.settings.patches);
+    for (std::uint32_t q = 0; q < patches.size(); ++q) patches[q] = q;
+    return patches;
+}
+
+namespace {
+
+void record_input(const InputScan& scan, Manifest& manifest, bool checksum) {
+    manifest.input = scan.input;
+    manifest.name = scan.name;
+    manifest.faces_from = scan.faces_from;
+    manifest.vertices = scan.vertices;
+    manifest.faces = scan.polygons;
+    manifest.vertex_element = scan.vertex_element;
+    manifest.face_element = scan.face_element;
+    manifest.has_faces = scan.has_faces;
+    manifest.output_normals = scan.output_normals;
+    manifest.settings.any_feature = scan.any_feature;
+    if (checksum) {
+        manifest.input_bytes = std::filesystem::file_size(scan.input);
+        manifest.input_checksum = file_checksum(scan.input);
+    }
+}
+
+void record_figures(const StreamReport& report, Manifest& manifest) {
+    manifest.boundary_vertices = report.boundary_vertices;
+    manifest.boundary_curves = report.boundary_curves;
+    manifest.patch_vertices = report.patch_vertices;
+    manifest.read_seconds = report.read_seconds;
+    manifest.partition_seconds = report.partition_seconds;
+    manifest.boundary_seconds = report.boundary_seconds;
+}
+
+}  // namespace
+
+Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
+                        StreamReport& report, bool checksum) {
+    const WorkBudget budget(report.memory_budget);
+    Manifest manifest = plan(options);
+    report.halo_rings = manifest.settings.rings;
+    report.passes = manifest.passes;
+
+    const InputScan scan = read_pass(input_path, work, options, budget, report);
+    record_input(scan, manifest, checksum);
+    SpatialPartition partition = partition_pass(scan, work, options, manifest.settings, budget, report);
+    const auto route_start = std::chrono::steady_clock::now();
+    route_pass(scan, work, partition, manifest.settings, budget, options);
+    report.partition_seconds += seconds_since(route_start);
+    const Boundary boundary = boundary_pass(work, manifest.settings, scan, options, report);
+
+    record_figures(report, manifest);
+    save_boundary(work.file("boundary.bin"), boundary);
+    save_manifest(work.file("manifest"), manifest);
+    return manifest;
+}
+
+}  // namespace stream_detail
+
+using namespace stream_detail;
+
+std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options) {
+    // 1M-vertex torus, 2M faces, CG, the PLY file held: 431 MiB peak (Jacobi), 1074 MiB
+    // (IC(0): the assembled matrix and its factor).
+    const double per_vertex = uses_incomplete_cholesky(options) ? 1080.0 : 400.0;
+    const double bytes = per_vertex * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
+    return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();
+}
+
+StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options) {
+    StreamReport report;
+    report.memory_budget = resolve_memory_budget(options.memory_budget);
+    const WorkBudget budget(report.memory_budget);
+    const WorkDirectory work(options.work_directory, options.keep_work);
+    if (options.keep_work) report.work_directory = work.path();
+    const Manifest manifest = partition_work(input, work, options, report, false);
+    fill_report(manifest, report);
+    for (int pass = 1; pass <= manifest.passes; ++pass) {
+        solve_pass(manifest, work, pass, all_patches(manifest), budget, options, report);
+        work.discard("positions-" + std::to_string(pass - 1) + ".bin");
+        if (pass == manifest.passes) work.discard("patches");
+        blend_pass(manifest, work, pass, budget, options, report);
+        work.discard("pass" + std::to_string(pass));
+    }
+    write_pass(manifest, work, output, budget, options, report);
+    return report;
+}
+
+}  // namespace gls

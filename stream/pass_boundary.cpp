@@ -1,0 +1,92 @@
+// gls stream, boundary pass: the scan's open boundary (sides used by one face), found patch
+// by patch at each side's smaller end, then smoothed as curves in one small system (a scan's
+// boundary has O(sqrt n) vertices) whose result every patch holds.
+#include <algorithm>
+#include <chrono>
+
+#include "../core/geometry.h"
+#include "detail/passes.h"
+
+namespace gls::stream_detail {
+
+namespace {
+
+using Side = std::pair<std::uint32_t, std::uint32_t>;
+
+// The curves over the boundary vertices (ascending ids), solved.
+BoundaryCurves solve_curves(const std::vector<VertexRecord>& vertices, const std::vector<std::uint32_t>& ids,
+                            const std::vector<std::vector<Side>>& sides, const Settings& settings) {
+    const std::uint64_t m = vertices.size();
+    auto index = [&](std::uint32_t id) {
+        return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin());
+    };
+    Mesh curves;
+    curves.face_offsets.push_back(0);
+    for (const auto& patch_sides : sides)
+        for (const auto& side : patch_sides) {
+            curves.face_indices.push_back(index(side.first));
+            curves.face_indices.push_back(index(side.second));
+            curves.face_offsets.push_back(curves.face_indices.size());
+        }
+    Constraints constraints;
+    curves.positions.resize(3 * m);
+    constraints.fixed.assign(m, 0);
+    if (settings.any_feature) constraints.feature.assign(m, 0);
+    for (std::uint64_t k = 0; k < m; ++k) {
+        for (int c = 0; c < 3; ++c) curves.positions[3 * k + c] = vertices[k].position[c];
+        constraints.fixed[k] = (vertices[k].flags & fixed_flag) != 0;
+        if (settings.any_feature) constraints.feature[k] = (vertices[k].flags & feature_flag) != 0;
+    }
+    return smooth_curves(curves, constraints, settings.smooth);
+}
+
+}  // namespace
+
+Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, const InputScan& scan,
+                       const StreamOptions& options, StreamReport& report) {
+    const auto start = std::chrono::steady_clock::now();
+    Boundary boundary;
+    if (!settings.smooth.smooth_boundaries || scan.unpaired_sides == 0) {
+        report.boundary_seconds = seconds_since(start);
+        return boundary;
+    }
+    report_progress(options, "boundary", 0);
+    const std::string patch_directory = work.file("patches");
+    std::vector<std::vector<Side>> sides(settings.patches);           // global ids
+    std::vector<std::vector<VertexRecord>> ends(settings.patches);   // the sides' vertices
+    std::uint64_t patches_done = 0;
+#pragma omp parallel for schedule(dynamic, 1)
+    for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
+        const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
+        for (const auto& [a, b] : core_boundary_sides(patch)) {
+            sides[q].emplace_back(patch.vertices[a].id, patch.vertices[b].id);
+            ends[q].push_back(patch.vertices[a]);
+            ends[q].push_back(patch.vertices[b]);
+        }
+#pragma omp critical(gls_boundary_progress)
+        report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
+    }
+    // The boundary vertices, ascending, with their positions and flags from the patches.
+    std::vector<VertexRecord> vertices;
+    for (auto& patch_ends : ends) {
+        vertices.insert(vertices.end(), patch_ends.begin(), patch_ends.end());
+        std::vector<VertexRecord>().swap(patch_ends);
+    }
+    std::sort(vertices.begin(), vertices.end(), [](const VertexRecord& a, const VertexRecord& b) { return a.id < b.id; });
+    vertices.erase(std::unique(vertices.begin(), vertices.end(),
+                               [](const VertexRecord& a, const VertexRecord& b) { return a.id == b.id; }),
+                   vertices.end());
+    for (const VertexRecord& v : vertices) boundary.ids.push_back(v.id);
+    if (!vertices.empty()) {
+        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, settings);
+        boundary.positions = std::move(solved.positions);
+        boundary.curves = solved.curves;
+        report.boundary_vertices = solved.vertices;
+        report.boundary_curves = solved.curves;
+    }
+    report_progress(options, "boundary", 1);
+    report.boundary_seconds = seconds_since(start);
+    return boundary;
+}
+
+}  // namespace gls::stream_detail

@@ -1,0 +1,146 @@
+// gls stream, partition and route passes: positions.bin counted into a sparse voxel grid and
+// bisected into patches, then every vertex and face copied to each patch whose halo may hold
+// it. The halo is loaded by distance: a vertex within R + 1 rings of a core is within R + 1
+// edge lengths of it, so routing by (R + 2) edge lengths loads every ring exactly; edges over
+// 3x the mean length are not allowed for in that bound, and a vertex whose neighbourhood
+// falls outside what was loaded is held like the rim (reported as truncated).
+#include <algorithm>
+#include <chrono>
+#include <iterator>
+
+#include "../core/geometry.h"
+#include "detail/passes.h"
+#include "detail/spill.h"
+
+namespace gls::stream_detail {
+
+namespace {
+
+// Default patches: as large as the budget allows two in flight (the halo costs less), up to
+// 200k, and at least 10, an even number, so that threads finish together. Never from the
+// thread count: the output must not depend on it.
+std::uint64_t default_patch_vertices(std::uint64_t n, const WorkBudget& budget) {
+    const std::uint64_t cap = budget.default_patch_cap();
+    std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 10);
+    count += count % 2;
+    return std::max<std::uint64_t>(1000, (n + count - 1) / count);
+}
+
+// The patches' vertex and face copies (each face about as often as its corners), the results
+// and blended positions of two passes (blend zones overlap less than halos; older passes are
+// deleted) and the normals; with the files of the read pass still there.
+std::uint64_t disk_estimate(const InputScan& scan, const SpatialPartition& partition, int passes) {
+    const double copies = static_cast<double>(partition.routed_vertices());
+    const double share = scan.vertices ? copies / static_cast<double>(scan.vertices) : 1.0;
+    const double corners =
+        scan.polygons ? static_cast<double>(scan.edge_count) / static_cast<double>(scan.polygons) : 3.0;
+    const double vertices = static_cast<double>(scan.vertices), faces = static_cast<double>(scan.polygons);
+    return static_cast<std::uint64_t>(32.0 * vertices + copies * sizeof(VertexRecord) +
+                                      share * faces * 4.0 * (1.0 + corners) +
+                                      std::min(passes, 2) * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) +
+                                      24.0 * vertices);
+}
+
+// Vertices to patches/P.vtx (flagged home in their own patch), and each vertex's voxel to
+// voxels.bin for the faces.
+void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition,
+                    const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
+    const std::uint64_t n = scan.vertices;
+    Buckets vertex_buckets(work.file("patches"), "vtx", settings.patches, budget.bucket_bytes(settings.patches));
+    SequentialPositions positions(work.file("positions.bin"));
+    FileWriter voxels(work.file("voxels.bin"));
+    SequentialFlags flags(work.file("flags.bin"), scan.constrained);
+    std::vector<std::uint32_t> chunk_voxels;
+    for (std::uint64_t first = 0; first < n; first += chunk_records) {
+        const std::uint64_t count = std::min(chunk_records, n - first);
+        const double* p = positions.next(count);
+        const std::uint32_t* chunk_flags = flags.next(count);
+        chunk_voxels.resize(count);
+        for (std::uint64_t k = 0; k < count; ++k) {
+            VertexRecord record{static_cast<std::uint32_t>(first + k), chunk_flags[k], {p[3 * k], p[3 * k + 1], p[3 * k + 2]}};
+            const std::uint32_t voxel = partition.voxel_of(record.position);
+            chunk_voxels[k] = voxel;
+            const std::uint32_t home = partition.patch_of_voxel(voxel);
+            const auto [near, near_count] = partition.near(voxel);
+            for (std::size_t j = 0; j < near_count; ++j) {
+                record.flags = chunk_flags[k] | (near[j] == home ? home_flag : 0);
+                vertex_buckets.add(near[j], &record, sizeof record);
+            }
+        }
+        voxels.write(chunk_voxels.data(), count * sizeof(std::uint32_t));
+        report_progress(options, "route", 0.5 * static_cast<double>(first + count) / n);
+    }
+    vertex_buckets.finish();
+    voxels.close();
+}
+
+// Faces to patches/P.fac: to the union of their corners' voxel lists.
+void route_faces(const InputScan& scan, const WorkDirectory& work, const SpatialPartition& partition,
+                 const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
+    Buckets face_buckets(work.file("patches"), "fac", settings.patches, budget.bucket_bytes(settings.patches));
+    VoxelCache voxels(work.file("voxels.bin"), scan.vertices, budget.voxel_cache());
+    std::vector<std::uint32_t> targets, merged, record;
+    std::uint64_t done = 0;
+    for_each_face(scan.input, scan.face_element, scan.name, scan.vertices, [&](const std::uint32_t* corners, std::uint32_t count) {
+        // Corners nearly always share their voxel, and so their list.
+        std::uint32_t last_voxel = *voxels.get(corners[0]);
+        const auto [first_near, first_count] = partition.near(last_voxel);
+        targets.assign(first_near, first_near + first_count);
+        for (std::uint32_t c = 1; c < count; ++c) {
+            const std::uint32_t voxel = *voxels.get(corners[c]);
+            if (voxel == last_voxel) continue;
+            last_voxel = voxel;
+            const auto [near, near_count] = partition.near(voxel);
+            merged.clear();
+            std::set_union(targets.begin(), targets.end(), near, near + near_count, std::back_inserter(merged));
+            targets.swap(merged);
+        }
+        record.assign(1, count);
+        record.insert(record.end(), corners, corners + count);
+        for (std::uint32_t q : targets) face_buckets.add(q, record.data(), record.size() * sizeof(std::uint32_t));
+        if (++done % (1u << 20) == 0)
+            report_progress(options, "route", 0.5 + 0.5 * static_cast<double>(done) / scan.face_records);
+    });
+    face_buckets.finish();
+}
+
+}  // namespace
+
+SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work, const StreamOptions& options,
+                                Settings& settings, const WorkBudget& budget, StreamReport& report) {
+    const std::uint64_t n = scan.vertices;
+    report.patch_vertices = options.patches.patch_vertices ? options.patches.patch_vertices
+                                                           : default_patch_vertices(n, budget);
+    const auto start = std::chrono::steady_clock::now();
+    report_progress(options, "partition", 0);
+    const double margin = (settings.rings + 2) * std::min(scan.edge_max, 3 * scan.mean_edge());
+    SpatialPartition partition(scan.lo, scan.hi, std::max<std::uint64_t>(n, 1), report.patch_vertices, margin / 8);
+    {
+        SequentialPositions positions(work.file("positions.bin"));
+        for (std::uint64_t first = 0; first < n; first += chunk_records) {
+            const std::uint64_t count = std::min(chunk_records, n - first);
+            partition.count(positions.next(count), count);
+        }
+    }
+    settings.patches = partition.split();
+    partition.set_halo(margin);
+    report.patches = settings.patches;
+    report.partition_seconds = seconds_since(start);
+    report.disk_estimate_bytes = disk_estimate(scan, partition, options.patches.passes);
+    check_free_space(work, static_cast<double>(report.disk_estimate_bytes) - 32.0 * static_cast<double>(n),
+                     "after partitioning");
+    return partition;
+}
+
+void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition,
+                const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
+    report_progress(options, "route", 0);
+    route_vertices(scan, work, partition, settings, budget, options);
+    // Everything later reads the patches: dropped now, these pages need never reach the disk.
+    work.discard("flags.bin");
+    work.discard("positions.bin");
+    route_faces(scan, work, partition, settings, budget, options);
+    work.discard("voxels.bin");
+}
+
+}  // namespace gls::stream_detail

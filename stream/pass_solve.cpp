@@ -1,0 +1,145 @@
+// gls stream, solve pass: each patch loaded from its spill files, its rings found, its system
+// solved with the rim held, and its contributions to the blend written atomically.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <limits>
+
+#include "../core/geometry.h"
+#include "detail/passes.h"
+#include "detail/spill.h"
+
+namespace gls::stream_detail {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Global id -> index into `vertices`: open addressing, at most half full.
+class LocalIndex {
+public:
+    explicit LocalIndex(const std::vector<VertexRecord>& vertices) : vertices_(vertices) {
+        const std::uint64_t n = vertices.size();
+        while (slots_ < 2 * n) slots_ *= 2;
+        table_.assign(slots_, none);
+        for (std::uint64_t i = 0; i < n; ++i) {
+            std::uint64_t h = slot_of(vertices[i].id);
+            while (table_[h] != none) h = (h + 1) & (slots_ - 1);
+            table_[h] = static_cast<std::uint32_t>(i);
+        }
+    }
+    /// The index of `id`, or `none`.
+    std::uint32_t find(std::uint32_t id) const {
+        for (std::uint64_t h = slot_of(id);; h = (h + 1) & (slots_ - 1)) {
+            const std::uint32_t i = table_[h];
+            if (i == none || vertices_[i].id == id) return i;
+        }
+    }
+    static constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
+
+private:
+    std::uint64_t slot_of(std::uint32_t id) const {
+        return static_cast<std::uint32_t>(id * 0x9e3779b1u) & (slots_ - 1);  // wraps on purpose
+    }
+    const std::vector<VertexRecord>& vertices_;
+    std::uint64_t slots_ = 2;
+    std::vector<std::uint32_t> table_;
+};
+
+ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
+                         PositionCache* previous, const Boundary& boundary, const Settings& settings) {
+    const PatchInput input = load_patch(directory, patch);
+    const VertexFaces incidence = vertex_faces(input.mesh);
+    std::vector<std::uint8_t> core(input.vertices.size());
+    for (std::size_t i = 0; i < core.size(); ++i) core[i] = (input.vertices[i].flags & home_flag) != 0;
+    const std::vector<std::int32_t> ring = patch_rings(input.mesh, incidence, core, settings.rings + 1);
+    PreviousPositions held;
+    if (previous) held = [previous](std::uint32_t id) { return previous->get(id); };
+    const PatchSystem system = patch_system(input, incidence, ring, boundary, held, settings);
+
+    SmoothOptions options = settings.smooth;
+    options.smooth_boundaries = false;  // done for the whole scan first
+    options.progress = nullptr;
+    const SmoothResult solved = smooth(system.mesh, system.constraints, options);
+    ResultHeader stats = system.stats;
+    stats.iterations = solved.iterations;
+    stats.residual = solved.residual;
+    stats.region = system.region.size();
+    stats.seconds = solved.assemble_seconds + solved.solve_seconds;
+
+    const std::vector<ResultRecord> results =
+        patch_contributions(input, system, ring, solved.positions, settings.blend_rings);
+    OutputFile out(result_path);
+    out.write(&stats, sizeof stats);
+    out.write(results.data(), results.size() * sizeof(ResultRecord));
+    out.commit();
+    return stats;
+}
+
+}  // namespace
+
+PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
+    PatchInput input;
+    input.vertices = read_records<VertexRecord>(patch_path(directory, patch, "vtx"));
+    const std::uint64_t n = input.vertices.size();
+    input.mesh.positions.resize(3 * n);
+    for (std::uint64_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) input.mesh.positions[3 * i + c] = input.vertices[i].position[c];
+    input.truncated.assign(n, 0);
+    input.mesh.face_offsets.push_back(0);
+    const std::string faces = patch_path(directory, patch, "fac");
+    if (!fs::exists(faces)) return input;
+    const LocalIndex index(input.vertices);
+    const std::vector<std::uint32_t> records = read_records<std::uint32_t>(faces);
+    std::vector<std::uint32_t> local;
+    for (std::size_t at = 0; at < records.size();) {
+        const std::uint32_t count = records[at++];
+        if (count > records.size() - at) throw IoError(faces + ": spill file ends early");
+        local.clear();
+        for (std::uint32_t c = 0; c < count; ++c) {
+            const std::uint32_t i = index.find(records[at + c]);
+            if (i != LocalIndex::none) local.push_back(i);
+        }
+        at += count;
+        if (local.size() < count) {
+            for (std::uint32_t v : local) input.truncated[v] = 1;
+            continue;
+        }
+        input.mesh.face_indices.insert(input.mesh.face_indices.end(), local.begin(), local.end());
+        input.mesh.face_offsets.push_back(input.mesh.face_indices.size());
+    }
+    return input;
+}
+
+void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass, const std::vector<std::uint32_t>& patches,
+                const WorkBudget& budget, const StreamOptions& options, StreamReport& report) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::string pass_directory = work.file("pass" + std::to_string(pass));
+    fs::create_directories(pass_directory);
+    const std::string previous = work.file("positions-" + std::to_string(pass - 1) + ".bin");
+    if (pass > 1 && !fs::exists(previous))
+        throw InputError(work.path() + ": pass " + std::to_string(pass - 1) + " is not blended yet (no " + previous + ")");
+    const Boundary boundary = load_boundary(work.file("boundary.bin"));
+    const int threads = std::max(1, omp_get_max_threads());
+    const std::string patch_directory = work.file("patches");
+    const int in_flight = budget.patches_in_flight(manifest.patch_vertices, threads);
+    std::uint64_t done = 0;
+#pragma omp parallel num_threads(in_flight)
+    {
+        std::unique_ptr<PositionCache> cache;
+        if (pass > 1) cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget.previous_cache(in_flight));
+#pragma omp for schedule(dynamic, 1)
+        for (std::int64_t k = 0; k < static_cast<std::int64_t>(patches.size()); ++k) {
+            const std::uint32_t patch = patches[k];
+            const std::string result = patch_path(pass_directory, patch, "res");
+            if (!fs::exists(result)) solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
+#pragma omp critical(gls_patch_progress)
+            report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
+        }
+    }
+    report.solve_seconds += seconds_since(start);
+}
+
+}  // namespace gls::stream_detail

@@ -1,0 +1,175 @@
+// gls stream: spill files (see detail/spill.h).
+#include "detail/spill.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+
+#include "detail/records.h"
+
+namespace gls::stream_detail {
+
+void file_error(const std::string& path, const char* what) {
+    throw IoError(path + ": " + what + ": " + std::strerror(errno));
+}
+
+FileWriter::FileWriter(std::string path, const char* mode) : path_(std::move(path)) {
+    file_ = std::fopen(path_.c_str(), mode);
+    if (!file_) file_error(path_, "cannot create");
+    std::setvbuf(file_, nullptr, _IOFBF, 1u << 20);
+}
+
+FileWriter::~FileWriter() {
+    if (file_) std::fclose(file_);
+}
+
+void FileWriter::write(const void* data, std::size_t size) {
+    if (size && std::fwrite(data, 1, size, file_) != size) file_error(path_, "write error");
+}
+
+void FileWriter::close() {
+    std::FILE* file = file_;
+    file_ = nullptr;
+    if (std::fclose(file) != 0) file_error(path_, "write error");
+}
+
+FileReader::FileReader(std::string path) : path_(std::move(path)) {
+    file_ = std::fopen(path_.c_str(), "rb");
+    if (!file_) file_error(path_, "cannot open");
+    std::setvbuf(file_, nullptr, _IOFBF, 1u << 20);
+}
+
+FileReader::~FileReader() { std::fclose(file_); }
+
+std::size_t FileReader::read(void* data, std::size_t size) {
+    if (size == 0) return 0;
+    const std::size_t got = std::fread(data, 1, size, file_);
+    if (std::ferror(file_)) file_error(path_, "read error");
+    return got;
+}
+
+void FileReader::read_exactly(void* data, std::size_t size) {
+    if (read(data, size) != size) throw IoError(path_ + ": spill file ends early");
+}
+
+void FileReader::seek(std::uint64_t offset) {
+    if (::fseeko(file_, static_cast<off_t>(offset), SEEK_SET) != 0) file_error(path_, "seek error");
+}
+
+template <typename T>
+std::vector<T> read_records(const std::string& path) {
+    std::vector<T> records;
+    std::error_code error;
+    const auto size = std::filesystem::file_size(path, error);
+    if (error) return records;
+    records.resize(size / sizeof(T));
+    FileReader(path).read_exactly(records.data(), records.size() * sizeof(T));
+    return records;
+}
+template std::vector<VertexRecord> read_records(const std::string&);
+template std::vector<std::uint32_t> read_records(const std::string&);
+
+template <typename T, std::size_t K>
+BlockCache<T, K>::BlockCache(const std::string& path, std::uint64_t vertices, std::uint64_t bytes)
+    : path_(path), vertices_(vertices) {
+    fd_ = ::open(path.c_str(), O_RDONLY);
+    if (fd_ < 0) file_error(path, "cannot open");
+    // No bigger than the file: first touch of fresh memory is slow here.
+    slots_ = std::clamp<std::uint64_t>(bytes / (block * K * sizeof(T)), 1, (vertices + block - 1) / block);
+    tags_.assign(slots_, std::numeric_limits<std::uint64_t>::max());
+    data_.resize(slots_ * block * K);
+}
+
+template <typename T, std::size_t K>
+BlockCache<T, K>::~BlockCache() {
+    ::close(fd_);
+}
+
+template <typename T, std::size_t K>
+const T* BlockCache<T, K>::get(std::uint64_t v) {
+    const std::uint64_t b = v / block, slot = b % slots_;
+    T* data = data_.data() + slot * block * K;
+    if (tags_[slot] != b) {
+        const std::uint64_t first = b * block, count = std::min<std::uint64_t>(block, vertices_ - first);
+        const std::size_t size = count * K * sizeof(T);
+        if (::pread(fd_, data, size, static_cast<off_t>(first * K * sizeof(T))) != static_cast<ssize_t>(size))
+            file_error(path_, "read error");
+        tags_[slot] = b;
+    }
+    return data + (v % block) * K;
+}
+template class BlockCache<double, 3>;
+template class BlockCache<std::uint32_t, 1>;
+
+std::string patch_path(const std::string& directory, std::uint32_t patch, const char* extension) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06u.%s", patch, extension);
+    return directory + "/" + name;
+}
+
+Buckets::Buckets(std::string directory, const char* extension, std::uint32_t count, std::size_t buffer_bytes)
+    : directory_(std::move(directory)), extension_(extension), buffers_(count),
+      capacity_(std::max<std::size_t>(4096, buffer_bytes)) {}
+
+void Buckets::add(std::uint32_t bucket, const void* data, std::size_t size) {
+    auto& buffer = buffers_[bucket];
+    if (buffer.size() + size > capacity_) flush(bucket);
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    buffer.insert(buffer.end(), p, p + size);
+}
+
+void Buckets::finish() {
+    for (std::uint32_t b = 0; b < buffers_.size(); ++b) {
+        flush(b);
+        std::vector<std::uint8_t>().swap(buffers_[b]);
+    }
+}
+
+void Buckets::flush(std::uint32_t bucket) {
+    auto& buffer = buffers_[bucket];
+    if (buffer.empty()) return;
+    FileWriter out(patch_path(directory_, bucket, extension_), "ab");
+    out.write(buffer.data(), buffer.size());
+    out.close();
+    buffer.clear();
+}
+
+SequentialFlags::SequentialFlags(const std::string& path, bool present) {
+    if (present) in_ = std::make_unique<FileReader>(path);
+}
+
+const std::uint32_t* SequentialFlags::next(std::uint64_t vertices) {
+    buffer_.assign(vertices, 0);
+    if (in_) in_->read_exactly(buffer_.data(), vertices * sizeof(std::uint32_t));
+    return buffer_.data();
+}
+
+SequentialPositions::SequentialPositions(const std::string& path) : in_(path) {}
+
+const double* SequentialPositions::next(std::uint64_t vertices) {
+    buffer_.resize(3 * vertices);
+    in_.read_exactly(buffer_.data(), buffer_.size() * sizeof(double));
+    return buffer_.data();
+}
+
+std::uint64_t file_checksum(const std::string& path) {
+    FileReader in(path);
+    std::vector<std::uint64_t> words(1u << 17);
+    std::uint64_t hash = 0x9e3779b97f4a7c15ull, length = 0;
+    for (std::size_t got; (got = in.read(words.data(), words.size() * 8)) > 0;) {
+        if (got % 8) std::memset(reinterpret_cast<std::uint8_t*>(words.data()) + got, 0, 8 - got % 8);
+        for (std::size_t i = 0; i < (got + 7) / 8; ++i) {
+            hash = (hash ^ words[i]) * 0xff51afd7ed558ccdull;
+            hash ^= hash >> 32;
+        }
+        length += got;
+    }
+    return hash ^ length;
+}
+
+}  // namespace gls::stream_detail
