@@ -72,6 +72,11 @@ gls_library(stream stream/memory.cpp stream/spill.cpp stream/work.cpp stream/pat
 target_link_libraries(gls_stream PUBLIC gls_io gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
+# run: file in, file out, in core or out of core, with one report (the CLI, the benchmark and
+# the MPI driver call it).
+gls_library(run run/run.cpp)
+target_link_libraries(gls_run PUBLIC gls_stream gls_io gls_solve)
+
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
 gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)
 target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb OpenMP::OpenMP_CXX)
@@ -80,14 +85,14 @@ target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb
 add_library(gls_all INTERFACE)
 add_library(gls::gls ALIAS gls_all)
 set_target_properties(gls_all PROPERTIES EXPORT_NAME gls)
-target_link_libraries(gls_all INTERFACE gls_core gls_io gls_solve gls_partition gls_stream gls_tools)
+target_link_libraries(gls_all INTERFACE gls_core gls_io gls_solve gls_partition gls_stream gls_run gls_tools)
 
 # MPI (Open MPI from Debian): `mpirun -n N gls smooth` over the staged out-of-core functions.
 find_package(MPI COMPONENTS CXX QUIET)
 option(GLS_MPI "Build gls with MPI (on when MPI is found)" ${MPI_CXX_FOUND})
 
-add_executable(gls cli/main.cpp cli/mpi.cpp)
-target_link_libraries(gls PRIVATE gls_stream gls_solve gls_tools)
+add_executable(gls cli/main.cpp cli/options.cpp cli/mpi.cpp)
+target_link_libraries(gls PRIVATE gls_run gls_tools)
 if(GLS_MPI)
   target_link_libraries(gls PRIVATE MPI::MPI_CXX)
   target_compile_definitions(gls PRIVATE GLS_MPI=1)
@@ -99,7 +104,7 @@ gls_warnings(gls)
 
 if(GLS_BUILD_BENCH)
   add_executable(gls_bench bench/bench.cpp)
-  target_link_libraries(gls_bench PRIVATE gls_stream gls_solve gls_tools)
+  target_link_libraries(gls_bench PRIVATE gls_run gls_tools)
   gls_warnings(gls_bench)
 endif()
 
@@ -115,9 +120,9 @@ endif()
 # package (find_package(gls CONFIG) and target_link_libraries(app gls::gls)).
 if(GLS_INSTALL)
   install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_tools gls_all EXPORT glsTargets
+  install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_run gls_tools gls_all EXPORT glsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY core io solve partition stream tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
+  install(DIRECTORY core io solve partition stream run tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls
     FILES_MATCHING PATTERN "*.h" PATTERN "internal.h" EXCLUDE PATTERN "detail" EXCLUDE)
   install(EXPORT glsTargets NAMESPACE gls:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gls)
   configure_package_config_file(cmake/glsConfig.cmake.in ${PROJECT_BINARY_DIR}/glsConfig.cmake

@@ -23,13 +23,11 @@
 #include "cli/huge_pages.h"
 #include "io/ply.h"
 #include "solve/gls.h"
-#include "stream/stream.h"
+#include "run/run.h"
 #include "tools/compare.h"
 #include "tools/synth.h"
 
 namespace {
-
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 struct Figures {
     double read = 0, prepare = 0, solve = 0, write = 0, total = 0;
@@ -46,43 +44,25 @@ struct Run {
     std::uint64_t budget_mib;
 };
 
+// One run through the library's run layer, as `gls smooth` makes it.
 Figures run_here(const Run& run, const std::string& in, const std::string& out) {
     omp_set_num_threads(run.threads);
+    gls::RunOptions options;
+    options.patches.smooth.barycenter_weight = run.lambda;
+    options.patches.patch_vertices = run.patch_vertices;
+    options.memory_budget = run.budget_mib << 20;
+    options.mode = run.mode == "stream" ? gls::RunMode::out_of_core : gls::RunMode::in_core;
+    if (run.mode == "direct") options.patches.smooth.solver = gls::SolverKind::direct;
+    const gls::RunReport report = gls::smooth_file(in, out, options);
+    const gls::RunReport::Seconds& s = report.seconds;
     Figures f;
-    const double t0 = now();
-    if (run.mode == "stream") {
-        gls::StreamOptions options;
-        options.patches.smooth.barycenter_weight = run.lambda;
-        options.patches.patch_vertices = run.patch_vertices;
-        options.memory_budget = run.budget_mib << 20;
-        const gls::StreamReport report = gls::smooth_stream(in, out, options);
-        f.read = report.read_seconds;
-        f.prepare = report.partition_seconds + report.boundary_seconds;
-        f.solve = report.solve_seconds;
-        f.write = report.blend_seconds + report.write_seconds;
-        f.total = now() - t0;
-        f.iterations = report.max_iterations;
-        f.residual = report.max_residual;
-        return f;
-    }
-    gls::PlyFile ply = gls::read_ply(in);
-    const gls::Mesh mesh = gls::extract_mesh(ply, in);
-    const double t1 = now();
-    gls::SmoothOptions options;
-    options.barycenter_weight = run.lambda;
-    options.solver = run.mode == "direct" ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
-    const gls::SmoothResult result = gls::smooth(mesh, {}, options);
-    f.prepare = result.assemble_seconds;
-    f.solve = result.solve_seconds;
-    const double t2 = now();
-    gls::store_positions(ply, mesh, result.positions);
-    gls::write_ply(ply, out, ply.format);
-    const double t3 = now();
-    f.read = t1 - t0;
-    f.write = t3 - t2;
-    f.total = t3 - t0;
-    f.iterations = result.iterations;
-    f.residual = result.residual;
+    f.read = s.read;
+    f.prepare = report.out_of_core ? s.partition + s.boundary : s.assemble;
+    f.solve = s.solve;
+    f.write = s.blend + s.write;
+    f.total = s.total;
+    f.iterations = report.max_iterations;
+    f.residual = report.residual;
     return f;
 }
 

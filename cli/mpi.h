@@ -1,27 +1,28 @@
-// The MPI form of `gls smooth`: rank 0 partitions into a work directory on a file system all
-// ranks share, every rank solves its shard of each pass, rank 0 blends and writes. The
-// library knows nothing of MPI; this drives its staged functions (stream/stream.h). Built
-// only with Open MPI found (GLS_MPI); otherwise a single-rank stand-in.
+// The MPI form of `gls smooth`: the ranks as the run layer's process group
+// (smooth_file_in_group(): rank 0 partitions into a work directory on a file system all ranks
+// share, every rank solves its shard of each pass, rank 0 blends and writes). The library
+// knows nothing of MPI. Built only with Open MPI found (GLS_MPI); otherwise a single-rank
+// stand-in.
 #pragma once
 
 #include <string>
 
+#include "run/run.h"
+
 namespace gls {
 
-class MpiSession {
+class MpiSession : public ProcessGroup {
 public:
     /// Initialises MPI when the process was started by an MPI launcher (mpirun sets
     /// OMPI_COMM_WORLD_SIZE or PMIX_RANK); otherwise rank 0 of 1 with no MPI calls.
     MpiSession(int& argc, char**& argv);
-    ~MpiSession();
+    ~MpiSession() override;
     MpiSession(const MpiSession&) = delete;
     MpiSession& operator=(const MpiSession&) = delete;
-    int rank() const { return rank_; }
-    int size() const { return size_; }
-    /// True on every rank if `ok` is true on every rank (a barrier).
-    bool all(bool ok) const;
-    /// Rank 0's `text` on every rank.
-    std::string broadcast(const std::string& text) const;
+    int rank() const override { return rank_; }
+    int size() const override { return size_; }
+    bool all(bool ok) const override;
+    std::string broadcast(const std::string& text) const override;
 
 private:
     int rank_ = 0, size_ = 1;

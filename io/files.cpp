@@ -130,9 +130,9 @@ std::string create_exclusive(const std::string& prefix, const std::string& suffi
         const std::string path = prefix + random_suffix() + suffix;
         descriptor = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode);
         if (descriptor >= 0) return path;
-        if (errno != EEXIST) throw Error(path + ": cannot create: " + std::strerror(errno));
+        if (errno != EEXIST) throw IoError(path + ": cannot create: " + std::strerror(errno));
     }
-    throw Error(prefix + "*: cannot create a unique temporary name");
+    throw IoError(prefix + "*: cannot create a unique temporary name");
 }
 
 std::string parent_of(const std::string& path) {
@@ -149,7 +149,7 @@ struct OutputTarget {
 OutputTarget resolve_output(const std::string& path) {
     struct stat status {};
     if (::stat(path.c_str(), &status) == 0) {
-        if (S_ISDIR(status.st_mode)) throw Error(path + ": is a directory");
+        if (S_ISDIR(status.st_mode)) throw IoError(path + ": is a directory");
         if (!S_ISREG(status.st_mode)) return {};
     }
     std::string current = path;
@@ -164,14 +164,14 @@ OutputTarget resolve_output(const std::string& path) {
         struct stat folder {};
         if (::stat(parent, &folder) == 0 && (folder.st_mode & S_ISVTX) && (folder.st_mode & S_IWOTH) &&
             link.st_uid != ::geteuid() && link.st_uid != folder.st_uid)
-            throw Error(path + ": a symbolic link of another user in a shared directory; not followed");
+            throw IoError(path + ": a symbolic link of another user in a shared directory; not followed");
         char buffer[PATH_MAX];
         const ssize_t length = ::readlink(current.c_str(), buffer, sizeof buffer - 1);
         if (length < 0) return {current};
         const std::string target(buffer, static_cast<std::size_t>(length));
         current = target[0] == '/' ? target : parent_of(current) + "/" + target;
     }
-    throw Error(path + ": too many levels of symbolic links");
+    throw IoError(path + ": too many levels of symbolic links");
 }
 
 std::string display_name(const std::string& path) { return path == "-" ? std::string("<stdout>") : path; }
@@ -228,14 +228,14 @@ OutputFile::OutputFile(const std::string& path) : path_(path) {
         file_ = copy >= 0 ? ::fdopen(copy, "wb") : nullptr;
         if (!file_) {
             if (copy >= 0) ::close(copy);
-            throw Error(path + ": cannot open for writing: " + std::strerror(errno));
+            throw IoError(path + ": cannot open for writing: " + std::strerror(errno));
         }
         return;
     }
     target_ = resolve_output(path).file;
     if (target_.empty()) {
         file_ = std::fopen(path.c_str(), "wb");
-        if (!file_) throw Error(path + ": cannot open for writing: " + std::strerror(errno));
+        if (!file_) throw IoError(path + ": cannot open for writing: " + std::strerror(errno));
         return;
     }
     struct stat replaced {};
@@ -249,7 +249,7 @@ OutputFile::OutputFile(const std::string& path) : path_(path) {
         ::close(descriptor);
         ::unlink(temporary_.c_str());
         unregister_temporary(slot_);
-        throw Error(path + ": cannot create: " + std::strerror(errno));
+        throw IoError(path + ": cannot create: " + std::strerror(errno));
     }
 }
 
@@ -263,17 +263,17 @@ OutputFile::~OutputFile() {
 
 void OutputFile::write(const void* data, std::size_t size) {
     if (std::fwrite(data, 1, size, file_) != size)
-        throw Error(display_name(path_) + ": write error: " + std::strerror(errno));
+        throw IoError(display_name(path_) + ": write error: " + std::strerror(errno));
 }
 
 void OutputFile::commit() {
     const std::string name = display_name(path_);
-    if (std::fflush(file_) != 0) throw Error(name + ": write error: " + std::strerror(errno));
+    if (std::fflush(file_) != 0) throw IoError(name + ": write error: " + std::strerror(errno));
     if (file_ == stdout) return;
     const int closed = std::fclose(file_);
     file_ = nullptr;
     if (temporary_.empty()) {
-        if (closed != 0) throw Error(name + ": write error: " + std::strerror(errno));
+        if (closed != 0) throw IoError(name + ": write error: " + std::strerror(errno));
         return;
     }
     const bool renamed = closed == 0 && std::rename(temporary_.c_str(), target_.c_str()) == 0;
@@ -282,7 +282,7 @@ void OutputFile::commit() {
     // Only now: a signal before the rename must still remove the temporary.
     unregister_temporary(slot_);
     slot_ = -1;
-    if (!renamed) throw Error(name + ": cannot finish the output: " + reason);
+    if (!renamed) throw IoError(name + ": cannot finish the output: " + reason);
 }
 
 TemporaryFile::TemporaryFile(const std::string& directory, const std::string& prefix, const std::string& suffix) {
@@ -302,7 +302,7 @@ TemporaryDirectory::TemporaryDirectory(const std::string& parent, const std::str
     std::vector<char> buffer(pattern.begin(), pattern.end());
     buffer.push_back('\0');
     if (!::mkdtemp(buffer.data()))
-        throw Error(pattern + ": cannot create a temporary directory: " + std::strerror(errno));
+        throw IoError(pattern + ": cannot create a temporary directory: " + std::strerror(errno));
     path_ = buffer.data();
     slot_ = register_temporary(path_, true);
 }
@@ -333,14 +333,14 @@ bool is_rereadable(const std::string& path) {
 void spool_input(const std::string& source, const std::string& destination) {
     const std::string source_name = source == "-" ? std::string("<stdin>") : source;
     std::FILE* in = source == "-" ? stdin : std::fopen(source.c_str(), "rb");
-    if (!in) throw Error(source_name + ": cannot open: " + std::strerror(errno));
+    if (!in) throw IoError(source_name + ": cannot open: " + std::strerror(errno));
     const int descriptor = ::open(destination.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0600);
     std::FILE* out = descriptor >= 0 ? ::fdopen(descriptor, "wb") : nullptr;
     if (!out) {
         const std::string reason = std::strerror(errno);
         if (descriptor >= 0) ::close(descriptor);
         if (in != stdin) std::fclose(in);
-        throw Error(destination + ": cannot open: " + reason);
+        throw IoError(destination + ": cannot open: " + reason);
     }
     std::vector<std::uint8_t> buffer(1u << 20);
     bool failed = false;
@@ -351,14 +351,14 @@ void spool_input(const std::string& source, const std::string& destination) {
     if (in != stdin) std::fclose(in);
     if (read_failed) {
         std::fclose(out);
-        throw Error(source_name + ": read error: " + reason);
+        throw IoError(source_name + ": read error: " + reason);
     }
     // A full disk may only show when the last buffer is written, at close.
     if (std::fclose(out) != 0 && !failed) {
         failed = true;
         reason = std::strerror(errno);
     }
-    if (failed) throw Error(destination + ": write error: " + reason);
+    if (failed) throw IoError(destination + ": write error: " + reason);
 }
 
 }  // namespace gls

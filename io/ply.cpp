@@ -119,102 +119,137 @@ struct HeaderResult {
     std::size_t body_offset = 0;
 };
 
-// Parses the header at the start of `bytes`. If they end before end_header and `at_end` is
-// false, returns body_offset 0: the caller should retry with more bytes.
-HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std::string& name, bool at_end) {
-    HeaderResult result;
-    PlyFile& ply = result.ply;
-    std::size_t pos = 0;
-    std::size_t line_number = 0;
-    bool have_format = false;
-    auto fail = [&](const std::string& what) -> void {
-        throw Error(name + ": header line " + std::to_string(line_number) + ": " + what);
-    };
-    for (;;) {
-        ++line_number;
-        if (pos >= size) {
-            if (!at_end) return HeaderResult{};
-            if (line_number == 1) throw Error(name + ": empty file, not a PLY file");
-            throw Error(name + ": header has no end_header line");
-        }
-        const std::size_t limit = std::min(size, pos + max_header_line + 2);
-        const auto* eol = static_cast<const std::uint8_t*>(std::memchr(bytes + pos, '\n', limit - pos));
-        if (!eol) {
-            if (limit - pos > max_header_line) fail("line longer than 1 MB");
-            if (!at_end) return HeaderResult{};
-            throw Error(name + ": header has no end_header line");
-        }
-        std::string line(reinterpret_cast<const char*>(bytes + pos), eol - (bytes + pos));
-        pos = static_cast<std::size_t>(eol - bytes) + 1;
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        if (line.size() > max_header_line) fail("line longer than 1 MB");
+std::vector<std::string> split_words(const std::string& line) {
+    std::vector<std::string> words;
+    for (std::size_t i = 0; i < line.size();) {
+        while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+        std::size_t j = i;
+        while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+        if (j > i) words.emplace_back(line.substr(i, j - i));
+        i = j;
+    }
+    return words;
+}
 
-        std::vector<std::string> words;
-        for (std::size_t i = 0; i < line.size();) {
-            while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-            std::size_t j = i;
-            while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
-            if (j > i) words.emplace_back(line.substr(i, j - i));
-            i = j;
-        }
-        if (line_number == 1) {
-            if (line != "ply") throw Error(name + ": not a PLY file (first line is not 'ply')");
-            continue;
-        }
-        if (words.empty()) continue;
-        const std::string& key = words[0];
-        if (key == "comment" || key == "obj_info") {
-            ply.header_lines.push_back({ply.elements.size(), line});
-        } else if (key == "format") {
-            if (words.size() != 3) fail("expected 'format <encoding> 1.0'");
-            if (words[1] == "ascii") ply.format = PlyFormat::ascii;
-            else if (words[1] == "binary_little_endian") ply.format = PlyFormat::binary_little_endian;
-            else if (words[1] == "binary_big_endian") ply.format = PlyFormat::binary_big_endian;
-            else fail("unknown format '" + words[1] + "'");
-            if (words[2] != "1.0") fail("unsupported PLY version '" + words[2] + "'");
-            have_format = true;
-        } else if (key == "element") {
-            if (words.size() != 3) fail("expected 'element <name> <count>'");
-            PlyElement element;
-            element.name = words[1];
-            const char* first = words[2].data();
-            const char* last = first + words[2].size();
-            auto [end, ec] = std::from_chars(first, last, element.count);
-            if (ec == std::errc::result_out_of_range) fail("element count '" + words[2] + "' overflows 64 bits");
-            if (ec != std::errc() || end != last) fail("bad element count '" + words[2] + "'");
-            for (const auto& other : ply.elements)
-                if (other.name == element.name) fail("element '" + element.name + "' declared twice");
-            ply.elements.push_back(std::move(element));
-        } else if (key == "property") {
-            if (ply.elements.empty()) fail("property before any element");
-            PlyProperty property;
-            if (words.size() >= 2 && words[1] == "list") {
-                if (words.size() != 5) fail("expected 'property list <count type> <item type> <name>'");
-                property.is_list = true;
-                if (!parse_type(words[2], property.count_type)) fail("unknown type '" + words[2] + "'");
-                if (!is_integer(property.count_type)) fail("list count type '" + words[2] + "' is not an integer type");
-                if (!parse_type(words[3], property.type)) fail("unknown type '" + words[3] + "'");
-                property.count_type_spelling = words[2];
-                property.type_spelling = words[3];
-                property.name = words[4];
-            } else {
-                if (words.size() != 3) fail("expected 'property <type> <name>'");
-                if (!parse_type(words[1], property.type)) fail("unknown type '" + words[1] + "'");
-                property.type_spelling = words[1];
-                property.name = words[2];
+// One header's parse, line by line; fail() names the file and the line.
+class HeaderParser {
+public:
+    HeaderParser(const std::uint8_t* bytes, std::size_t size, const std::string& name, bool at_end)
+        : bytes_(bytes), size_(size), name_(name), at_end_(at_end) {}
+
+    // Parses the header at the start of the bytes. If they end before end_header and more
+    // may follow (not at_end), returns body_offset 0: the caller retries with more bytes.
+    HeaderResult parse() {
+        HeaderResult result;
+        std::string line;
+        for (;;) {
+            if (!next_line(line)) return HeaderResult{};
+            if (line_number_ == 1) {
+                if (line != "ply") throw InputError(name_ + ": not a PLY file (first line is not 'ply')");
+                continue;
             }
-            auto& element = ply.elements.back();
-            if (element.find(property.name) >= 0)
-                fail("property '" + property.name + "' declared twice in element '" + element.name + "'");
-            element.properties.push_back(std::move(property));
-        } else if (key == "end_header") {
-            if (!have_format) fail("end_header before a format line");
-            result.body_offset = pos;
-            return result;
-        } else {
-            fail("unknown keyword '" + key + "'");
+            const std::vector<std::string> words = split_words(line);
+            if (words.empty()) continue;
+            const std::string& key = words[0];
+            if (key == "comment" || key == "obj_info") result.ply.header_lines.push_back({result.ply.elements.size(), line});
+            else if (key == "format") format_line(words, result.ply);
+            else if (key == "element") element_line(words, result.ply);
+            else if (key == "property") property_line(words, result.ply);
+            else if (key == "end_header") {
+                if (!have_format_) fail("end_header before a format line");
+                result.body_offset = pos_;
+                return result;
+            } else {
+                fail("unknown keyword '" + key + "'");
+            }
         }
     }
+
+private:
+    [[noreturn]] void fail(const std::string& what) const {
+        throw InputError(name_ + ": header line " + std::to_string(line_number_) + ": " + what);
+    }
+
+    // The next line without its end; false if the bytes end first and more may follow.
+    bool next_line(std::string& line) {
+        ++line_number_;
+        if (pos_ >= size_) {
+            if (!at_end_) return false;
+            if (line_number_ == 1) throw InputError(name_ + ": empty file, not a PLY file");
+            throw InputError(name_ + ": header has no end_header line");
+        }
+        const std::size_t limit = std::min(size_, pos_ + max_header_line + 2);
+        const auto* eol = static_cast<const std::uint8_t*>(std::memchr(bytes_ + pos_, '\n', limit - pos_));
+        if (!eol) {
+            if (limit - pos_ > max_header_line) fail("line longer than 1 MB");
+            if (!at_end_) return false;
+            throw InputError(name_ + ": header has no end_header line");
+        }
+        line.assign(reinterpret_cast<const char*>(bytes_ + pos_), eol - (bytes_ + pos_));
+        pos_ = static_cast<std::size_t>(eol - bytes_) + 1;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (line.size() > max_header_line) fail("line longer than 1 MB");
+        return true;
+    }
+
+    void format_line(const std::vector<std::string>& words, PlyFile& ply) {
+        if (words.size() != 3) fail("expected 'format <encoding> 1.0'");
+        if (words[1] == "ascii") ply.format = PlyFormat::ascii;
+        else if (words[1] == "binary_little_endian") ply.format = PlyFormat::binary_little_endian;
+        else if (words[1] == "binary_big_endian") ply.format = PlyFormat::binary_big_endian;
+        else fail("unknown format '" + words[1] + "'");
+        if (words[2] != "1.0") fail("unsupported PLY version '" + words[2] + "'");
+        have_format_ = true;
+    }
+
+    void element_line(const std::vector<std::string>& words, PlyFile& ply) const {
+        if (words.size() != 3) fail("expected 'element <name> <count>'");
+        PlyElement element;
+        element.name = words[1];
+        const char* first = words[2].data();
+        const char* last = first + words[2].size();
+        auto [end, ec] = std::from_chars(first, last, element.count);
+        if (ec == std::errc::result_out_of_range) fail("element count '" + words[2] + "' overflows 64 bits");
+        if (ec != std::errc() || end != last) fail("bad element count '" + words[2] + "'");
+        for (const auto& other : ply.elements)
+            if (other.name == element.name) fail("element '" + element.name + "' declared twice");
+        ply.elements.push_back(std::move(element));
+    }
+
+    void property_line(const std::vector<std::string>& words, PlyFile& ply) const {
+        if (ply.elements.empty()) fail("property before any element");
+        PlyProperty property;
+        if (words.size() >= 2 && words[1] == "list") {
+            if (words.size() != 5) fail("expected 'property list <count type> <item type> <name>'");
+            property.is_list = true;
+            if (!parse_type(words[2], property.count_type)) fail("unknown type '" + words[2] + "'");
+            if (!is_integer(property.count_type)) fail("list count type '" + words[2] + "' is not an integer type");
+            if (!parse_type(words[3], property.type)) fail("unknown type '" + words[3] + "'");
+            property.count_type_spelling = words[2];
+            property.type_spelling = words[3];
+            property.name = words[4];
+        } else {
+            if (words.size() != 3) fail("expected 'property <type> <name>'");
+            if (!parse_type(words[1], property.type)) fail("unknown type '" + words[1] + "'");
+            property.type_spelling = words[1];
+            property.name = words[2];
+        }
+        auto& element = ply.elements.back();
+        if (element.find(property.name) >= 0)
+            fail("property '" + property.name + "' declared twice in element '" + element.name + "'");
+        element.properties.push_back(std::move(property));
+    }
+
+    const std::uint8_t* bytes_;
+    std::size_t size_;
+    const std::string& name_;
+    bool at_end_;
+    std::size_t pos_ = 0, line_number_ = 0;
+    bool have_format_ = false;
+};
+
+HeaderResult parse_header(const std::uint8_t* bytes, std::size_t size, const std::string& name, bool at_end) {
+    return HeaderParser(bytes, size, name, at_end).parse();
 }
 
 // ---------------------------------------------------------------------------------------
@@ -241,7 +276,7 @@ public:
             size_ += got;
             if (got == 0) at_end_ = true;
         }
-        if (std::ferror(file_)) throw Error("read error: " + std::string(std::strerror(errno)));
+        if (std::ferror(file_)) throw IoError("read error: " + std::string(std::strerror(errno)));
         data_ = buffer_.data();
         return std::min(n, size_);
     }
@@ -258,7 +293,7 @@ public:
         advance(done);
         if (done < n && file_ && !at_end_) {
             const std::size_t got = std::fread(out + done, 1, n - done, file_);
-            if (std::ferror(file_)) throw Error("read error: " + std::string(std::strerror(errno)));
+            if (std::ferror(file_)) throw IoError("read error: " + std::string(std::strerror(errno)));
             if (got < n - done) at_end_ = true;
             consumed_ += got;
             done += got;
@@ -295,13 +330,13 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
         const std::size_t record = element.record_size();
         const std::uint64_t remaining = in.remaining();
         if (first == 0 && record > 0 && element.count > remaining / record)
-            throw Error(declares(name, element) + " but the file holds only " + std::to_string(remaining / record) +
+            throw InputError(declares(name, element) + " but the file holds only " + std::to_string(remaining / record) +
                         " (truncated body or count larger than the file)");
         const std::size_t old = out.size();
         out.resize(old + record * count);
         const std::size_t got = in.read(out.data() + old, record * count);
         if (got < record * count)
-            throw Error(where(name, element, first + got / std::max<std::size_t>(1, record)) + "truncated body");
+            throw InputError(where(name, element, first + got / std::max<std::size_t>(1, record)) + "truncated body");
         if (swap)
             for (std::uint8_t* p = out.data() + old; p < out.data() + out.size();)
                 for (const auto& property : element.properties) {
@@ -316,13 +351,13 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
         for (const auto& property : element.properties)
             minimum += ply_type_size(property.is_list ? property.count_type : property.type);
         if (minimum > 0 && element.count > in.remaining() / minimum)
-            throw Error(declares(name, element) +
+            throw InputError(declares(name, element) +
                         ", more than the file can hold (truncated body or count larger than the file)");
     }
     for (std::uint64_t r = first; r < first + count; ++r) {
         for (const auto& property : element.properties) {
             auto take = [&](std::size_t size) {
-                if (in.want(size) < size) throw Error(where(name, element, r) + "truncated body");
+                if (in.want(size) < size) throw InputError(where(name, element, r) + "truncated body");
                 const std::size_t old = out.size();
                 out.insert(out.end(), in.data(), in.data() + size);
                 in.advance(size);
@@ -337,9 +372,9 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
             std::uint8_t* length = take(cs);
             if (swap) byteswap(length, cs);
             const std::int64_t n = load_integer(length, property.count_type);
-            if (n < 0) throw Error(where(name, element, r) + "negative list length " + std::to_string(n));
+            if (n < 0) throw InputError(where(name, element, r) + "negative list length " + std::to_string(n));
             const std::size_t is = ply_type_size(property.type);
-            if (static_cast<std::uint64_t>(n) > in.remaining() / is) throw Error(where(name, element, r) + "truncated body");
+            if (static_cast<std::uint64_t>(n) > in.remaining() / is) throw InputError(where(name, element, r) + "truncated body");
             std::uint8_t* items = take(n * is);
             if (swap)
                 for (std::int64_t k = 0; k < n; ++k) byteswap(items + k * is, is);
@@ -419,7 +454,7 @@ void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::ui
     // refuse impossible counts before allocating for them.
     const std::size_t per_record = std::max<std::size_t>(1, 2 * element.properties.size());
     if (first_record == 0 && element.count > tokens.remaining() / per_record + 1)
-        throw Error(declares(name, element) + ", more than the file can hold (truncated body or count larger than the file)");
+        throw InputError(declares(name, element) + ", more than the file can hold (truncated body or count larger than the file)");
     if (!element.has_lists()) out.reserve(out.size() + element.record_size() * count);
     std::uint8_t buffer[8];
     const char* first;
@@ -428,9 +463,9 @@ void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::ui
         for (const auto& property : element.properties) {
             auto value = [&](PlyType type, const char* what) {
                 if (!tokens.next(first, last))
-                    throw Error(where(name, element, r) + "file ends early (expected " + what + ")");
+                    throw InputError(where(name, element, r) + "file ends early (expected " + what + ")");
                 if (!parse_ascii_value(first, last, type, buffer))
-                    throw Error(where(name, element, r) + "cannot read '" +
+                    throw InputError(where(name, element, r) + "cannot read '" +
                                 std::string(first, std::min<std::size_t>(last - first, 40)) + "' as " +
                                 default_spelling(type) + " (property '" + property.name + "')");
                 out.insert(out.end(), buffer, buffer + ply_type_size(type));
@@ -442,7 +477,7 @@ void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::ui
             value(property.count_type, "a list length");
             const std::int64_t n = load_integer(out.data() + out.size() - ply_type_size(property.count_type),
                                                 property.count_type);
-            if (n < 0) throw Error(where(name, element, r) + "negative list length");
+            if (n < 0) throw InputError(where(name, element, r) + "negative list length");
             for (std::int64_t k = 0; k < n; ++k) value(property.type, "a list item");
         }
     }
@@ -620,7 +655,7 @@ void for_each_record(const PlyElement& element, Visit visit) {
 
 const PlyElement& vertex_element(const PlyFile& ply, const std::string& name) {
     const auto index = ply.find("vertex");
-    if (index < 0) throw Error(name + ": no 'vertex' element");
+    if (index < 0) throw InputError(name + ": no 'vertex' element");
     return ply.elements[static_cast<std::size_t>(index)];
 }
 
@@ -677,7 +712,7 @@ void decode_records(const PlyFile& ply, std::size_t e, std::uint64_t first, std:
     // Records of no properties take no bytes in binary, so any count would pass, and every
     // copy of them would cost: refused in every encoding, so that encodings convert freely.
     if (first == 0 && count > 0 && ply.elements[e].properties.empty())
-        throw Error(declares(name, ply.elements[e]) + " but declares no properties for them");
+        throw InputError(declares(name, ply.elements[e]) + " but declares no properties for them");
     if (ply.format == PlyFormat::ascii) {
         AsciiTokens tokens(in);
         decode_ascii(ply.elements[e], first, count, tokens, out, name);
@@ -700,7 +735,7 @@ std::FILE* open_input(const std::string& path, const std::string& name, std::uin
     size = std::numeric_limits<std::uint64_t>::max();
     if (path == "-") return stdin;
     std::FILE* file = std::fopen(path.c_str(), "rb");
-    if (!file) throw Error(name + ": cannot open: " + std::strerror(errno));
+    if (!file) throw IoError(name + ": cannot open: " + std::strerror(errno));
     struct stat info {};
     if (::fstat(::fileno(file), &info) == 0 && S_ISREG(info.st_mode)) size = static_cast<std::uint64_t>(info.st_size);
     return file;
@@ -742,10 +777,12 @@ PlyReader::PlyReader(const std::string& path) : state_(std::make_unique<State>()
     try {
         state_->in = std::make_unique<ByteInput>(state_->file, size);
         state_->header = read_header(*state_->in, state_->name);
-    } catch (const Error& e) {
+    } catch (const IoError& e) {
         if (state_->file != stdin) std::fclose(state_->file);
-        const std::string what = e.what();
-        throw Error(what.rfind("read error", 0) == 0 ? state_->name + ": " + what : what);
+        throw IoError(state_->name + ": " + e.what());
+    } catch (const Error&) {
+        if (state_->file != stdin) std::fclose(state_->file);
+        throw;
     }
     skip_empty();
 }
@@ -776,9 +813,8 @@ std::int64_t PlyReader::read(PlyElement& chunk, std::uint64_t max_records) {
     chunk.data.clear();
     try {
         decode_records(s.header, e, s.record, count, *s.in, chunk.data, s.name);
-    } catch (const Error& error) {
-        const std::string what = error.what();
-        throw Error(what.rfind("read error", 0) == 0 ? s.name + ": " + what : what);
+    } catch (const IoError& error) {
+        throw IoError(s.name + ": " + error.what());
     }
     chunk.count = count;
     s.record += count;
@@ -812,9 +848,9 @@ void append_positions(const PlyElement& vertices, const std::string& name, std::
                       std::vector<double>& positions) {
     std::int64_t xyz[3] = {vertices.find("x"), vertices.find("y"), vertices.find("z")};
     for (int c = 0; c < 3; ++c) {
-        if (xyz[c] < 0) throw Error(name + ": vertex element has no '" + std::string(1, "xyz"[c]) + "' property");
+        if (xyz[c] < 0) throw InputError(name + ": vertex element has no '" + std::string(1, "xyz"[c]) + "' property");
         if (vertices.properties[xyz[c]].is_list)
-            throw Error(name + ": vertex property '" + std::string(1, "xyz"[c]) + "' is a list");
+            throw InputError(name + ": vertex property '" + std::string(1, "xyz"[c]) + "' is a list");
     }
     const std::uint64_t n = vertices.count;
     const std::size_t old = positions.size();
@@ -842,7 +878,7 @@ void append_positions(const PlyElement& vertices, const std::string& name, std::
     for (std::uint64_t v = 0; v < n; ++v)
         for (int c = 0; c < 3; ++c)
             if (!std::isfinite(out[3 * v + c]))
-                throw Error(name + ": vertex " + std::to_string(first + v) + " has a " +
+                throw InputError(name + ": vertex " + std::to_string(first + v) + " has a " +
                             (std::isnan(out[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
 }
 
@@ -856,9 +892,9 @@ std::size_t index_list(const PlyElement& faces, const std::string& name) {
         for (std::size_t k = 0; k < faces.properties.size() && list < 0; ++k)
             if (faces.properties[k].is_list) list = static_cast<std::int64_t>(k);
     if (list < 0 || !faces.properties[list].is_list)
-        throw Error(name + ": " + faces.name + " element has no vertex index list");
+        throw InputError(name + ": " + faces.name + " element has no vertex index list");
     if (!is_integer(faces.properties[list].type))
-        throw Error(name + ": " + faces.name + " vertex indices are not of an integer type");
+        throw InputError(name + ": " + faces.name + " vertex indices are not of an integer type");
     return static_cast<std::size_t>(list);
 }
 
@@ -885,7 +921,7 @@ void for_each_index_list(const PlyElement& faces, std::size_t list, Visit visit)
 std::uint32_t checked_index(std::int64_t index, std::uint64_t vertex_count, const std::string& name, const char* what,
                             std::uint64_t record) {
     if (index < 0 || static_cast<std::uint64_t>(index) >= vertex_count)
-        throw Error(name + ": " + what + " " + std::to_string(record) + " refers to vertex " + std::to_string(index) +
+        throw InputError(name + ": " + what + " " + std::to_string(record) + " refers to vertex " + std::to_string(index) +
                     ", outside 0.." + std::to_string(vertex_count ? vertex_count - 1 : 0));
     return static_cast<std::uint32_t>(index);
 }
@@ -965,7 +1001,7 @@ void append_faces(const PlyElement& faces, const std::string& name, std::uint64_
     mesh.face_indices.reserve(mesh.face_indices.size() + 3 * faces.count);
     for_each_index_list(faces, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t corners) {
         if (corners < 3)
-            throw Error(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
+            throw InputError(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
                         " corners (at least 3 needed)");
         for (std::int64_t c = 0; c < corners; ++c)
             mesh.face_indices.push_back(
@@ -986,7 +1022,7 @@ std::uint64_t grid_size(const PlyFile& ply, const std::string& key, const std::s
         char* end = nullptr;
         const unsigned long long number = std::strtoull(value.c_str(), &end, 10);
         if (value.empty() || *end != '\0' || number == 0 || number >= (1ull << 32))
-            throw Error(name + ": obj_info " + key + " '" + value + "' is not a grid size");
+            throw InputError(name + ": obj_info " + key + " '" + value + "' is not a grid size");
         return number;
     }
     return 0;
@@ -1001,10 +1037,10 @@ double distance(const std::vector<double>& p, std::size_t a, std::size_t b) {
 
 void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::string& name, Mesh& mesh) {
     const std::uint64_t columns = grid_size(ply, "num_cols", name), rows = grid_size(ply, "num_rows", name);
-    if (columns == 0 || rows == 0) throw Error(name + ": range_grid without 'obj_info num_cols' and 'num_rows'");
+    if (columns == 0 || rows == 0) throw InputError(name + ": range_grid without 'obj_info num_cols' and 'num_rows'");
     std::uint64_t cells = 0;
     if (__builtin_mul_overflow(columns, rows, &cells) || cells != grid.count)
-        throw Error(name + ": range_grid has " + std::to_string(grid.count) + " cells, not num_cols x num_rows = " +
+        throw InputError(name + ": range_grid has " + std::to_string(grid.count) + " cells, not num_cols x num_rows = " +
                     std::to_string(columns) + " x " + std::to_string(rows));
     const std::uint64_t n = mesh.vertex_count();
     constexpr std::uint32_t empty = std::numeric_limits<std::uint32_t>::max();
@@ -1013,7 +1049,7 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
     const PlyType type = grid.properties[list].type;
     for_each_index_list(grid, list, [&](std::uint64_t c, const std::uint8_t* items, std::int64_t count) {
         if (count > 1)
-            throw Error(name + ": range_grid cell " + std::to_string(c) + " lists " + std::to_string(count) +
+            throw InputError(name + ": range_grid cell " + std::to_string(c) + " lists " + std::to_string(count) +
                         " vertices (0 or 1 expected)");
         if (count == 1) cell[c] = checked_index(load_integer(items, type), n, name, "range_grid cell", c);
     });
@@ -1083,7 +1119,7 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
     const PlyElement& vertices = vertex_element(ply, name);
     const std::uint64_t n = vertices.count;
     if (n >= std::numeric_limits<std::uint32_t>::max())
-        throw Error(name + ": " + std::to_string(n) + " vertices do not fit one in-core mesh (limit 2^32 - 1)");
+        throw InputError(name + ": " + std::to_string(n) + " vertices do not fit one in-core mesh (limit 2^32 - 1)");
     append_positions(vertices, name, 0, mesh.positions);
     mesh.face_offsets.push_back(0);
     const FaceSource faces = face_source(ply);
@@ -1115,9 +1151,9 @@ void store_chunk_positions(PlyElement& vertices, const double* positions, const 
 
 void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions) {
     const auto index = ply.find("vertex");
-    if (index < 0) throw Error("store_positions: no vertex element");
+    if (index < 0) throw InputError("store_positions: no vertex element");
     PlyElement& vertices = ply.elements[static_cast<std::size_t>(index)];
-    if (positions.size() != 3 * vertices.count) throw Error("store_positions: position count does not match");
+    if (positions.size() != 3 * vertices.count) throw InputError("store_positions: position count does not match");
     std::vector<double> normals;
     if (has_normals(vertices)) {
         normals.assign(positions.size(), 0.0);
@@ -1139,8 +1175,8 @@ void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& 
 std::vector<double> element_property(const PlyElement& vertices, const std::string& property_name,
                                      const std::string& name) {
     const std::int64_t k = vertices.find(property_name);
-    if (k < 0) throw Error(name + ": vertex element has no property '" + property_name + "'");
-    if (vertices.properties[k].is_list) throw Error(name + ": vertex property '" + property_name + "' is a list");
+    if (k < 0) throw InputError(name + ": vertex element has no property '" + property_name + "'");
+    if (vertices.properties[k].is_list) throw InputError(name + ": vertex property '" + property_name + "' is a list");
     std::vector<double> values(vertices.count);
     for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
         values[v] = load_value(vertices.data.data() + scalar_offset(vertices, k, start), vertices.properties[k].type);

@@ -77,7 +77,7 @@ SpatialPartition::SpatialPartition(const double lo[3], const double hi[3], std::
                                    std::uint64_t patch_vertices, double min_voxel)
     : grids_(std::make_unique<Grids>()) {
     openvdb::initialize();
-    if (patch_vertices == 0) throw Error("patch size must be at least 1 vertex");
+    if (patch_vertices == 0) throw InputError("patch size must be at least 1 vertex");
     double diagonal2 = 0;
     for (int c = 0; c < 3; ++c) {
         grids_->lo[c] = lo[c];

@@ -9,4 +9,4 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   build-essential cmake pkg-config \
   libeigen3-dev libomp-dev libsuitesparse-dev \
   libpcl-dev libflann-dev libopenvdb-dev libtbb-dev openmpi-bin libopenmpi-dev \
-  libgtest-dev clang-tidy >/dev/null
+  libgtest-dev clang-tidy clang-format >/dev/null

@@ -77,7 +77,7 @@ void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adj
     for (std::uint64_t v = 0; v < n; ++v) {
         const bool free = (fixed.empty() || !fixed[v]) && adjacency.offsets[v + 1] > adjacency.offsets[v];
         if (free && !anchored[root(parent, v)])
-            throw Error("lambda (barycenter weight) is " + (lambda == 0 ? std::string("0") : describe_small(lambda)) +
+            throw SolverError("lambda (barycenter weight) is " + (lambda == 0 ? std::string("0") : describe_small(lambda)) +
                         " and the connected component containing vertex " + std::to_string(v) +
                         " has no feature or fixed vertex: its system is singular (it would collapse to a point); "
                         "use lambda >= " + describe_small(min_barycenter_weight) + " or give feature vertices");
@@ -218,7 +218,7 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const st
                           const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
                           const SmoothOptions& options) {
     const std::uint64_t n = mesh.vertex_count();
-    if (n >= static_cast<std::uint64_t>(INT32_MAX)) throw Error("mesh too large for one system (2^31 vertices)");
+    if (n >= static_cast<std::uint64_t>(INT32_MAX)) throw InputError("mesh too large for one system (2^31 vertices)");
     const double lambda2 = options.barycenter_weight * options.barycenter_weight;
     const double omega2 = options.feature_weight * options.feature_weight;
 

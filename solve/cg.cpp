@@ -54,68 +54,154 @@ void multiply(const SparseMatrix& matrix, const std::vector<double>& x, std::vec
     for (std::int64_t r = 0; r < rows; ++r) row_product(matrix, x.data(), r, &y[3 * r]);
 }
 
-SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
-                     std::vector<double>& x, double tolerance, std::int64_t max_iterations,
-                     const std::function<void(const char*, double)>& progress, const IncompleteCholesky* ic,
-                     const std::vector<std::uint32_t>* vertex_of_unknown) {
-    const auto n = static_cast<std::int64_t>(op.rows());
-    SolveReport report;
-    if (n == 0) return report;
-    auto is_free = [&](std::int64_t i) { return fixed.empty() || !fixed[i]; };
-    std::vector<double> inverse_diagonal = op.diagonal();
-    for (std::int64_t i = 0; i < n; ++i)
-        inverse_diagonal[i] = is_free(i) && inverse_diagonal[i] > 0 ? 1.0 / inverse_diagonal[i] : 0.0;
-    std::vector<double> r(3 * n), p(3 * n), q(3 * n), z(3 * n);
-    std::vector<double> compact_r, compact_z;
+void CgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z, std::vector<double>& compact) const {
+    const std::vector<std::uint32_t>& vertex = *vertex_of_unknown_;
+    compact.resize(6 * vertex.size());
+    double* compact_r = compact.data();
+    double* compact_z = compact.data() + 3 * vertex.size();
+    for (std::size_t u = 0; u < vertex.size(); ++u)
+        for (int c = 0; c < 3; ++c) compact_r[3 * u + c] = r[3 * vertex[u] + c];
+    factor_->solve(compact_r, compact_z);
+    for (std::size_t u = 0; u < vertex.size(); ++u)
+        for (int c = 0; c < 3; ++c) z[3 * vertex[u] + c] = compact_z[3 * u + c];
+}
+
+namespace {
+
+// One solve's vectors and its steps: r the residual, z = P r, p the search direction, q = M p.
+class ConjugateGradients {
+public:
+    ConjugateGradients(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
+                       const CgPreconditioner& preconditioner)
+        : op_(op), b_(b), fixed_(fixed), preconditioner_(preconditioner), n_(static_cast<std::int64_t>(op.rows())),
+          r_(3 * n_), p_(3 * n_), q_(3 * n_), z_(3 * n_) {
+        inverse_diagonal_ = op.diagonal();
+        for (std::int64_t i = 0; i < n_; ++i)
+            inverse_diagonal_[i] = is_free(i) && inverse_diagonal_[i] > 0 ? 1.0 / inverse_diagonal_[i] : 0.0;
+    }
+
+    // |b_U - M_UK x_K|: the norm of the right-hand side with the fixed vertices eliminated.
+    double eliminated_norm(const std::vector<double>& x) {
+        for (std::int64_t i = 0; i < n_; ++i)
+            for (int c = 0; c < 3; ++c) p_[3 * i + c] = is_free(i) ? 0.0 : x[3 * i + c];
+        op_.apply(p_, q_);
+        return std::sqrt(free_distance2(q_));
+    }
+
+    // r = b - M x on the free rows, z = P r, p = z; returns r.z per column and |r|^2.
+    Sums start(const std::vector<double>& x) {
+        op_.apply(x, q_);
+#pragma omp parallel for schedule(dynamic, 2048)
+        for (std::int64_t i = 0; i < n_; ++i)
+            for (int c = 0; c < 3; ++c) r_[3 * i + c] = is_free(i) ? b_[3 * i + c] - q_[3 * i + c] : 0.0;
+        const Sums rz_rr = precondition();
+        p_ = z_;
+        return rz_rr;
+    }
+
+    // One iteration from r.z = rz_rr: x and r updated, z = P r; returns the new r.z and |r|^2.
+    Sums step(std::vector<double>& x, const Sums& rz_rr) {
+        op_.apply(p_, q_);
+        const Sums pq = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
+            Sums s{0, 0, 0, 0};
+            for (std::int64_t i = lo; i < hi; ++i)
+                for (int c = 0; c < 3; ++c) s[c] += p_[3 * i + c] * q_[3 * i + c];
+            return s;
+        });
+        double alpha[3];
+        for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
+        const bool jacobi = preconditioner_.is_jacobi();
+        // x += alpha p, r -= alpha q; with Jacobi, z = D^-1 r and the sums in the same pass.
+        Sums next = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
+            Sums s{0, 0, 0, 0};
+            for (std::int64_t i = lo; i < hi; ++i) {
+                if (!is_free(i)) continue;
+                for (int c = 0; c < 3; ++c) {
+                    x[3 * i + c] += alpha[c] * p_[3 * i + c];
+                    const double ri = r_[3 * i + c] - alpha[c] * q_[3 * i + c];
+                    r_[3 * i + c] = ri;
+                    if (!jacobi) continue;
+                    z_[3 * i + c] = inverse_diagonal_[i] * ri;
+                    s[c] += ri * z_[3 * i + c];
+                    s[3] += ri * ri;
+                }
+            }
+            return s;
+        });
+        if (!jacobi) next = precondition();
+        return next;
+    }
+
+    // p = z + beta p.
+    void update_direction(const double beta[3]) {
+#pragma omp parallel for schedule(dynamic, 2048)
+        for (std::int64_t i = 0; i < n_; ++i)
+            for (int c = 0; c < 3; ++c) p_[3 * i + c] = z_[3 * i + c] + beta[c] * p_[3 * i + c];
+    }
+
+    // |b - M x| over the free rows, computed afresh.
+    double true_residual_norm(const std::vector<double>& x) {
+        op_.apply(x, q_);
+        return std::sqrt(free_distance2(q_));
+    }
+
+    bool is_free(std::int64_t i) const { return fixed_.empty() || !fixed_[i]; }
+
+private:
     // z = P r; returns r.z per column and |r|^2.
-    auto precondition = [&]() -> Sums {
-        if (ic) {
-            const std::vector<std::uint32_t>& vertex = *vertex_of_unknown;
-            compact_r.resize(3 * vertex.size());
-            compact_z.resize(3 * vertex.size());
-            for (std::size_t u = 0; u < vertex.size(); ++u)
-                for (int c = 0; c < 3; ++c) compact_r[3 * u + c] = r[3 * vertex[u] + c];
-            ic->solve(compact_r.data(), compact_z.data());
-            for (std::size_t u = 0; u < vertex.size(); ++u)
-                for (int c = 0; c < 3; ++c) z[3 * vertex[u] + c] = compact_z[3 * u + c];
-        }
-        return blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+    Sums precondition() {
+        const bool jacobi = preconditioner_.is_jacobi();
+        if (!jacobi) preconditioner_.apply(r_, z_, compact_);
+        return blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i)
                 for (int c = 0; c < 3; ++c) {
-                    const double ri = r[3 * i + c];
-                    if (!ic) z[3 * i + c] = inverse_diagonal[i] * ri;
-                    s[c] += ri * z[3 * i + c];
+                    const double ri = r_[3 * i + c];
+                    if (jacobi) z_[3 * i + c] = inverse_diagonal_[i] * ri;
+                    s[c] += ri * z_[3 * i + c];
                     s[3] += ri * ri;
                 }
             return s;
         });
-    };
-    // |b_U - M_UK x_K|: the right-hand side of the system with the fixed vertices eliminated.
-    for (std::int64_t i = 0; i < n; ++i)
-        for (int c = 0; c < 3; ++c) p[3 * i + c] = is_free(i) ? 0.0 : x[3 * i + c];
+    }
+
     // |b - q|^2 over the free rows.
-    auto free_distance2 = [&](const std::vector<double>& q_) {
-        return blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
+    double free_distance2(const std::vector<double>& q) const {
+        return blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i)
                 if (is_free(i))
-                    for (int c = 0; c < 3; ++c) s[0] += (b[3 * i + c] - q_[3 * i + c]) * (b[3 * i + c] - q_[3 * i + c]);
+                    for (int c = 0; c < 3; ++c) s[0] += (b_[3 * i + c] - q[3 * i + c]) * (b_[3 * i + c] - q[3 * i + c]);
             return s;
         })[0];
-    };
-    op.apply(p, q);
-    const double b_norm = std::sqrt(free_distance2(q));
-    // r = b - M x on the free rows, p = z = P r.
-    op.apply(x, q);
-#pragma omp parallel for schedule(dynamic, 2048)
-    for (std::int64_t i = 0; i < n; ++i)
-        for (int c = 0; c < 3; ++c) r[3 * i + c] = is_free(i) ? b[3 * i + c] - q[3 * i + c] : 0.0;
-    Sums rz_rr = precondition();
-    p = z;
+    }
+
+    const NormalOperator& op_;
+    const std::vector<double>& b_;
+    const std::vector<std::uint8_t>& fixed_;
+    const CgPreconditioner& preconditioner_;
+    std::int64_t n_;
+    std::vector<double> inverse_diagonal_, r_, p_, q_, z_, compact_;
+};
+
+// The residual falls about geometrically: the share of its decades done.
+double decades_done(double first_residual, double residual, double tolerance) {
+    const double start = std::log(std::max(first_residual, tolerance * 1.0000001));
+    return std::clamp((start - std::log(residual)) / (start - std::log(tolerance)), 0.0, 1.0);
+}
+
+}  // namespace
+
+SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
+                     std::vector<double>& x, const CgSettings& settings, const CgPreconditioner& preconditioner) {
+    SolveReport report;
+    if (op.rows() == 0) return report;
+    ConjugateGradients cg(op, b, fixed, preconditioner);
+    const double b_norm = cg.eliminated_norm(x);
+    Sums rz_rr = cg.start(x);
     if (b_norm == 0) {
-        for (std::int64_t i = 0; i < n; ++i)
-            if (is_free(i))
+        for (std::uint64_t i = 0; i < op.rows(); ++i)
+            if (cg.is_free(static_cast<std::int64_t>(i)))
                 for (int c = 0; c < 3; ++c) x[3 * i + c] = 0.0;
         return report;
     }
@@ -123,53 +209,20 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     report.residual = relative(rz_rr[3]);
     const double first_residual = report.residual;
     std::int64_t k = 0;
-    while (k < max_iterations && report.residual > tolerance) {
-        op.apply(p, q);
-        const Sums pq = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
-            Sums s{0, 0, 0, 0};
-            for (std::int64_t i = lo; i < hi; ++i)
-                for (int c = 0; c < 3; ++c) s[c] += p[3 * i + c] * q[3 * i + c];
-            return s;
-        });
-        double alpha[3];
-        for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
-        // x += alpha p, r -= alpha q; with Jacobi, z = D^-1 r and the sums in the same pass.
-        Sums next = blocked_sum(n, [&](std::int64_t lo, std::int64_t hi) {
-            Sums s{0, 0, 0, 0};
-            for (std::int64_t i = lo; i < hi; ++i) {
-                if (!is_free(i)) continue;
-                for (int c = 0; c < 3; ++c) {
-                    x[3 * i + c] += alpha[c] * p[3 * i + c];
-                    const double ri = r[3 * i + c] - alpha[c] * q[3 * i + c];
-                    r[3 * i + c] = ri;
-                    if (ic) continue;
-                    z[3 * i + c] = inverse_diagonal[i] * ri;
-                    s[c] += ri * z[3 * i + c];
-                    s[3] += ri * ri;
-                }
-            }
-            return s;
-        });
-        if (ic) next = precondition();
+    while (k < settings.max_iterations && report.residual > settings.tolerance) {
+        const Sums next = cg.step(x, rz_rr);
         ++k;
         double beta[3];
         for (int c = 0; c < 3; ++c) beta[c] = rz_rr[c] > 0 ? next[c] / rz_rr[c] : 0.0;
         rz_rr = next;
         report.residual = relative(rz_rr[3]);
-        if (report.residual <= tolerance) break;
-        if (progress && k % 8 == 0) {
-            // The residual falls about geometrically: report the share of the decades done.
-            const double start = std::log(std::max(first_residual, tolerance * 1.0000001));
-            progress("conjugate gradients", std::clamp((start - std::log(report.residual)) / (start - std::log(tolerance)), 0.0, 1.0));
-        }
-#pragma omp parallel for schedule(dynamic, 2048)
-        for (std::int64_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) p[3 * i + c] = z[3 * i + c] + beta[c] * p[3 * i + c];
+        if (report.residual <= settings.tolerance) break;
+        if (settings.progress && k % 8 == 0)
+            settings.progress("conjugate gradients", decades_done(first_residual, report.residual, settings.tolerance));
+        cg.update_direction(beta);
     }
     report.iterations = k;
-    // Report the true residual, not the recurrence's.
-    op.apply(x, q);
-    report.residual = relative(free_distance2(q));
+    report.residual = cg.true_residual_norm(x) / b_norm;
     return report;
 }
 

@@ -19,7 +19,7 @@ SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, 
     std::copy(m.columns.begin(), m.columns.end(), a.innerIndexPtr());
     std::copy(m.values.begin(), m.values.end(), a.valuePtr());
     Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> factor(a);
-    if (factor.info() != Eigen::Success) throw Error("direct solve: the GLS matrix is not positive definite");
+    if (factor.info() != Eigen::Success) throw SolverError("direct solve: the GLS matrix is not positive definite");
     Eigen::MatrixX3d b(n, 3);
     for (SuiteSparse_long i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) b(i, c) = rhs[3 * i + c];

@@ -257,15 +257,39 @@ private:
     int shifts_ = 0;
 };
 
-/// CG for 3 right-hand sides at once over the free vertices (fixed[v] = 0), preconditioned
-/// by Jacobi or, if `ic` is given, by it (built on the system with the fixed vertices
-/// eliminated, whose unknown u is vertex `vertex_of_unknown[u]`). `b` is op.data_term(x); `x`
-/// (3n) holds the start on entry, with fixed vertices at their held positions, and the
-/// solution on return. Deterministic for any thread count.
+/// How solve_cg() stops and reports progress.
+struct CgSettings {
+    double tolerance = 1e-9;              ///< relative residual |b - M x|_F / |b|_F to stop at
+    std::int64_t max_iterations = 10000;  ///< iteration cap (reaching it is reported, not thrown)
+    /// Called every 8 iterations with the share of the residual's decades done (0..1).
+    std::function<void(const char*, double)> progress;
+};
+
+/// The preconditioner P of solve_cg(): Jacobi (the inverse diagonal of M, matrix free) by
+/// default, or an IC(0) factor of the assembled system with the fixed vertices eliminated,
+/// whose unknown u is vertex `vertex_of_unknown[u]` (both must outlive the solve).
+class CgPreconditioner {
+public:
+    CgPreconditioner() = default;
+    CgPreconditioner(const IncompleteCholesky& factor, const std::vector<std::uint32_t>& vertex_of_unknown)
+        : factor_(&factor), vertex_of_unknown_(&vertex_of_unknown) {}
+    bool is_jacobi() const { return factor_ == nullptr; }
+    /// IC(0) only: z = (L L^T)^-1 r on the unknowns of r and z (3 interleaved columns per
+    /// vertex); `compact` is scratch.
+    void apply(const std::vector<double>& r, std::vector<double>& z, std::vector<double>& compact) const;
+
+private:
+    const IncompleteCholesky* factor_ = nullptr;
+    const std::vector<std::uint32_t>* vertex_of_unknown_ = nullptr;
+};
+
+/// CG (Hestenes & Stiefel 1952) for 3 right-hand sides at once over the free vertices
+/// (fixed[v] = 0). `b` is op.data_term(x); `x` (3n) holds the start on entry, with fixed
+/// vertices at their held positions, and the solution on return. The reported residual is the
+/// true one, recomputed at the end. Deterministic for any thread count.
 SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
-                     std::vector<double>& x, double tolerance, std::int64_t max_iterations,
-                     const std::function<void(const char*, double)>& progress = {},
-                     const IncompleteCholesky* ic = nullptr, const std::vector<std::uint32_t>* vertex_of_unknown = nullptr);
+                     std::vector<double>& x, const CgSettings& settings,
+                     const CgPreconditioner& preconditioner = CgPreconditioner());
 
 /// Sparse Cholesky (supernodal, CHOLMOD) of an assembled system; throws gls::Error if the
 /// matrix is not positive definite. `x` receives 3 * rows values.

@@ -33,11 +33,11 @@ IncompleteCholesky::IncompleteCholesky(const SparseMatrix& a, double shift) : ro
                 original[k++] = a.values[e];
             }
         if (k == offsets_[i] || static_cast<std::uint64_t>(columns_[k - 1]) != i)
-            throw Error("incomplete Cholesky: row " + std::to_string(i) + " has no diagonal entry");
+            throw SolverError("incomplete Cholesky: row " + std::to_string(i) + " has no diagonal entry");
     }
     for (;; shift = shift > 0 ? 2 * shift : 1e-3) {
         if (factor(original, shift)) break;
-        if (shift > 1e3) throw Error("incomplete Cholesky failed even with a large diagonal shift");
+        if (shift > 1e3) throw SolverError("incomplete Cholesky failed even with a large diagonal shift");
         ++shifts_;
     }
 }

@@ -57,8 +57,12 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         totals.assemble_seconds += seconds_since(start);
         start = std::chrono::steady_clock::now();
         stage.positions = fixed_values;
-        stage.report = solve_cg(op, b, held, stage.positions, options.tolerance, options.max_iterations, options.progress,
-                                ic.get(), use_ic ? &vertex_of_unknown : nullptr);
+        CgSettings settings;
+        settings.tolerance = options.tolerance;
+        settings.max_iterations = options.max_iterations;
+        settings.progress = options.progress;
+        stage.report = solve_cg(op, b, held, stage.positions, settings,
+                                ic ? CgPreconditioner(*ic, vertex_of_unknown) : CgPreconditioner());
     }
     totals.solve_seconds += seconds_since(start);
     const bool finite = std::all_of(stage.positions.begin(), stage.positions.end(), [](double x) { return std::isfinite(x); });
@@ -72,7 +76,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
                       "the GLS system was not solved: relative residual %.2e after %lld iterations (lambda %g)%s",
                       stage.report.residual, static_cast<long long>(stage.report.iterations), options.barycenter_weight,
                       finite ? "" : ", positions not finite");
-        throw Error(message);
+        throw SolverError(message);
     }
     return stage;
 }
@@ -135,13 +139,13 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
 void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {
     const std::uint64_t n = mesh.vertex_count();
     if (!(options.barycenter_weight >= 0) || !std::isfinite(options.barycenter_weight))
-        throw Error("lambda (barycenter weight) must be a finite number >= 0");
+        throw InputError("lambda (barycenter weight) must be a finite number >= 0");
     if (!(options.feature_weight >= 0) || !std::isfinite(options.feature_weight))
-        throw Error("omega (feature weight) must be a finite number >= 0");
-    if (!constraints.feature.empty() && constraints.feature.size() != n) throw Error("feature mask size != vertex count");
-    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw Error("fixed mask size != vertex count");
+        throw InputError("omega (feature weight) must be a finite number >= 0");
+    if (!constraints.feature.empty() && constraints.feature.size() != n) throw InputError("feature mask size != vertex count");
+    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw InputError("fixed mask size != vertex count");
     if (!constraints.fixed_positions.empty() && constraints.fixed_positions.size() != 3 * n)
-        throw Error("fixed positions size != 3 * vertex count");
+        throw InputError("fixed positions size != 3 * vertex count");
 }
 
 }  // namespace

@@ -12,7 +12,7 @@
 #include "face_elements.h"
 #include "io/ply.h"
 #include "stream/memory.h"
-#include "cli/json.h"
+#include "run/json.h"
 #include "io/files.h"
 
 namespace {

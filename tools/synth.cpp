@@ -196,8 +196,8 @@ private:
 };
 
 std::unique_ptr<Shape> make_shape(const SynthOptions& options) {
-    if (options.vertices < 4) throw Error("synth: --vertices must be at least 4");
-    if (!(options.noise >= 0) || !std::isfinite(options.noise)) throw Error("synth: --noise must be a number >= 0");
+    if (options.vertices < 4) throw InputError("synth: --vertices must be at least 4");
+    if (!(options.noise >= 0) || !std::isfinite(options.noise)) throw InputError("synth: --noise must be a number >= 0");
     switch (options.shape) {
     case SynthShape::torus: return std::make_unique<Torus>(options.vertices);
     case SynthShape::sphere: return std::make_unique<CubeLattice>(options.vertices, true);
@@ -205,7 +205,7 @@ std::unique_ptr<Shape> make_shape(const SynthOptions& options) {
     case SynthShape::sheet: return std::make_unique<Sheet>(options.vertices);
     case SynthShape::eight: return std::make_unique<Eight>(options.vertices);
     }
-    throw Error("synth: unknown shape");
+    throw InputError("synth: unknown shape");
 }
 
 std::uint64_t splitmix64(std::uint64_t x) {
@@ -277,7 +277,7 @@ SynthShape parse_shape(const std::string& name) {
     if (name == "cube") return SynthShape::cube;
     if (name == "sheet") return SynthShape::sheet;
     if (name == "eight") return SynthShape::eight;
-    throw Error("synth: unknown shape '" + name + "' (torus, sphere, cube, sheet, eight)");
+    throw InputError("synth: unknown shape '" + name + "' (torus, sphere, cube, sheet, eight)");
 }
 
 SynthMeshes make_synthetic(const SynthOptions& options) {

@@ -1,5 +1,5 @@
-// A JSON object written field by field: strings escaped (RFC 8259), numbers that are not
-// finite written as null, so that every report parses.
+// JSON objects and arrays written field by field: strings escaped (RFC 8259), numbers that
+// are not finite written as null, so that every report parses.
 #pragma once
 
 #include <cmath>
@@ -8,6 +8,8 @@
 #include <string>
 
 namespace gls {
+
+class JsonArray;
 
 class JsonObject {
 public:
@@ -20,6 +22,8 @@ public:
     JsonObject& integer(const char* key, std::int64_t value) { return raw(key, std::to_string(value)); }
     JsonObject& text(const char* key, const std::string& value) { return raw(key, quoted(value)); }
     JsonObject& object(const char* key, const JsonObject& value) { return raw(key, value.str()); }
+    JsonObject& array(const char* key, const JsonArray& value);
+    JsonObject& null(const char* key) { return raw(key, "null"); }
     std::string str() const { return "{" + body_ + "}"; }
 
     static std::string quoted(const std::string& value) {
@@ -47,5 +51,20 @@ private:
     }
     std::string body_;
 };
+
+class JsonArray {
+public:
+    JsonArray& text(const std::string& value) {
+        if (!body_.empty()) body_ += ',';
+        body_ += JsonObject::quoted(value);
+        return *this;
+    }
+    std::string str() const { return "[" + body_ + "]"; }
+
+private:
+    std::string body_;
+};
+
+inline JsonObject& JsonObject::array(const char* key, const JsonArray& value) { return raw(key, value.str()); }
 
 }  // namespace gls

@@ -1,0 +1,67 @@
+// gls command line: options declared once, each with its value's name, its help and what it
+// sets, so that one table drives both the parser and --help (as PDAL declares its options).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace gls::cli {
+
+/// Bad usage (exit status 2): an unknown option, a missing or malformed value.
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// The arguments after the command name, consumed in order.
+class Arguments {
+public:
+    Arguments(int argc, char** argv, int first);
+    bool empty() const { return position_ >= items_.size(); }
+    std::string next() { return items_[position_++]; }
+    /// The value of `option`: the next argument, which must exist.
+    std::string value(const std::string& option);
+
+private:
+    std::vector<std::string> items_;
+    std::size_t position_ = 0;
+};
+
+double parse_double(const std::string& option, const std::string& text);
+/// A whole number >= 0.
+std::uint64_t parse_count(const std::string& option, const std::string& text);
+/// "512M", "8G", "1.5G", "100000000": bytes, at least 16 MiB.
+std::uint64_t parse_size(const std::string& option, const std::string& text);
+
+class OptionTable {
+public:
+    /// An option with a value: `--name VALUE`. `help` is wrapped at print time; a '\n' in it
+    /// starts a new line.
+    OptionTable& value(const char* name, const char* value_name, const std::string& help,
+                       std::function<void(const std::string& option, const std::string& value)> set);
+    /// An option without a value.
+    OptionTable& flag(const char* name, const std::string& help, std::function<void()> set);
+    /// A heading line in the help, before the options that follow it.
+    OptionTable& heading(const char* text);
+
+    /// Consumes every argument: options through their setters, the rest returned in order.
+    /// Returns false, after printing `usage` and the option list, if --help or -h is given.
+    /// Throws UsageError naming `command` for an unknown option.
+    bool parse(Arguments& args, const char* command, const char* usage, std::vector<std::string>& plain) const;
+    /// `usage`, then every option with its help, as --help prints them.
+    std::string help(const char* usage) const;
+    /// The options' names, comma separated ("--lambda, --omega, ...").
+    std::string names() const;
+
+private:
+    struct Option {
+        std::string name, value_name, help;
+        std::function<void(const std::string&, const std::string&)> set;
+        bool is_heading = false;
+    };
+    std::vector<Option> options_;
+};
+
+}  // namespace gls::cli

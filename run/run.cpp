@@ -1,0 +1,397 @@
+// gls run: file in, file out, in core or out of core, with one report (see run.h).
+#include "run.h"
+
+#include <sys/resource.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <memory>
+
+#include "../core/geometry.h"
+#include "../io/ply.h"
+#include "json.h"
+
+namespace gls {
+
+std::vector<std::uint64_t> read_vertex_indices(const std::string& path, std::uint64_t vertices) {
+    std::ifstream in(path);
+    if (!in) throw IoError(path + ": cannot open: " + std::strerror(errno));
+    std::vector<std::uint64_t> indices;
+    std::string line;
+    for (std::uint64_t number = 1; std::getline(in, line); ++number) {
+        const auto hash = line.find('#');
+        if (hash != std::string::npos) line.resize(hash);
+        const auto first = line.find_first_not_of(" \t\r");
+        if (first == std::string::npos) continue;
+        const auto last = line.find_last_not_of(" \t\r");
+        const std::string word = line.substr(first, last - first + 1);
+        char* end = nullptr;
+        errno = 0;
+        const long long index = std::strtoll(word.c_str(), &end, 10);
+        if (*end != '\0' || errno != 0)
+            throw InputError(path + ": line " + std::to_string(number) + ": '" + word + "' is not a vertex index");
+        if (index < 0 || static_cast<std::uint64_t>(index) >= vertices)
+            throw InputError(path + ": line " + std::to_string(number) + ": vertex " + word + " is outside 0.." +
+                             std::to_string(vertices ? vertices - 1 : 0));
+        indices.push_back(static_cast<std::uint64_t>(index));
+    }
+    return indices;
+}
+
+namespace {
+
+std::string display_name(const std::string& path, const char* standard) { return path == "-" ? standard : path; }
+
+struct InputCounts {
+    std::uint64_t vertices = 0, faces = 0;  // faces: polygons, or about 2 triangles a vertex from strips or a grid
+    FaceSource::Kind faces_from = FaceSource::Kind::none;
+};
+
+// The counts in `path`'s header.
+InputCounts input_counts(const std::string& path, const std::string& name) {
+    const PlyReader reader(path);
+    const PlyFile& header = reader.header();
+    const auto v = header.find("vertex");
+    if (v < 0) throw InputError(name + ": no 'vertex' element");
+    const FaceSource source = face_source(header);
+    const std::uint64_t vertices = header.elements[v].count;
+    const std::uint64_t records = source.element >= 0 ? header.elements[source.element].count : 0;
+    return {vertices, source.kind == FaceSource::Kind::polygons ? records : 2 * vertices, source.kind};
+}
+
+void phase(const RunOptions& options, const std::string& text) {
+    if (options.phase) options.phase(text);
+}
+
+// Stream progress: a phase line when the stage changes, then its share done.
+std::function<void(const char*, double)> stage_progress(const RunOptions& options) {
+    auto stage = std::make_shared<std::string>();
+    return [&options, stage](const char* now, double done) {
+        if (*stage != now) {
+            *stage = now;
+            phase(options, now);
+        }
+        if (options.progress) options.progress(now, done);
+    };
+}
+
+// Out-of-core options; index files are checked against `vertex_count`.
+StreamOptions stream_options(const RunOptions& options, std::uint64_t vertex_count, std::uint64_t budget, bool staged) {
+    // Detection looks at the whole mesh at once, which out of core is never in memory.
+    if (options.features == "auto")
+        throw InputError(std::string("--features auto needs the whole mesh in memory") +
+                         (staged ? ", which a staged or MPI run never holds" : " (--in-core)") +
+                         "; give features as FILE or prop:NAME");
+    StreamOptions stream;
+    stream.patches = options.patches;
+    stream.memory_budget = budget;
+    stream.work_directory = options.work_directory;
+    stream.keep_work = options.keep_work;
+    stream.output_format = options.output_format;
+    if (options.features.rfind("prop:", 0) == 0) stream.feature_property = options.features.substr(5);
+    else if (options.features != "none") stream.feature_vertices = read_vertex_indices(options.features, vertex_count);
+    if (!options.fixed_file.empty()) stream.fixed_vertices = read_vertex_indices(options.fixed_file, vertex_count);
+    stream.progress = stage_progress(options);
+    return stream;
+}
+
+// The budget and progress of `options`, for the staged stages that read everything else from
+// the work directory.
+StreamOptions runtime_options(const RunOptions& options) {
+    StreamOptions runtime;
+    runtime.memory_budget = options.memory_budget;
+    runtime.progress = stage_progress(options);
+    return runtime;
+}
+
+// A residual above the tolerance (but below unsolved_residual, which throws), worded for
+// what happened: the iteration cap, or a true residual that the recurrence did not see.
+void add_convergence_warning(RunReport& report) {
+    if (!(report.residual > report.tolerance)) return;
+    char text[320];
+    if (report.max_iterations >= report.iteration_cap)
+        std::snprintf(text, sizeof text, "CG stopped at --max-iterations %lld with residual %.2e above --tolerance %.2e",
+                      static_cast<long long>(report.iteration_cap), report.residual, report.tolerance);
+    else
+        std::snprintf(text, sizeof text,
+                      "CG converged after %lld iterations by its recurrence, but the true residual is %.2e, above "
+                      "--tolerance %.2e (rounding: the system is ill-conditioned; a larger lambda helps)",
+                      static_cast<long long>(report.max_iterations), report.residual, report.tolerance);
+    report.warnings.emplace_back(text);
+}
+
+RunReport from_stream(const StreamReport& r) {
+    RunReport report;
+    report.out_of_core = true;
+    report.vertices = r.vertices;
+    report.faces = r.faces;
+    report.faces_from = r.faces_from;
+    report.feature_vertices = r.feature_vertices;
+    report.fixed_vertices = r.fixed_vertices;
+    report.boundary_vertices = r.boundary_vertices;
+    report.boundary_curves = r.boundary_curves;
+    report.patches = r.patches;
+    report.patch_vertices = r.patch_vertices;
+    report.max_region_vertices = r.max_region_vertices;
+    report.truncated_vertices = r.truncated_vertices;
+    report.halo_rings = r.halo_rings;
+    report.passes = r.passes;
+    report.max_iterations = r.max_iterations;
+    report.iteration_cap = r.iteration_cap;
+    report.mean_iterations = r.mean_iterations;
+    report.residual = r.max_residual;
+    report.tolerance = r.tolerance;
+    report.memory_budget = r.memory_budget;
+    report.disk_estimate_bytes = r.disk_estimate_bytes;
+    report.seconds.read = r.read_seconds;
+    report.seconds.partition = r.partition_seconds;
+    report.seconds.boundary = r.boundary_seconds;
+    report.seconds.solve = r.solve_seconds;
+    report.seconds.patch_solves = r.patch_seconds;
+    report.seconds.blend = r.blend_seconds;
+    report.seconds.write = r.write_seconds;
+    report.work_directory = r.work_directory;
+    if (r.truncated_vertices > 0)
+        report.warnings.push_back(std::to_string(r.truncated_vertices) +
+                                  " halo vertices had edges longer than the halo allowed for and were held");
+    add_convergence_warning(report);
+    return report;
+}
+
+// Feature and fixed vertices of a mesh in memory.
+Constraints constraints_in_core(const RunOptions& options, const PlyFile& ply, const Mesh& mesh, const std::string& name) {
+    Constraints constraints;
+    const std::uint64_t n = mesh.vertex_count();
+    auto mask_of = [n](const std::vector<std::uint64_t>& indices) {
+        std::vector<std::uint8_t> mask(n, 0);
+        for (std::uint64_t v : indices) mask[v] = 1;
+        return mask;
+    };
+    if (options.features == "auto") {
+        phase(options, "detecting features");
+        constraints.feature = detect_features(mesh);
+    } else if (options.features.rfind("prop:", 0) == 0) {
+        const auto values = vertex_property(ply, options.features.substr(5), name);
+        constraints.feature.resize(values.size());
+        for (std::size_t v = 0; v < values.size(); ++v) constraints.feature[v] = values[v] != 0;
+    } else if (options.features != "none") {
+        constraints.feature = mask_of(read_vertex_indices(options.features, n));
+    }
+    if (!options.fixed_file.empty()) constraints.fixed = mask_of(read_vertex_indices(options.fixed_file, n));
+    return constraints;
+}
+
+const char* format_name(PlyFormat format) {
+    switch (format) {
+    case PlyFormat::ascii: return "ascii";
+    case PlyFormat::binary_little_endian: return "binary_little_endian";
+    case PlyFormat::binary_big_endian: return "binary_big_endian";
+    }
+    return "?";
+}
+
+RunReport smooth_in_core(const std::string& input, const std::string& in_name, const std::string& output,
+                         const RunOptions& options, std::uint64_t budget) {
+    auto clock = std::chrono::steady_clock::now();
+    RunReport report;
+    report.memory_budget = budget;
+    phase(options, "reading " + in_name);
+    PlyFile ply = read_ply(input);
+    const Mesh mesh = extract_mesh(ply, in_name);
+    if (mesh.face_count() == 0 && mesh.vertex_count() > 0) throw InputError(in_name + ": no faces: nothing to smooth");
+    report.faces_from = face_source_name(face_source(ply).kind);
+    report.input_format = format_name(ply.format);
+    report.vertices = mesh.vertex_count();
+    report.faces = mesh.face_count();
+    phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) + " faces (" +
+                       report.input_format + ")");
+    report.seconds.read = seconds_since(clock);
+
+    clock = std::chrono::steady_clock::now();
+    const Constraints constraints = constraints_in_core(options, ply, mesh, in_name);
+    report.seconds.features = seconds_since(clock);
+    phase(options, "smoothing");
+    SmoothOptions smoothing = options.patches.smooth;
+    smoothing.progress = options.progress;
+    const SmoothResult result = smooth(mesh, constraints, smoothing);
+    phase(options, "solved: " + std::to_string(result.iterations) + " iterations");
+
+    clock = std::chrono::steady_clock::now();
+    store_positions(ply, mesh, result.positions);
+    const PlyFormat out_format = options.output_format < 0 ? ply.format : static_cast<PlyFormat>(options.output_format);
+    phase(options, "writing " + display_name(output, "<stdout>"));
+    write_ply(ply, output, out_format);
+    report.seconds.write = seconds_since(clock);
+
+    report.direct = smoothing.solver == SolverKind::direct;
+    report.feature_vertices = result.feature_vertices;
+    report.fixed_vertices = result.fixed_vertices;
+    report.boundary_vertices = result.boundary_vertices;
+    report.boundary_curves = result.boundary_curves;
+    report.max_iterations = result.iterations;
+    report.mean_iterations = static_cast<double>(result.iterations);
+    report.iteration_cap = smoothing.max_iterations;
+    report.residual = result.residual;
+    report.tolerance = smoothing.tolerance;
+    report.seconds.assemble = result.assemble_seconds;
+    report.seconds.solve = result.solve_seconds;
+    if (!report.direct) add_convergence_warning(report);
+    return report;
+}
+
+// Stays in core whatever the budget: the direct solve (asked for by name), range grids and
+// triangle strips (decoded whole: a strip record can hold every triangle), and lambda below
+// the minimum (only in core can every component be checked).
+bool in_core_only(const SmoothOptions& smoothing, FaceSource::Kind faces_from) {
+    return smoothing.solver == SolverKind::direct || faces_from == FaceSource::Kind::range_grid ||
+           faces_from == FaceSource::Kind::triangle_strips || smoothing.barycenter_weight < min_barycenter_weight;
+}
+
+}  // namespace
+
+RunReport smooth_file(const std::string& input, const std::string& output, const RunOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::string in_name = display_name(input, "<stdin>");
+    const std::uint64_t budget = resolve_memory_budget(options.memory_budget);
+    // Input that cannot be read twice is spooled when the mode depends on its size or it is
+    // streamed.
+    std::string file = input;
+    std::unique_ptr<TemporaryFile> spool;
+    if (!is_rereadable(input) && options.mode != RunMode::in_core) {
+        spool = std::make_unique<TemporaryFile>(temporary_directory(options.work_directory), "gls-input-", ".ply");
+        phase(options, "spooling " + in_name + " to " + spool->path());
+        spool_input(input, spool->path());
+        file = spool->path();
+    }
+    RunReport report;
+    bool out_of_core = options.mode == RunMode::out_of_core;
+    std::uint64_t vertex_count = std::numeric_limits<std::uint64_t>::max();
+    if (options.mode != RunMode::in_core) {
+        const InputCounts counts = input_counts(file, in_name);
+        vertex_count = counts.vertices;
+        if (options.mode == RunMode::automatic)
+            out_of_core = !in_core_only(options.patches.smooth, counts.faces_from) &&
+                          in_core_bytes(counts.vertices, counts.faces, options.patches.smooth) > working_budget(budget);
+        if (out_of_core)
+            phase(options, "out of core: " + std::to_string(vertex_count) + " vertices, budget " +
+                               std::to_string(budget >> 20) + " MiB");
+    }
+    if (out_of_core) report = from_stream(smooth_stream(file, output, stream_options(options, vertex_count, budget, false)));
+    else report = smooth_in_core(file, in_name, output, options, budget);
+    report.seconds.total = seconds_since(start);
+    return report;
+}
+
+RunReport smooth_file_in_group(const ProcessGroup& group, const std::string& input, const std::string& output,
+                               const RunOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    const bool root = group.rank() == 0;
+    std::string error, work;
+    // Every process runs each step, then all agree on going on.
+    auto step = [&](const std::function<void()>& body) {
+        if (error.empty()) try {
+                body();
+            } catch (const std::exception& e) {
+                error = e.what();
+            }
+        if (group.all(error.empty())) return;
+        if (!error.empty()) throw Error("rank " + std::to_string(group.rank()) + ": " + error);
+        throw PeerFailure();
+    };
+    std::unique_ptr<TemporaryDirectory> owned;  // process 0's; the others only see its path
+    StreamOptions runtime = runtime_options(options);
+    runtime.memory_budget = resolve_memory_budget(options.memory_budget);
+    step([&] {
+        if (!root) return;
+        owned = std::make_unique<TemporaryDirectory>(temporary_directory(options.work_directory), "gls-mpi-");
+        if (options.keep_work) owned->keep();
+        work = owned->path();
+        std::string file = input;
+        if (!is_rereadable(input)) {
+            file = work + "/input.ply";
+            spool_input(input, file);
+        }
+        phase(options, "partitioning for " + std::to_string(group.size()) + " ranks into " + work);
+        partition_file(file, work, options);
+    });
+    work = group.broadcast(work);
+    StreamReport last;
+    for (int pass = 1; pass <= options.patches.passes; ++pass) {
+        step([&] {
+            stream_solve(work, pass, static_cast<std::uint32_t>(group.rank()), static_cast<std::uint32_t>(group.size()),
+                         runtime);
+        });
+        step([&] {
+            if (root) last = stream_blend(work, pass, pass == options.patches.passes ? output : "", runtime);
+        });
+    }
+    RunReport report = from_stream(last);
+    if (options.keep_work) report.work_directory = work;
+    report.seconds.total = seconds_since(start);
+    return report;
+}
+
+std::uint32_t partition_file(const std::string& input, const std::string& work_directory, const RunOptions& options) {
+    const std::uint64_t vertices = input_counts(input, input).vertices;
+    const std::uint64_t budget = resolve_memory_budget(options.memory_budget);
+    return stream_partition(input, work_directory, stream_options(options, vertices, budget, true));
+}
+
+void solve_shard(const std::string& work_directory, int pass, std::uint32_t shard, std::uint32_t shards,
+                 const RunOptions& options) {
+    stream_solve(work_directory, pass, shard, shards, runtime_options(options));
+}
+
+RunReport blend_file(const std::string& work_directory, int pass, const std::string& output, const RunOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    RunReport report = from_stream(stream_blend(work_directory, pass, output, runtime_options(options)));
+    report.seconds.total = seconds_since(start);
+    return report;
+}
+
+std::string report_json(const RunReport& r) {
+    const bool streamed = r.out_of_core;
+    auto applies = [](JsonObject& json, const char* key, bool yes, double value) -> JsonObject& {
+        return json.number(key, yes ? value : std::numeric_limits<double>::quiet_NaN());
+    };
+    JsonObject seconds, iterations, json;
+    seconds.number("read", r.seconds.read);
+    applies(seconds, "features", !streamed, r.seconds.features);
+    applies(seconds, "partition", streamed, r.seconds.partition);
+    applies(seconds, "boundary", streamed, r.seconds.boundary);
+    applies(seconds, "assemble", !streamed, r.seconds.assemble);
+    seconds.number("solve", r.seconds.solve);
+    applies(seconds, "patch_solves", streamed, r.seconds.patch_solves);
+    applies(seconds, "blend", streamed, r.seconds.blend);
+    seconds.number("write", r.seconds.write).number("total", r.seconds.total);
+    iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
+    json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
+    json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
+    json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
+    json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");
+    json.count("patches", r.patches);
+    applies(json, "patch_vertices", streamed, static_cast<double>(r.patch_vertices));
+    applies(json, "max_region_vertices", streamed, static_cast<double>(r.max_region_vertices));
+    applies(json, "halo_rings", streamed, r.halo_rings);
+    json.integer("passes", r.passes).object("iterations", iterations).number("residual", r.residual);
+    json.number("tolerance", r.tolerance).integer("iteration_cap", r.iteration_cap);
+    applies(json, "truncated_vertices", streamed, static_cast<double>(r.truncated_vertices));
+    json.count("memory_budget_bytes", r.memory_budget);
+    applies(json, "disk_estimate_bytes", streamed, static_cast<double>(r.disk_estimate_bytes));
+    json.object("seconds", seconds);
+    if (r.work_directory.empty()) json.null("work_directory");
+    else json.text("work_directory", r.work_directory);
+    JsonArray warnings;
+    for (const std::string& warning : r.warnings) warnings.text(warning);
+    json.array("warnings", warnings);
+    struct rusage usage {};
+    getrusage(RUSAGE_SELF, &usage);
+    json.count("peak_rss_bytes", static_cast<std::uint64_t>(usage.ru_maxrss) * 1024);
+    return json.str();
+}
+
+}  // namespace gls

@@ -1,0 +1,136 @@
+// The run layer: one report schema in every mode, the process group form, and error kinds a
+// caller can tell apart without reading messages.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "io/ply.h"
+#include "meshes.h"
+#include "run/run.h"
+#include "tools/synth.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class RunLayer : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() / ("gls_run_" + std::to_string(::getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+        gls::SynthOptions synth;
+        synth.vertices = 6000;
+        gls::write_synthetic(synth, path("in.ply"), "");
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+    std::string path(const std::string& name) const { return (dir_ / name).string(); }
+    static std::string read(const std::string& file) {
+        std::ifstream in(file, std::ios::binary);
+        std::stringstream text;
+        text << in.rdbuf();
+        return text.str();
+    }
+    fs::path dir_;
+};
+
+// The keys of a JSON object's top level and of its nested objects, as "outer.inner".
+std::set<std::string> keys(const std::string& json) {
+    std::set<std::string> found;
+    std::vector<std::string> outer;
+    std::string last;
+    for (std::size_t at = 0; at < json.size(); ++at) {
+        const char c = json[at];
+        if (c == '"') {
+            const std::size_t end = json.find('"', at + 1);
+            const std::string word = json.substr(at + 1, end - at - 1);
+            at = end;
+            if (json[end + 1] == ':') {
+                last = word;
+                found.insert((outer.empty() ? "" : outer.back() + ".") + word);
+            }
+        } else if (c == '{' && at > 0) {
+            outer.push_back(last);
+        } else if (c == '}' && !outer.empty()) {
+            outer.pop_back();
+        }
+    }
+    return found;
+}
+
+TEST_F(RunLayer, OneReportSchemaInCoreAndOutOfCore) {
+    gls::RunOptions options;
+    options.mode = gls::RunMode::in_core;
+    const gls::RunReport in_core = gls::smooth_file(path("in.ply"), path("a.ply"), options);
+    options.mode = gls::RunMode::out_of_core;
+    options.patches.patch_vertices = 1000;
+    const gls::RunReport streamed = gls::smooth_file(path("in.ply"), path("b.ply"), options);
+    EXPECT_FALSE(in_core.out_of_core);
+    EXPECT_TRUE(streamed.out_of_core);
+    EXPECT_EQ(in_core.vertices, streamed.vertices);
+    EXPECT_EQ(in_core.faces, streamed.faces);
+    EXPECT_GT(streamed.patches, 4u);
+    const std::string a = gls::report_json(in_core), b = gls::report_json(streamed);
+    EXPECT_EQ(keys(a), keys(b)) << a << "\n" << b;
+    EXPECT_NE(a.find("\"halo_rings\":null"), std::string::npos) << a;
+    EXPECT_NE(a.find("\"mode\":\"in-core\""), std::string::npos);
+    EXPECT_NE(b.find("\"mode\":\"out-of-core\""), std::string::npos);
+    EXPECT_EQ(b.find("\"halo_rings\":null"), std::string::npos) << b;
+    EXPECT_NE(b.find("\"features\":null"), std::string::npos) << "no detection out of core: " << b;
+    for (const char* key : {"seconds.total", "iterations.max", "warnings", "peak_rss_bytes", "memory_budget_bytes"})
+        EXPECT_TRUE(keys(b).count(key)) << key;
+}
+
+// A group of one process runs the staged functions and gives the bytes of one process.
+class Alone : public gls::ProcessGroup {
+public:
+    int rank() const override { return 0; }
+    int size() const override { return 1; }
+    bool all(bool ok) const override { return ok; }
+    std::string broadcast(const std::string& text) const override { return text; }
+};
+
+TEST_F(RunLayer, AGroupGivesTheBytesOfOneProcess) {
+    gls::RunOptions options;
+    options.mode = gls::RunMode::out_of_core;
+    options.patches.patch_vertices = 1000;
+    options.patches.passes = 2;
+    options.work_directory = dir_.string();
+    gls::smooth_file(path("in.ply"), path("one.ply"), options);
+    const gls::RunReport report = gls::smooth_file_in_group(Alone(), path("in.ply"), path("group.ply"), options);
+    EXPECT_EQ(read(path("group.ply")), read(path("one.ply")));
+    EXPECT_EQ(report.passes, 2);
+    EXPECT_TRUE(report.out_of_core);
+    for (const auto& entry : fs::directory_iterator(dir_))
+        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos) << "left behind: " << entry.path();
+}
+
+TEST_F(RunLayer, ErrorKindsCanBeToldApart) {
+    gls::RunOptions options;
+    EXPECT_THROW(gls::smooth_file(path("missing.ply"), path("o.ply"), options), gls::IoError);
+    std::ofstream(path("bad.ply")) << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\nabc\n";
+    EXPECT_THROW(gls::smooth_file(path("bad.ply"), path("o.ply"), options), gls::InputError);
+    EXPECT_THROW(gls::smooth_file(path("in.ply"), path("no/such/dir/o.ply"), options), gls::IoError);
+    std::ofstream(path("features.txt")) << "0\n99999999\n";
+    options.features = path("features.txt");
+    EXPECT_THROW(gls::smooth_file(path("in.ply"), path("o.ply"), options), gls::InputError);
+    options.features = "none";
+    // lambda 0 and nothing held: every component is singular.
+    options.patches.smooth.barycenter_weight = 0;
+    EXPECT_THROW(gls::smooth_file(path("in.ply"), path("o.ply"), options), gls::SolverError);
+    EXPECT_FALSE(fs::exists(path("o.ply")));
+    // All of them are gls::Error, whose message names the file.
+    try {
+        options.patches.smooth.barycenter_weight = 0.05;
+        gls::smooth_file(path("bad.ply"), path("o.ply"), options);
+        FAIL() << "no error";
+    } catch (const gls::Error& e) {
+        EXPECT_NE(std::string(e.what()).find("bad.ply"), std::string::npos) << e.what();
+    }
+}
+
+}  // namespace
