@@ -22,8 +22,8 @@
 
 #include "cli/huge_pages.h"
 #include "io/ply.h"
-#include "solve/gls.h"
 #include "run/run.h"
+#include "solve/gls.h"
 #include "tools/compare.h"
 #include "tools/synth.h"
 
@@ -132,8 +132,10 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (i + 1 >= argc) {
-            std::fprintf(stderr, "usage: gls_bench [--vertices N] [--shape S] [--modes cg,patches,direct] "
-                                 "[--lambdas L,...] [--threads T,...] [--runs R] [--patch-vertices N] [--budget MiB] [--dir D]\n");
+            std::fprintf(
+                stderr,
+                "usage: gls_bench [--vertices N] [--shape S] [--modes cg,patches,direct] "
+                "[--lambdas L,...] [--threads T,...] [--runs R] [--patch-vertices N] [--budget MiB] [--dir D]\n");
             return 2;
         }
         const std::string value = argv[++i];
@@ -160,15 +162,17 @@ int main(int argc, char** argv) {
     const gls::SynthReport report = gls::write_synthetic(synth, noisy, clean);
     char host[256] = "?";
     gethostname(host, sizeof host);
-    std::printf("gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, %ld cores, host %s, patches of %llu (0: auto), "
-                "budget %llu MiB (0: 1/4 RAM)\n",
-                shape.c_str(), static_cast<unsigned long long>(report.vertices),
-                static_cast<unsigned long long>(report.faces), sysconf(_SC_NPROCESSORS_ONLN), host,
-                static_cast<unsigned long long>(patch_vertices), static_cast<unsigned long long>(budget_mib));
+    std::printf(
+        "gls_bench: %s, %llu vertices, %llu faces, noise 0.2 h, %ld cores, host %s, patches of %llu (0: auto), "
+        "budget %llu MiB (0: 1/4 RAM)\n",
+        shape.c_str(), static_cast<unsigned long long>(report.vertices), static_cast<unsigned long long>(report.faces),
+        sysconf(_SC_NPROCESSORS_ONLN), host, static_cast<unsigned long long>(patch_vertices),
+        static_cast<unsigned long long>(budget_mib));
     std::printf("%-8s %7s %3s %4s %7s %8s %8s %7s %8s %6s %9s %9s\n", "mode", "lambda", "thr", "runs", "read_s",
                 "prepare", "solve_s", "write_s", "total_s", "iters", "residual", "peak_MiB");
     std::fflush(stdout);
-    const auto lambda_list = list<double>(lambdas, [](const std::string& s) { return std::strtod(s.c_str(), nullptr); });
+    const auto lambda_list =
+        list<double>(lambdas, [](const std::string& s) { return std::strtod(s.c_str(), nullptr); });
     const auto thread_list = list<int>(threads, [](const std::string& s) { return std::atoi(s.c_str()); });
     std::map<std::string, std::string> outputs;  // "mode lambda threads" -> file
     for (const std::string mode : {"cg", "stream", "direct"}) {

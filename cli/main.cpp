@@ -186,9 +186,11 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
     table.value("--lambda", "L",
                 "barycenter weight lambda (default " + number_text(defaults.barycenter_weight) +
                     "). Larger keeps more detail, smaller smooths more. Paper: 0.3 bird, 0.1 \"8\" shape, 0.06 "
-                    "dragon, 0.05 Venus, 0.03 dog. Below " + number_text(gls::min_barycenter_weight) +
+                    "dragon, 0.05 Venus, 0.03 dog. Below " +
+                    number_text(gls::min_barycenter_weight) +
                     " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
-                    "at least " + number_text(gls::min_barycenter_weight) + ".",
+                    "at least " +
+                    number_text(gls::min_barycenter_weight) + ".",
                 [&options](const std::string& option, const std::string& value) {
                     options.barycenter_weight = parse_double(option, value);
                 });
@@ -200,8 +202,9 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 });
     table.value("--features", "SPEC",
                 std::string(staged ? "none (default) | FILE | prop:NAME" : "none (default) | auto | FILE | prop:NAME") +
-                    (staged ? "" : "\nauto: detect sharp edges and corners (normal cone and multi-scale surface "
-                                   "variation at 4 and 8 mean edge lengths, above the noise); in core only;") +
+                    (staged ? ""
+                            : "\nauto: detect sharp edges and corners (normal cone and multi-scale surface "
+                              "variation at 4 and 8 mean edge lengths, above the noise); in core only;") +
                     "\nFILE: one 0-based vertex index per line ('#' comments allowed);\nprop:NAME: vertices whose "
                     "PLY property NAME is non-zero",
                 [&run](const std::string&, const std::string& value) { run.features = value; });
@@ -263,16 +266,16 @@ void add_patch_options(OptionTable& table, gls::RunOptions& run) {
                     patches.patch_vertices = parse_count(option, value);
                     if (patches.patch_vertices == 0) throw UsageError("--patch-vertices must be at least 1");
                 });
-    table.value("--halo-rings", "R",
-                "halo width in rings (default ceil(4.8 / sqrt(lambda)): " +
-                    std::to_string(gls::default_halo_rings(0.05)) + " at lambda 0.05, " +
-                    std::to_string(gls::default_halo_rings(0.01)) +
-                    " at 0.01, for about 1e-4 mean edge lengths in one pass)",
-                [&patches](const std::string& option, const std::string& value) {
-                    const std::uint64_t rings = parse_count(option, value);
-                    if (rings < 1 || rings > 100000) throw UsageError("--halo-rings must be between 1 and 100000");
-                    patches.halo_rings = static_cast<int>(rings);
-                });
+    table.value(
+        "--halo-rings", "R",
+        "halo width in rings (default ceil(4.8 / sqrt(lambda)): " + std::to_string(gls::default_halo_rings(0.05)) +
+            " at lambda 0.05, " + std::to_string(gls::default_halo_rings(0.01)) +
+            " at 0.01, for about 1e-4 mean edge lengths in one pass)",
+        [&patches](const std::string& option, const std::string& value) {
+            const std::uint64_t rings = parse_count(option, value);
+            if (rings < 1 || rings > 100000) throw UsageError("--halo-rings must be between 1 and 100000");
+            patches.halo_rings = static_cast<int>(rings);
+        });
     table.value("--passes", "K",
                 "additive Schwarz passes: rims from the previous blended result (default 1; more passes converge to "
                 "the global solution for any halo)",
@@ -399,9 +402,8 @@ int run_partition(Arguments& args) {
     add_patch_options(table, run);
     add_process_options(table, process);
     std::string checked;
-    gls::for_each_smoothing_field(run.patches.smooth, [&](const char*, const char* what, auto&) {
-        checked += what + std::string(", ");
-    });
+    gls::for_each_smoothing_field(run.patches.smooth,
+                                  [&](const char*, const char* what, auto&) { checked += what + std::string(", "); });
     checked += "halo, passes, output encoding, feature or fixed vertices, patch size";
     std::string usage = partition_usage;
     usage.replace(usage.find("@CHECKED@"), 9, checked);
@@ -443,7 +445,8 @@ std::pair<std::uint32_t, std::uint32_t> shard_of(const std::string& shard_text, 
         if (!have || step == 0) step = 1;
         if (shard < first || (shard - first) % step != 0)
             throw UsageError("SLURM_ARRAY_TASK_ID " + std::to_string(shard) + " is not SLURM_ARRAY_TASK_MIN " +
-                             std::to_string(first) + " plus a multiple of SLURM_ARRAY_TASK_STEP " + std::to_string(step));
+                             std::to_string(first) + " plus a multiple of SLURM_ARRAY_TASK_STEP " +
+                             std::to_string(step));
         shard = (shard - first) / step;
         shards = environment_number("SLURM_ARRAY_TASK_COUNT", have);
         if (!have) shards = static_cast<std::uint32_t>(shards_option);
@@ -545,16 +548,20 @@ int run_synth(Arguments& args) {
     std::string out, clean;
     OptionTable table;
     table.heading("Options:");
-    table.value("--vertices", "N", "approximate vertex count (default " + std::to_string(defaults.vertices) + ")",
-                [&](const std::string& option, const std::string& value) { options.vertices = parse_count(option, value); });
-    table.value("--noise", "SIGMA",
-                "noise standard deviation in mean edge lengths (default " + number_text(defaults.noise) + ")",
-                [&](const std::string& option, const std::string& value) { options.noise = parse_double(option, value); });
-    table.value("--out", "FILE", "noisy mesh (required)", [&](const std::string&, const std::string& value) { out = value; });
+    table.value(
+        "--vertices", "N", "approximate vertex count (default " + std::to_string(defaults.vertices) + ")",
+        [&](const std::string& option, const std::string& value) { options.vertices = parse_count(option, value); });
+    table.value(
+        "--noise", "SIGMA",
+        "noise standard deviation in mean edge lengths (default " + number_text(defaults.noise) + ")",
+        [&](const std::string& option, const std::string& value) { options.noise = parse_double(option, value); });
+    table.value("--out", "FILE", "noisy mesh (required)",
+                [&](const std::string&, const std::string& value) { out = value; });
     table.value("--clean", "FILE", "ground-truth mesh (same vertices and faces, no noise)",
                 [&](const std::string&, const std::string& value) { clean = value; });
-    table.value("--seed", "S", "random seed (default " + std::to_string(defaults.seed) + ")",
-                [&](const std::string& option, const std::string& value) { options.seed = parse_count(option, value); });
+    table.value(
+        "--seed", "S", "random seed (default " + std::to_string(defaults.seed) + ")",
+        [&](const std::string& option, const std::string& value) { options.seed = parse_count(option, value); });
     table.flag("--ascii", "ASCII instead of binary little-endian PLY", [&] { options.format = gls::PlyFormat::ascii; });
     std::vector<std::string> plain;
     if (!table.parse(args, "synth", synth_usage, plain)) return 0;

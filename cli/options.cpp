@@ -70,7 +70,8 @@ OptionTable& OptionTable::heading(const char* text) {
     return *this;
 }
 
-bool OptionTable::parse(Arguments& args, const char* command, const char* usage, std::vector<std::string>& plain) const {
+bool OptionTable::parse(Arguments& args, const char* command, const char* usage,
+                        std::vector<std::string>& plain) const {
     while (!args.empty()) {
         const std::string a = args.next();
         if (a == "--help" || a == "-h") {

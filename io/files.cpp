@@ -12,8 +12,8 @@
 #include <climits>
 #include <csignal>
 #include <cstdlib>
-#include <exception>
 #include <cstring>
+#include <exception>
 #include <random>
 #include <system_error>
 #include <vector>
@@ -195,7 +195,8 @@ int descriptor_of_path(const std::string& path) {
 
 void remove_temporaries_on_signals() {
     for (int signal_number : cleanup_signals) {
-        struct sigaction action {}, previous {};
+        struct sigaction action {
+        }, previous{};
         action.sa_handler = remove_temporaries_and_die;
         sigemptyset(&action.sa_mask);
         for (int other : cleanup_signals) sigaddset(&action.sa_mask, other);

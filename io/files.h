@@ -35,8 +35,8 @@ public:
     const std::string& path() const { return path_; }
 
 private:
-    std::string path_;       // as given
-    std::string target_;     // the file renamed over at commit(); empty when written directly
+    std::string path_;    // as given
+    std::string target_;  // the file renamed over at commit(); empty when written directly
     std::string temporary_;
     std::FILE* file_ = nullptr;
     int slot_ = -1;  // in the signal handler's list of temporaries

@@ -36,11 +36,21 @@ struct TypeName {
     PlyType type;
 };
 constexpr std::array<TypeName, 16> type_names{{
-    {"char", PlyType::int8},     {"uchar", PlyType::uint8},    {"short", PlyType::int16},
-    {"ushort", PlyType::uint16}, {"int", PlyType::int32},      {"uint", PlyType::uint32},
-    {"float", PlyType::float32}, {"double", PlyType::float64}, {"int8", PlyType::int8},
-    {"uint8", PlyType::uint8},   {"int16", PlyType::int16},    {"uint16", PlyType::uint16},
-    {"int32", PlyType::int32},   {"uint32", PlyType::uint32},  {"float32", PlyType::float32},
+    {"char", PlyType::int8},
+    {"uchar", PlyType::uint8},
+    {"short", PlyType::int16},
+    {"ushort", PlyType::uint16},
+    {"int", PlyType::int32},
+    {"uint", PlyType::uint32},
+    {"float", PlyType::float32},
+    {"double", PlyType::float64},
+    {"int8", PlyType::int8},
+    {"uint8", PlyType::uint8},
+    {"int16", PlyType::int16},
+    {"uint16", PlyType::uint16},
+    {"int32", PlyType::int32},
+    {"uint32", PlyType::uint32},
+    {"float32", PlyType::float32},
     {"float64", PlyType::float64},
 }};
 
@@ -53,22 +63,48 @@ bool parse_type(const std::string& word, PlyType& type) {
     return false;
 }
 
-const char* default_spelling(PlyType type) {
-    return type_names[static_cast<std::size_t>(type)].name;
-}
+const char* default_spelling(PlyType type) { return type_names[static_cast<std::size_t>(type)].name; }
 
 bool is_integer(PlyType type) { return type != PlyType::float32 && type != PlyType::float64; }
 
 double load_value(const std::uint8_t* p, PlyType type) {
     switch (type) {
-    case PlyType::int8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case PlyType::int8: {
+        std::int8_t v;
+        std::memcpy(&v, p, 1);
+        return v;
+    }
     case PlyType::uint8: return *p;
-    case PlyType::int16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-    case PlyType::uint16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case PlyType::int32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::uint32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::float32: { float v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::float64: { double v; std::memcpy(&v, p, 8); return v; }
+    case PlyType::int16: {
+        std::int16_t v;
+        std::memcpy(&v, p, 2);
+        return v;
+    }
+    case PlyType::uint16: {
+        std::uint16_t v;
+        std::memcpy(&v, p, 2);
+        return v;
+    }
+    case PlyType::int32: {
+        std::int32_t v;
+        std::memcpy(&v, p, 4);
+        return v;
+    }
+    case PlyType::uint32: {
+        std::uint32_t v;
+        std::memcpy(&v, p, 4);
+        return v;
+    }
+    case PlyType::float32: {
+        float v;
+        std::memcpy(&v, p, 4);
+        return v;
+    }
+    case PlyType::float64: {
+        double v;
+        std::memcpy(&v, p, 8);
+        return v;
+    }
     }
     return 0;
 }
@@ -76,14 +112,42 @@ double load_value(const std::uint8_t* p, PlyType type) {
 // Integer-valued load for list counts and indices (exact for all 32-bit types).
 std::int64_t load_integer(const std::uint8_t* p, PlyType type) {
     switch (type) {
-    case PlyType::int8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case PlyType::int8: {
+        std::int8_t v;
+        std::memcpy(&v, p, 1);
+        return v;
+    }
     case PlyType::uint8: return *p;
-    case PlyType::int16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-    case PlyType::uint16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case PlyType::int32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::uint32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case PlyType::float32: { float v; std::memcpy(&v, p, 4); return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1; }
-    case PlyType::float64: { double v; std::memcpy(&v, p, 8); return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1; }
+    case PlyType::int16: {
+        std::int16_t v;
+        std::memcpy(&v, p, 2);
+        return v;
+    }
+    case PlyType::uint16: {
+        std::uint16_t v;
+        std::memcpy(&v, p, 2);
+        return v;
+    }
+    case PlyType::int32: {
+        std::int32_t v;
+        std::memcpy(&v, p, 4);
+        return v;
+    }
+    case PlyType::uint32: {
+        std::uint32_t v;
+        std::memcpy(&v, p, 4);
+        return v;
+    }
+    case PlyType::float32: {
+        float v;
+        std::memcpy(&v, p, 4);
+        return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1;
+    }
+    case PlyType::float64: {
+        double v;
+        std::memcpy(&v, p, 8);
+        return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1;
+    }
     }
     return -1;
 }
@@ -94,13 +158,41 @@ void store_value(std::uint8_t* p, PlyType type, double value) {
         return std::isnan(value) ? 0.0 : std::min(std::max(std::round(value), lo), hi);
     };
     switch (type) {
-    case PlyType::int8: { auto v = static_cast<std::int8_t>(integer(-128, 127)); std::memcpy(p, &v, 1); break; }
-    case PlyType::uint8: { auto v = static_cast<std::uint8_t>(integer(0, 255)); std::memcpy(p, &v, 1); break; }
-    case PlyType::int16: { auto v = static_cast<std::int16_t>(integer(-32768, 32767)); std::memcpy(p, &v, 2); break; }
-    case PlyType::uint16: { auto v = static_cast<std::uint16_t>(integer(0, 65535)); std::memcpy(p, &v, 2); break; }
-    case PlyType::int32: { auto v = static_cast<std::int32_t>(integer(-2147483648.0, 2147483647.0)); std::memcpy(p, &v, 4); break; }
-    case PlyType::uint32: { auto v = static_cast<std::uint32_t>(integer(0, 4294967295.0)); std::memcpy(p, &v, 4); break; }
-    case PlyType::float32: { auto v = static_cast<float>(value); std::memcpy(p, &v, 4); break; }
+    case PlyType::int8: {
+        auto v = static_cast<std::int8_t>(integer(-128, 127));
+        std::memcpy(p, &v, 1);
+        break;
+    }
+    case PlyType::uint8: {
+        auto v = static_cast<std::uint8_t>(integer(0, 255));
+        std::memcpy(p, &v, 1);
+        break;
+    }
+    case PlyType::int16: {
+        auto v = static_cast<std::int16_t>(integer(-32768, 32767));
+        std::memcpy(p, &v, 2);
+        break;
+    }
+    case PlyType::uint16: {
+        auto v = static_cast<std::uint16_t>(integer(0, 65535));
+        std::memcpy(p, &v, 2);
+        break;
+    }
+    case PlyType::int32: {
+        auto v = static_cast<std::int32_t>(integer(-2147483648.0, 2147483647.0));
+        std::memcpy(p, &v, 4);
+        break;
+    }
+    case PlyType::uint32: {
+        auto v = static_cast<std::uint32_t>(integer(0, 4294967295.0));
+        std::memcpy(p, &v, 4);
+        break;
+    }
+    case PlyType::float32: {
+        auto v = static_cast<float>(value);
+        std::memcpy(p, &v, 4);
+        break;
+    }
     case PlyType::float64: std::memcpy(p, &value, 8); break;
     }
 }
@@ -151,7 +243,8 @@ public:
             const std::vector<std::string> words = split_words(line);
             if (words.empty()) continue;
             const std::string& key = words[0];
-            if (key == "comment" || key == "obj_info") result.ply.header_lines.push_back({result.ply.elements.size(), line});
+            if (key == "comment" || key == "obj_info")
+                result.ply.header_lines.push_back({result.ply.elements.size(), line});
             else if (key == "format") format_line(words, result.ply);
             else if (key == "element") element_line(words, result.ply);
             else if (key == "property") property_line(words, result.ply);
@@ -330,8 +423,8 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
         const std::size_t record = element.record_size();
         const std::uint64_t remaining = in.remaining();
         if (first == 0 && record > 0 && element.count > remaining / record)
-            throw InputError(declares(name, element) + " but the file holds only " + std::to_string(remaining / record) +
-                        " (truncated body or count larger than the file)");
+            throw InputError(declares(name, element) + " but the file holds only " +
+                             std::to_string(remaining / record) + " (truncated body or count larger than the file)");
         const std::size_t old = out.size();
         out.resize(old + record * count);
         const std::size_t got = in.read(out.data() + old, record * count);
@@ -352,7 +445,7 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
             minimum += ply_type_size(property.is_list ? property.count_type : property.type);
         if (minimum > 0 && element.count > in.remaining() / minimum)
             throw InputError(declares(name, element) +
-                        ", more than the file can hold (truncated body or count larger than the file)");
+                             ", more than the file can hold (truncated body or count larger than the file)");
     }
     for (std::uint64_t r = first; r < first + count; ++r) {
         for (const auto& property : element.properties) {
@@ -374,7 +467,8 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
             const std::int64_t n = load_integer(length, property.count_type);
             if (n < 0) throw InputError(where(name, element, r) + "negative list length " + std::to_string(n));
             const std::size_t is = ply_type_size(property.type);
-            if (static_cast<std::uint64_t>(n) > in.remaining() / is) throw InputError(where(name, element, r) + "truncated body");
+            if (static_cast<std::uint64_t>(n) > in.remaining() / is)
+                throw InputError(where(name, element, r) + "truncated body");
             std::uint8_t* items = take(n * is);
             if (swap)
                 for (std::int64_t k = 0; k < n; ++k) byteswap(items + k * is, is);
@@ -454,7 +548,8 @@ void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::ui
     // refuse impossible counts before allocating for them.
     const std::size_t per_record = std::max<std::size_t>(1, 2 * element.properties.size());
     if (first_record == 0 && element.count > tokens.remaining() / per_record + 1)
-        throw InputError(declares(name, element) + ", more than the file can hold (truncated body or count larger than the file)");
+        throw InputError(declares(name, element) +
+                         ", more than the file can hold (truncated body or count larger than the file)");
     if (!element.has_lists()) out.reserve(out.size() + element.record_size() * count);
     std::uint8_t buffer[8];
     const char* first;
@@ -466,8 +561,8 @@ void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::ui
                     throw InputError(where(name, element, r) + "file ends early (expected " + what + ")");
                 if (!parse_ascii_value(first, last, type, buffer))
                     throw InputError(where(name, element, r) + "cannot read '" +
-                                std::string(first, std::min<std::size_t>(last - first, 40)) + "' as " +
-                                default_spelling(type) + " (property '" + property.name + "')");
+                                     std::string(first, std::min<std::size_t>(last - first, 40)) + "' as " +
+                                     default_spelling(type) + " (property '" + property.name + "')");
                 out.insert(out.end(), buffer, buffer + ply_type_size(type));
             };
             if (!property.is_list) {
@@ -475,8 +570,8 @@ void decode_ascii(const PlyElement& element, std::uint64_t first_record, std::ui
                 continue;
             }
             value(property.count_type, "a list length");
-            const std::int64_t n = load_integer(out.data() + out.size() - ply_type_size(property.count_type),
-                                                property.count_type);
+            const std::int64_t n =
+                load_integer(out.data() + out.size() - ply_type_size(property.count_type), property.count_type);
             if (n < 0) throw InputError(where(name, element, r) + "negative list length");
             for (std::int64_t k = 0; k < n; ++k) value(property.type, "a list item");
         }
@@ -545,8 +640,7 @@ std::string ply_header(const PlyFile& ply, PlyFormat format) {
             if (property.is_list)
                 text += "property list " + spelling(property.count_type_spelling, property.count_type) + " " +
                         spelling(property.type_spelling, property.type) + " " + property.name + "\n";
-            else
-                text += "property " + spelling(property.type_spelling, property.type) + " " + property.name + "\n";
+            else text += "property " + spelling(property.type_spelling, property.type) + " " + property.name + "\n";
         }
     }
     for (const auto& line : ply.header_lines)
@@ -560,15 +654,22 @@ namespace {
 // Appends `value` of `type` at `p` as the shortest text that reads back to the same bits.
 char* format_ascii(char* out, char* end, const std::uint8_t* p, PlyType type) {
     switch (type) {
-    case PlyType::float32: { float v; std::memcpy(&v, p, 4); return std::to_chars(out, end, v).ptr; }
-    case PlyType::float64: { double v; std::memcpy(&v, p, 8); return std::to_chars(out, end, v).ptr; }
+    case PlyType::float32: {
+        float v;
+        std::memcpy(&v, p, 4);
+        return std::to_chars(out, end, v).ptr;
+    }
+    case PlyType::float64: {
+        double v;
+        std::memcpy(&v, p, 8);
+        return std::to_chars(out, end, v).ptr;
+    }
     default: return std::to_chars(out, end, load_integer(p, type)).ptr;
     }
 }
 
 void write_element(const PlyElement& element, PlyFormat format, Sink& sink) {
-    const bool swap = format != PlyFormat::ascii &&
-                      (format == PlyFormat::binary_big_endian) == host_is_little_endian();
+    const bool swap = format != PlyFormat::ascii && (format == PlyFormat::binary_big_endian) == host_is_little_endian();
     if (format != PlyFormat::ascii && !swap) {
         sink.put(element.data.data(), element.data.size());
         return;
@@ -879,7 +980,7 @@ void append_positions(const PlyElement& vertices, const std::string& name, std::
         for (int c = 0; c < 3; ++c)
             if (!std::isfinite(out[3 * v + c]))
                 throw InputError(name + ": vertex " + std::to_string(first + v) + " has a " +
-                            (std::isnan(out[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
+                                 (std::isnan(out[3 * v + c]) ? "NaN" : "infinite") + " coordinate");
 }
 
 namespace {
@@ -921,8 +1022,8 @@ void for_each_index_list(const PlyElement& faces, std::size_t list, Visit visit)
 std::uint32_t checked_index(std::int64_t index, std::uint64_t vertex_count, const std::string& name, const char* what,
                             std::uint64_t record) {
     if (index < 0 || static_cast<std::uint64_t>(index) >= vertex_count)
-        throw InputError(name + ": " + what + " " + std::to_string(record) + " refers to vertex " + std::to_string(index) +
-                    ", outside 0.." + std::to_string(vertex_count ? vertex_count - 1 : 0));
+        throw InputError(name + ": " + what + " " + std::to_string(record) + " refers to vertex " +
+                         std::to_string(index) + ", outside 0.." + std::to_string(vertex_count ? vertex_count - 1 : 0));
     return static_cast<std::uint32_t>(index);
 }
 
@@ -933,8 +1034,8 @@ void push_triangle(Mesh& mesh, std::uint32_t a, std::uint32_t b, std::uint32_t c
 
 // Triangle strips (Cyberware and Stanford files): -1 restarts a strip, the winding alternates
 // along it, and triangles with a repeated corner (the strips' stitches) are dropped.
-void append_strips(const PlyElement& strips, const std::string& name, std::uint64_t first,
-                   std::uint64_t vertex_count, Mesh& mesh) {
+void append_strips(const PlyElement& strips, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
+                   Mesh& mesh) {
     const std::size_t list = index_list(strips, name);
     const PlyType type = strips.properties[list].type;
     const std::size_t item_size = ply_type_size(type);
@@ -1002,7 +1103,7 @@ void append_faces(const PlyElement& faces, const std::string& name, std::uint64_
     for_each_index_list(faces, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t corners) {
         if (corners < 3)
             throw InputError(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
-                        " corners (at least 3 needed)");
+                             " corners (at least 3 needed)");
         for (std::int64_t c = 0; c < corners; ++c)
             mesh.face_indices.push_back(
                 checked_index(load_integer(items + c * item_size, type), vertex_count, name, "face", first + f));
@@ -1040,8 +1141,8 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
     if (columns == 0 || rows == 0) throw InputError(name + ": range_grid without 'obj_info num_cols' and 'num_rows'");
     std::uint64_t cells = 0;
     if (__builtin_mul_overflow(columns, rows, &cells) || cells != grid.count)
-        throw InputError(name + ": range_grid has " + std::to_string(grid.count) + " cells, not num_cols x num_rows = " +
-                    std::to_string(columns) + " x " + std::to_string(rows));
+        throw InputError(name + ": range_grid has " + std::to_string(grid.count) +
+                         " cells, not num_cols x num_rows = " + std::to_string(columns) + " x " + std::to_string(rows));
     const std::uint64_t n = mesh.vertex_count();
     constexpr std::uint32_t empty = std::numeric_limits<std::uint32_t>::max();
     std::vector<std::uint32_t> cell(grid.count, empty);
@@ -1050,7 +1151,7 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
     for_each_index_list(grid, list, [&](std::uint64_t c, const std::uint8_t* items, std::int64_t count) {
         if (count > 1)
             throw InputError(name + ": range_grid cell " + std::to_string(c) + " lists " + std::to_string(count) +
-                        " vertices (0 or 1 expected)");
+                             " vertices (0 or 1 expected)");
         if (count == 1) cell[c] = checked_index(load_integer(items, type), n, name, "range_grid cell", c);
     });
     // Edges longer than range_grid_edge_factor x the median grid edge span depth jumps
@@ -1082,7 +1183,8 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
             // The square's corners in cyclic order.
             const std::uint32_t corner[4] = {cell[r * columns + c], cell[(r + 1) * columns + c],
                                              cell[(r + 1) * columns + c + 1], cell[r * columns + c + 1]};
-            const int present = (corner[0] != empty) + (corner[1] != empty) + (corner[2] != empty) + (corner[3] != empty);
+            const int present =
+                (corner[0] != empty) + (corner[1] != empty) + (corner[2] != empty) + (corner[3] != empty);
             if (present == 4) {
                 // Split along the shorter diagonal.
                 if (distance(mesh.positions, corner[0], corner[2]) <= distance(mesh.positions, corner[1], corner[3])) {
@@ -1104,7 +1206,8 @@ void append_range_grid(const PlyFile& ply, const PlyElement& grid, const std::st
     double facing = 0;
     for (std::size_t f = first_face; f + 1 < mesh.face_offsets.size(); ++f) {
         const double* corners[3];
-        for (int k = 0; k < 3; ++k) corners[k] = &mesh.positions[3 * std::size_t{mesh.face_indices[mesh.face_offsets[f] + k]}];
+        for (int k = 0; k < 3; ++k)
+            corners[k] = &mesh.positions[3 * std::size_t{mesh.face_indices[mesh.face_offsets[f] + k]}];
         double normal[3] = {0, 0, 0};
         add_face_normal(corners, 3, normal);
         for (int k = 0; k < 3; ++k) facing -= normal[k] * corners[0][k];
@@ -1125,8 +1228,7 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name) {
     const FaceSource faces = face_source(ply);
     if (faces.kind == FaceSource::Kind::range_grid)
         append_range_grid(ply, ply.elements[static_cast<std::size_t>(faces.element)], name, mesh);
-    else if (faces.element >= 0)
-        append_faces(ply.elements[static_cast<std::size_t>(faces.element)], name, 0, n, mesh);
+    else if (faces.element >= 0) append_faces(ply.elements[static_cast<std::size_t>(faces.element)], name, 0, n, mesh);
     return mesh;
 }
 
@@ -1139,8 +1241,8 @@ void store_chunk_positions(PlyElement& vertices, const double* positions, const 
     const std::int64_t normal[3] = {vertices.find("nx"), vertices.find("ny"), vertices.find("nz")};
     for_each_record(vertices, [&](std::uint64_t v, std::uint64_t start) {
         for (int c = 0; c < 3; ++c) {
-            store_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start),
-                        vertices.properties[xyz[c]].type, positions[3 * v + c]);
+            store_value(vertices.data.data() + scalar_offset(vertices, xyz[c], start), vertices.properties[xyz[c]].type,
+                        positions[3 * v + c]);
             // A zero normal (a vertex in no face, or only in degenerate ones) keeps the input's.
             if (normals && (normals[3 * v] != 0 || normals[3 * v + 1] != 0 || normals[3 * v + 2] != 0))
                 store_value(vertices.data.data() + scalar_offset(vertices, normal[c], start),
@@ -1161,7 +1263,8 @@ void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& 
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
             const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
             corners.clear();
-            for (std::uint64_t c = begin; c < end; ++c) corners.push_back(&positions[3 * std::size_t{mesh.face_indices[c]}]);
+            for (std::uint64_t c = begin; c < end; ++c)
+                corners.push_back(&positions[3 * std::size_t{mesh.face_indices[c]}]);
             double nf[3] = {0, 0, 0};
             add_face_normal(corners.data(), corners.size(), nf);
             for (std::uint64_t c = begin; c < end; ++c)

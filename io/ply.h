@@ -29,10 +29,10 @@ std::size_t ply_type_size(PlyType type);
 
 struct PlyProperty {
     std::string name;
-    PlyType type = PlyType::float32;        ///< value type (item type for lists)
+    PlyType type = PlyType::float32;  ///< value type (item type for lists)
     bool is_list = false;
-    PlyType count_type = PlyType::uint8;     ///< list length type, lists only
-    std::string type_spelling;               ///< as written in the input header, kept on output
+    PlyType count_type = PlyType::uint8;  ///< list length type, lists only
+    std::string type_spelling;            ///< as written in the input header, kept on output
     std::string count_type_spelling;
 };
 
@@ -144,8 +144,7 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name);
 void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions);
 
 /// Reads a per-vertex property as doubles (e.g. a feature mask or confidence).
-std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name,
-                                    const std::string& name);
+std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name, const std::string& name);
 
 // The same operations on one chunk of records (a whole element, or a part read by
 // PlyReader), for stages that stream. `first` is the chunk's first record, for messages.

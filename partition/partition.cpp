@@ -40,8 +40,8 @@ struct Voxel {
 };
 
 // Splits voxels[first, last) into `parts` patches numbered from `next`.
-void bisect(std::vector<Voxel>& voxels, std::size_t first, std::size_t last, std::uint32_t parts,
-            std::uint32_t& next, openvdb::Int32Grid::Accessor& out) {
+void bisect(std::vector<Voxel>& voxels, std::size_t first, std::size_t last, std::uint32_t parts, std::uint32_t& next,
+            openvdb::Int32Grid::Accessor& out) {
     if (parts <= 1 || last - first <= 1) {
         for (std::size_t i = first; i < last; ++i) out.setValue(voxels[i].at, static_cast<std::int32_t>(next));
         ++next;
@@ -86,7 +86,8 @@ SpatialPartition::SpatialPartition(const double lo[3], const double hi[3], std::
     // Aim at about 1/64 of a patch per occupied voxel, taking the surface area as about the
     // squared diagonal; the split works for any ratio, this only sets its granularity.
     const double per_voxel = std::max(1.0, static_cast<double>(patch_vertices) / 64.0);
-    const double voxel = std::sqrt(diagonal2 * per_voxel / static_cast<double>(std::max<std::uint64_t>(1, vertex_count)));
+    const double voxel =
+        std::sqrt(diagonal2 * per_voxel / static_cast<double>(std::max<std::uint64_t>(1, vertex_count)));
     grids_->voxel = voxel > 0 && std::isfinite(voxel) ? voxel : 1.0;
     if (min_voxel > 0 && std::isfinite(min_voxel)) grids_->voxel = std::max(grids_->voxel, min_voxel);
     // Coordinates must fit OpenVDB's 32-bit voxel indices.
@@ -184,6 +185,5 @@ std::pair<const std::uint32_t*, std::size_t> SpatialPartition::near(std::uint32_
     const std::uint64_t begin = grids_->near_offsets[voxel], end = grids_->near_offsets[voxel + 1];
     return {grids_->near_patches.data() + begin, static_cast<std::size_t>(end - begin)};
 }
-
 
 }  // namespace gls

@@ -114,7 +114,8 @@ void add_convergence_warning(RunReport& report) {
     if (!(report.residual > report.tolerance)) return;
     char text[320];
     if (report.max_iterations >= report.iteration_cap)
-        std::snprintf(text, sizeof text, "CG stopped at --max-iterations %lld with residual %.2e above --tolerance %.2e",
+        std::snprintf(text, sizeof text,
+                      "CG stopped at --max-iterations %lld with residual %.2e above --tolerance %.2e",
                       static_cast<long long>(report.iteration_cap), report.residual, report.tolerance);
     else
         std::snprintf(text, sizeof text,
@@ -163,7 +164,8 @@ RunReport from_stream(const StreamReport& r) {
 }
 
 // Feature and fixed vertices of a mesh in memory.
-Constraints constraints_in_core(const RunOptions& options, const PlyFile& ply, const Mesh& mesh, const std::string& name) {
+Constraints constraints_in_core(const RunOptions& options, const PlyFile& ply, const Mesh& mesh,
+                                const std::string& name) {
     Constraints constraints;
     const std::uint64_t n = mesh.vertex_count();
     auto mask_of = [n](const std::vector<std::uint64_t>& indices) {
@@ -207,8 +209,8 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.input_format = format_name(ply.format);
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();
-    phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) + " faces (" +
-                       report.input_format + ")");
+    phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) +
+                       " faces (" + report.input_format + ")");
     report.seconds.read = seconds_since(clock);
 
     clock = std::chrono::steady_clock::now();
@@ -280,7 +282,8 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
             phase(options, "out of core: " + std::to_string(vertex_count) + " vertices, budget " +
                                std::to_string(budget >> 20) + " MiB");
     }
-    if (out_of_core) report = from_stream(smooth_stream(file, output, stream_options(options, vertex_count, budget, false)));
+    if (out_of_core)
+        report = from_stream(smooth_stream(file, output, stream_options(options, vertex_count, budget, false)));
     else report = smooth_in_core(file, in_name, output, options, budget);
     report.seconds.total = seconds_since(start);
     return report;
@@ -346,7 +349,8 @@ void solve_shard(const std::string& work_directory, int pass, std::uint32_t shar
     stream_solve(work_directory, pass, shard, shards, runtime_options(options));
 }
 
-RunReport blend_file(const std::string& work_directory, int pass, const std::string& output, const RunOptions& options) {
+RunReport blend_file(const std::string& work_directory, int pass, const std::string& output,
+                     const RunOptions& options) {
     const auto start = std::chrono::steady_clock::now();
     RunReport report = from_stream(stream_blend(work_directory, pass, output, runtime_options(options)));
     report.seconds.total = seconds_since(start);

@@ -26,11 +26,11 @@ struct RunOptions {
     /// Feature vertices: "none", "auto" (detect_features(); in core only), a FILE of
     /// 0-based indices, or "prop:NAME" (vertices whose PLY property NAME is non-zero).
     std::string features = "none";
-    std::string fixed_file;          ///< vertices held exactly where they are ("" = none)
-    std::uint64_t memory_budget = 0; ///< peak resident bytes of the process; 0 = default_memory_budget()
-    std::string work_directory;      ///< temporaries and spill files go inside; "" = $TMPDIR or /tmp
-    bool keep_work = false;          ///< keep the spill files (their directory is reported)
-    int output_format = -1;          ///< a PlyFormat, or -1 for the input's
+    std::string fixed_file;           ///< vertices held exactly where they are ("" = none)
+    std::uint64_t memory_budget = 0;  ///< peak resident bytes of the process; 0 = default_memory_budget()
+    std::string work_directory;       ///< temporaries and spill files go inside; "" = $TMPDIR or /tmp
+    bool keep_work = false;           ///< keep the spill files (their directory is reported)
+    int output_format = -1;           ///< a PlyFormat, or -1 for the input's
     /// A new phase of the run began: "reading scan.ply", "smoothing", a stream pass ("solve").
     std::function<void(const std::string& phase)> phase;
     /// Share done (0..1) of the running stage, now and then.
@@ -40,7 +40,7 @@ struct RunOptions {
 /// What a run did. Fields that do not apply to its mode are marked so in the JSON (null).
 struct RunReport {
     bool out_of_core = false;
-    bool direct = false;  ///< the in-core direct solve
+    bool direct = false;                    ///< the in-core direct solve
     std::uint64_t vertices = 0, faces = 0;  ///< faces: polygons, or the triangles decoded from strips or a grid
     std::string faces_from = "face";        ///< face_source_name() of the input's faces
     std::string input_format;               ///< the input's PLY encoding, when it was read in core

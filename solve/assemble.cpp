@@ -61,8 +61,9 @@ std::string describe_small(double value) {
 
 }  // namespace
 
-void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency, const std::vector<std::uint8_t>& feature,
-                                  const std::vector<std::uint8_t>& fixed, double omega, double lambda) {
+void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
+                                          const std::vector<std::uint8_t>& feature,
+                                          const std::vector<std::uint8_t>& fixed, double omega, double lambda) {
     const std::uint64_t n = mesh.vertex_count();
     std::vector<std::uint64_t> parent(n);
     std::iota(parent.begin(), parent.end(), 0);
@@ -73,14 +74,17 @@ void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adj
         }
     std::vector<std::uint8_t> anchored(n, 0);
     for (std::uint64_t v = 0; v < n; ++v)
-        if ((!fixed.empty() && fixed[v]) || (!feature.empty() && feature[v] && omega > 0)) anchored[root(parent, v)] = 1;
+        if ((!fixed.empty() && fixed[v]) || (!feature.empty() && feature[v] && omega > 0))
+            anchored[root(parent, v)] = 1;
     for (std::uint64_t v = 0; v < n; ++v) {
         const bool free = (fixed.empty() || !fixed[v]) && adjacency.offsets[v + 1] > adjacency.offsets[v];
         if (free && !anchored[root(parent, v)])
-            throw SolverError("lambda (barycenter weight) is " + (lambda == 0 ? std::string("0") : describe_small(lambda)) +
-                        " and the connected component containing vertex " + std::to_string(v) +
-                        " has no feature or fixed vertex: its system is singular (it would collapse to a point); "
-                        "use lambda >= " + describe_small(min_barycenter_weight) + " or give feature vertices");
+            throw SolverError("lambda (barycenter weight) is " +
+                              (lambda == 0 ? std::string("0") : describe_small(lambda)) +
+                              " and the connected component containing vertex " + std::to_string(v) +
+                              " has no feature or fixed vertex: its system is singular (it would collapse to a point); "
+                              "use lambda >= " +
+                              describe_small(min_barycenter_weight) + " or give feature vertices");
     }
 }
 
@@ -145,7 +149,8 @@ std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double
     if (kind == LaplacianWeights::edge_length) {
         for (std::uint64_t v = 0; v < n; ++v)
             for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e)
-                w[e] = 1.0 / std::max(distance(x + 3 * std::size_t{v}, x + 3 * std::size_t{adjacency.neighbours[e]}), 1e-300);
+                w[e] = 1.0 /
+                       std::max(distance(x + 3 * std::size_t{v}, x + 3 * std::size_t{adjacency.neighbours[e]}), 1e-300);
     } else {
         // Polygons are fanned from their first corner for the angles.
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
@@ -272,7 +277,8 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const st
             pattern.clear();
             for (std::uint64_t p = l.row_offsets[a]; p < l.row_offsets[a + 1]; ++p) {
                 const std::uint32_t i = static_cast<std::uint32_t>(l.columns[p]);
-                const std::int64_t at = i == a ? static_cast<std::int64_t>(p) : find_entry(l, i, static_cast<std::int32_t>(a));
+                const std::int64_t at =
+                    i == a ? static_cast<std::int64_t>(p) : find_entry(l, i, static_cast<std::int32_t>(a));
                 const double l_ia = at >= 0 ? l.values[at] : 0.0;
                 if (l_ia == 0) continue;
                 for (std::uint64_t q = l.row_offsets[i]; q < l.row_offsets[i + 1]; ++q)

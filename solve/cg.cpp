@@ -23,8 +23,7 @@ Sums blocked_sum(std::int64_t rows, Body body) {
     const std::int64_t blocks = (rows + block_rows - 1) / block_rows;
     std::vector<Sums> partial(static_cast<std::size_t>(blocks));
 #pragma omp parallel for schedule(dynamic, 4)
-    for (std::int64_t k = 0; k < blocks; ++k)
-        partial[k] = body(k * block_rows, std::min(rows, (k + 1) * block_rows));
+    for (std::int64_t k = 0; k < blocks; ++k) partial[k] = body(k * block_rows, std::min(rows, (k + 1) * block_rows));
     Sums total{0, 0, 0, 0};
     for (const auto& s : partial)
         for (int c = 0; c < 4; ++c) total[c] += s[c];
@@ -73,8 +72,15 @@ class ConjugateGradients {
 public:
     ConjugateGradients(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
                        const CgPreconditioner& preconditioner)
-        : op_(op), b_(b), fixed_(fixed), preconditioner_(preconditioner), n_(static_cast<std::int64_t>(op.rows())),
-          r_(3 * n_), p_(3 * n_), q_(3 * n_), z_(3 * n_) {
+        : op_(op),
+          b_(b),
+          fixed_(fixed),
+          preconditioner_(preconditioner),
+          n_(static_cast<std::int64_t>(op.rows())),
+          r_(3 * n_),
+          p_(3 * n_),
+          q_(3 * n_),
+          z_(3 * n_) {
         inverse_diagonal_ = op.diagonal();
         for (std::int64_t i = 0; i < n_; ++i)
             inverse_diagonal_[i] = is_free(i) && inverse_diagonal_[i] > 0 ? 1.0 / inverse_diagonal_[i] : 0.0;

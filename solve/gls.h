@@ -58,11 +58,11 @@ struct SmoothOptions {
     double feature_weight = 5.0;      ///< omega: 5 almost interpolates feature vertices, 1 lets them drift
     LaplacianWeights weights = LaplacianWeights::uniform;
     SolverKind solver = SolverKind::conjugate_gradient;
-    double tolerance = 1e-9;          ///< CG stop: |b - M X'|_F <= tolerance * |b|_F (positions centred);
-                                      ///< 1e-9 keeps real scans within 1e-5..4e-5 h of the direct solve
+    double tolerance = 1e-9;              ///< CG stop: |b - M X'|_F <= tolerance * |b|_F (positions centred);
+                                          ///< 1e-9 keeps real scans within 1e-5..4e-5 h of the direct solve
     std::int64_t max_iterations = 10000;  ///< CG iteration cap; reaching it is reported, not thrown
     Preconditioner preconditioner = Preconditioner::automatic;
-    bool smooth_boundaries = true;    ///< smooth open boundary loops as curves first, then fix them
+    bool smooth_boundaries = true;  ///< smooth open boundary loops as curves first, then fix them
     /// Called now and then during long solves with the stage running and how far it is
     /// (0..1), one call at a time; empty = silent.
     std::function<void(const char* stage, double fraction)> progress;
@@ -85,19 +85,19 @@ void for_each_smoothing_field(Options& options, Visit&& visit) {
 
 /// Per-vertex flags; an empty vector means "none".
 struct Constraints {
-    std::vector<std::uint8_t> feature;  ///< feature vertices (soft, weight omega)
-    std::vector<std::uint8_t> fixed;    ///< hard constraints: held, eliminated from the unknowns
+    std::vector<std::uint8_t> feature;    ///< feature vertices (soft, weight omega)
+    std::vector<std::uint8_t> fixed;      ///< hard constraints: held, eliminated from the unknowns
     std::vector<double> fixed_positions;  ///< 3n: where fixed vertices are held; empty = their input positions
 };
 
 struct SmoothResult {
-    std::vector<double> positions;        ///< 3 * vertex count, smoothed
+    std::vector<double> positions;  ///< 3 * vertex count, smoothed
     std::uint64_t feature_vertices = 0;
     std::uint64_t fixed_vertices = 0;     ///< hard-constrained, including isolated vertices
     std::uint64_t boundary_vertices = 0;  ///< smoothed as curves, then held fixed
     std::uint64_t boundary_curves = 0;
-    std::int64_t iterations = 0;          ///< CG iterations of the surface solve (0 for direct)
-    double residual = 0;                  ///< final relative residual of the surface solve
+    std::int64_t iterations = 0;  ///< CG iterations of the surface solve (0 for direct)
+    double residual = 0;          ///< final relative residual of the surface solve
     double assemble_seconds = 0;
     double solve_seconds = 0;
 };
@@ -207,12 +207,12 @@ private:
     const Mesh& mesh_;
     const Adjacency& adjacency_;
     const std::vector<double>& weights_;
-    std::vector<double> transposed_;             // w_ji at entry (i, j); empty when uniform
-    bool ring_only_ = true;                      // all faces are triangles with distinct corners
+    std::vector<double> transposed_;  // w_ji at entry (i, j); empty when uniform
+    bool ring_only_ = true;           // all faces are triangles with distinct corners
     VertexFaces incidence_;
     std::vector<std::uint8_t> feature_;
     double lambda2_, omega2_;
-    mutable std::vector<double> scratch_;        // L p
+    mutable std::vector<double> scratch_;  // L p
 };
 
 /// The GLS normal equations over the free vertices, assembled as a matrix (for the direct

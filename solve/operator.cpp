@@ -10,8 +10,12 @@ namespace gls {
 NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                                const std::vector<std::uint8_t>& feature, double barycenter_weight,
                                double feature_weight)
-    : mesh_(mesh), adjacency_(adjacency), weights_(weights), feature_(feature),
-      lambda2_(barycenter_weight * barycenter_weight), omega2_(feature_weight * feature_weight) {
+    : mesh_(mesh),
+      adjacency_(adjacency),
+      weights_(weights),
+      feature_(feature),
+      lambda2_(barycenter_weight * barycenter_weight),
+      omega2_(feature_weight * feature_weight) {
     // On triangles with distinct corners (Z^T Z)_ab is the number of faces on edge ab and
     // (Z^T Z)_aa the number of faces at a, so the 1-ring lists serve the barycenter term too.
     for (std::uint64_t f = 0; f < mesh.face_count() && ring_only_; ++f) {

@@ -2,8 +2,8 @@
 // meshes), then the surface with the curves held fixed.
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "core/geometry.h"
@@ -13,17 +13,15 @@
 namespace gls {
 namespace {
 
-
 struct Stage {
     std::vector<double> positions;
     SolveReport report;
 };
 
 // Solves one GLS system over `mesh`'s faces and returns all positions (fixed ones copied).
-Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind,
-                  const std::vector<double>& data, const std::vector<double>& fixed_values,
-                  const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
-                  const SmoothOptions& options, SmoothResult& totals) {
+Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind, const std::vector<double>& data,
+                  const std::vector<double>& fixed_values, const std::vector<std::uint8_t>& feature,
+                  const std::vector<std::uint8_t>& fixed, const SmoothOptions& options, SmoothResult& totals) {
     auto start = std::chrono::steady_clock::now();
     // Vertices with no neighbours in this mesh stay where they are.
     std::vector<std::uint8_t> held = fixed;
@@ -65,10 +63,12 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
                                 ic ? CgPreconditioner(*ic, vertex_of_unknown) : CgPreconditioner());
     }
     totals.solve_seconds += seconds_since(start);
-    const bool finite = std::all_of(stage.positions.begin(), stage.positions.end(), [](double x) { return std::isfinite(x); });
+    const bool finite =
+        std::all_of(stage.positions.begin(), stage.positions.end(), [](double x) { return std::isfinite(x); });
     // Stopped by the iteration cap, the user's choice: the caller warns. Otherwise a large
     // true residual means the solver believed it converged on a system it could not solve.
-    const bool capped = options.solver == SolverKind::conjugate_gradient && stage.report.iterations >= options.max_iterations;
+    const bool capped =
+        options.solver == SolverKind::conjugate_gradient && stage.report.iterations >= options.max_iterations;
     const double unsolved = std::max(unsolved_residual, 100 * options.tolerance);
     if ((!(stage.report.residual <= unsolved) && !capped) || !finite) {
         char message[256];
@@ -108,7 +108,8 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
             }
             center[c] = 0.5 * (lo + hi);
         }
-    const std::vector<double>& held_at = constraints.fixed_positions.empty() ? mesh.positions : constraints.fixed_positions;
+    const std::vector<double>& held_at =
+        constraints.fixed_positions.empty() ? mesh.positions : constraints.fixed_positions;
     std::vector<double> centred(3 * n), fixed_values(3 * n);
     std::vector<std::uint8_t> fixed(n, 0);
     for (std::uint64_t v = 0; v < n; ++v) {
@@ -130,8 +131,9 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
         // Held and isolated vertices keep their bits exactly (centring may change the last ulp).
         for (int c = 0; c < 3; ++c)
-            result.positions[3 * v + c] =
-                fixed[v] ? held_at[3 * v + c] : isolated ? mesh.positions[3 * v + c] : result.positions[3 * v + c] + center[c];
+            result.positions[3 * v + c] = fixed[v]   ? held_at[3 * v + c]
+                                          : isolated ? mesh.positions[3 * v + c]
+                                                     : result.positions[3 * v + c] + center[c];
     }
     return result;
 }
@@ -142,8 +144,10 @@ void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOpti
         throw InputError("lambda (barycenter weight) must be a finite number >= 0");
     if (!(options.feature_weight >= 0) || !std::isfinite(options.feature_weight))
         throw InputError("omega (feature weight) must be a finite number >= 0");
-    if (!constraints.feature.empty() && constraints.feature.size() != n) throw InputError("feature mask size != vertex count");
-    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw InputError("fixed mask size != vertex count");
+    if (!constraints.feature.empty() && constraints.feature.size() != n)
+        throw InputError("feature mask size != vertex count");
+    if (!constraints.fixed.empty() && constraints.fixed.size() != n)
+        throw InputError("fixed mask size != vertex count");
     if (!constraints.fixed_positions.empty() && constraints.fixed_positions.size() != 3 * n)
         throw InputError("fixed positions size != 3 * vertex count");
 }

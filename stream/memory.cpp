@@ -67,7 +67,10 @@ std::uint64_t mebibytes(const char* text) {
     const unsigned long long value = std::strtoull(text, &end, 10);
     // Slurm may append a unit letter; its plain numbers are MiB.
     const std::string unit = end;
-    const std::uint64_t scale = unit == "G" ? 1ull << 30 : unit == "T" ? 1ull << 40 : unit.empty() || unit == "M" ? 1ull << 20 : 0;
+    const std::uint64_t scale = unit == "G"                   ? 1ull << 30
+                                : unit == "T"                 ? 1ull << 40
+                                : unit.empty() || unit == "M" ? 1ull << 20
+                                                              : 0;
     return value > 0 && scale ? value * scale : unlimited;
 }
 

@@ -21,9 +21,10 @@ void check_complete(const WorkDirectory& work, const std::string& pass_directory
     std::string list;
     for (std::size_t i = 0; i < std::min<std::size_t>(missing.size(), 5); ++i)
         list += (i ? ", " : "") + std::to_string(missing[i]);
-    throw InputError(work.path() + ": pass " + std::to_string(pass) + " is incomplete: " + std::to_string(missing.size()) +
-                     " of " + std::to_string(patches) + " patches have no result (patch " + list +
-                     (missing.size() > 5 ? ", ..." : "") + "); run solve-patches for them first");
+    throw InputError(work.path() + ": pass " + std::to_string(pass) +
+                     " is incomplete: " + std::to_string(missing.size()) + " of " + std::to_string(patches) +
+                     " patches have no result (patch " + list + (missing.size() > 5 ? ", ..." : "") +
+                     "); run solve-patches for them first");
 }
 
 // Figures of the pass, from the result headers.

@@ -52,8 +52,8 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     }
     report_progress(options, "boundary", 0);
     const std::string patch_directory = work.file("patches");
-    std::vector<std::vector<Side>> sides(settings.patches);           // global ids
-    std::vector<std::vector<VertexRecord>> ends(settings.patches);   // the sides' vertices
+    std::vector<std::vector<Side>> sides(settings.patches);         // global ids
+    std::vector<std::vector<VertexRecord>> ends(settings.patches);  // the sides' vertices
     std::uint64_t patches_done = 0;
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
@@ -72,7 +72,8 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
         vertices.insert(vertices.end(), patch_ends.begin(), patch_ends.end());
         std::vector<VertexRecord>().swap(patch_ends);
     }
-    std::sort(vertices.begin(), vertices.end(), [](const VertexRecord& a, const VertexRecord& b) { return a.id < b.id; });
+    std::sort(vertices.begin(), vertices.end(),
+              [](const VertexRecord& a, const VertexRecord& b) { return a.id < b.id; });
     vertices.erase(std::unique(vertices.begin(), vertices.end(),
                                [](const VertexRecord& a, const VertexRecord& b) { return a.id == b.id; }),
                    vertices.end());

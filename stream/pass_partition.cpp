@@ -35,10 +35,9 @@ std::uint64_t disk_estimate(const InputScan& scan, const SpatialPartition& parti
     const double corners =
         scan.polygons ? static_cast<double>(scan.edge_count) / static_cast<double>(scan.polygons) : 3.0;
     const double vertices = static_cast<double>(scan.vertices), faces = static_cast<double>(scan.polygons);
-    return static_cast<std::uint64_t>(32.0 * vertices + copies * sizeof(VertexRecord) +
-                                      share * faces * 4.0 * (1.0 + corners) +
-                                      std::min(passes, 2) * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) +
-                                      24.0 * vertices);
+    return static_cast<std::uint64_t>(
+        32.0 * vertices + copies * sizeof(VertexRecord) + share * faces * 4.0 * (1.0 + corners) +
+        std::min(passes, 2) * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) + 24.0 * vertices);
 }
 
 // Vertices to patches/P.vtx (flagged home in their own patch), and each vertex's voxel to
@@ -57,7 +56,8 @@ void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPar
         const std::uint32_t* chunk_flags = flags.next(count);
         chunk_voxels.resize(count);
         for (std::uint64_t k = 0; k < count; ++k) {
-            VertexRecord record{static_cast<std::uint32_t>(first + k), chunk_flags[k], {p[3 * k], p[3 * k + 1], p[3 * k + 2]}};
+            VertexRecord record{
+                static_cast<std::uint32_t>(first + k), chunk_flags[k], {p[3 * k], p[3 * k + 1], p[3 * k + 2]}};
             const std::uint32_t voxel = partition.voxel_of(record.position);
             chunk_voxels[k] = voxel;
             const std::uint32_t home = partition.patch_of_voxel(voxel);
@@ -81,26 +81,29 @@ void route_faces(const InputScan& scan, const WorkDirectory& work, const Spatial
     VoxelCache voxels(work.file("voxels.bin"), scan.vertices, budget.voxel_cache());
     std::vector<std::uint32_t> targets, merged, record;
     std::uint64_t done = 0;
-    for_each_face(scan.input, scan.face_element, scan.name, scan.vertices, [&](const std::uint32_t* corners, std::uint32_t count) {
-        // Corners nearly always share their voxel, and so their list.
-        std::uint32_t last_voxel = *voxels.get(corners[0]);
-        const auto [first_near, first_count] = partition.near(last_voxel);
-        targets.assign(first_near, first_near + first_count);
-        for (std::uint32_t c = 1; c < count; ++c) {
-            const std::uint32_t voxel = *voxels.get(corners[c]);
-            if (voxel == last_voxel) continue;
-            last_voxel = voxel;
-            const auto [near, near_count] = partition.near(voxel);
-            merged.clear();
-            std::set_union(targets.begin(), targets.end(), near, near + near_count, std::back_inserter(merged));
-            targets.swap(merged);
-        }
-        record.assign(1, count);
-        record.insert(record.end(), corners, corners + count);
-        for (std::uint32_t q : targets) face_buckets.add(q, record.data(), record.size() * sizeof(std::uint32_t));
-        if (++done % (1u << 20) == 0)
-            report_progress(options, "route", 0.5 + 0.5 * static_cast<double>(done) / scan.face_records);
-    });
+    for_each_face(scan.input, scan.face_element, scan.name, scan.vertices,
+                  [&](const std::uint32_t* corners, std::uint32_t count) {
+                      // Corners nearly always share their voxel, and so their list.
+                      std::uint32_t last_voxel = *voxels.get(corners[0]);
+                      const auto [first_near, first_count] = partition.near(last_voxel);
+                      targets.assign(first_near, first_near + first_count);
+                      for (std::uint32_t c = 1; c < count; ++c) {
+                          const std::uint32_t voxel = *voxels.get(corners[c]);
+                          if (voxel == last_voxel) continue;
+                          last_voxel = voxel;
+                          const auto [near, near_count] = partition.near(voxel);
+                          merged.clear();
+                          std::set_union(targets.begin(), targets.end(), near, near + near_count,
+                                         std::back_inserter(merged));
+                          targets.swap(merged);
+                      }
+                      record.assign(1, count);
+                      record.insert(record.end(), corners, corners + count);
+                      for (std::uint32_t q : targets)
+                          face_buckets.add(q, record.data(), record.size() * sizeof(std::uint32_t));
+                      if (++done % (1u << 20) == 0)
+                          report_progress(options, "route", 0.5 + 0.5 * static_cast<double>(done) / scan.face_records);
+                  });
     face_buckets.finish();
 }
 
@@ -109,8 +112,8 @@ void route_faces(const InputScan& scan, const WorkDirectory& work, const Spatial
 SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work, const StreamOptions& options,
                                 Settings& settings, const WorkBudget& budget, StreamReport& report) {
     const std::uint64_t n = scan.vertices;
-    report.patch_vertices = options.patches.patch_vertices ? options.patches.patch_vertices
-                                                           : default_patch_vertices(n, budget);
+    report.patch_vertices =
+        options.patches.patch_vertices ? options.patches.patch_vertices : default_patch_vertices(n, budget);
     const auto start = std::chrono::steady_clock::now();
     report_progress(options, "partition", 0);
     const double margin = (settings.rings + 2) * std::min(scan.edge_max, 3 * scan.mean_edge());
@@ -132,8 +135,8 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
     return partition;
 }
 
-void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition,
-                const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
+void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition, const Settings& settings,
+                const WorkBudget& budget, const StreamOptions& options) {
     report_progress(options, "route", 0);
     route_vertices(scan, work, partition, settings, budget, options);
     // Everything later reads the patches: dropped now, these pages need never reach the disk.

@@ -25,8 +25,9 @@ void inspect_header(InputScan& scan, const StreamOptions& options) {
     const FaceSource source = face_source(header);
     scan.faces_from = face_source_name(source.kind);
     if (source.kind == FaceSource::Kind::range_grid)
-        throw InputError(scan.name + ": its faces are a range_grid, which is triangulated in core only (a range scan "
-                                     "fits in memory): run without --out-of-core");
+        throw InputError(scan.name +
+                         ": its faces are a range_grid, which is triangulated in core only (a range scan "
+                         "fits in memory): run without --out-of-core");
     scan.has_faces = source.element >= 0;
     scan.face_element = scan.has_faces ? static_cast<std::size_t>(source.element) : 0;
     scan.face_records = scan.has_faces ? header.elements[scan.face_element].count : 0;
@@ -44,8 +45,12 @@ std::vector<std::uint64_t> sorted(std::vector<std::uint64_t> list) {
 class VertexSpill {
 public:
     VertexSpill(InputScan& scan, const WorkDirectory& work, const StreamOptions& options)
-        : scan_(scan), work_(work), options_(options), features_(sorted(options.feature_vertices)),
-          fixed_(sorted(options.fixed_vertices)), positions_(work.file("positions.bin")) {
+        : scan_(scan),
+          work_(work),
+          options_(options),
+          features_(sorted(options.feature_vertices)),
+          fixed_(sorted(options.fixed_vertices)),
+          positions_(work.file("positions.bin")) {
         for (const auto* list : {&features_, &fixed_})
             if (!list->empty() && list->back() >= scan.vertices)
                 throw InputError("vertex " + std::to_string(list->back()) + " is outside 0.." +
@@ -65,7 +70,8 @@ public:
         xyz_.clear();
         append_positions(chunk, scan_.name, first, xyz_);
         std::vector<double> property;
-        if (!options_.feature_property.empty()) property = element_property(chunk, options_.feature_property, scan_.name);
+        if (!options_.feature_property.empty())
+            property = element_property(chunk, options_.feature_property, scan_.name);
         flags_of_chunk_.assign(chunk.count, 0);
         for (std::uint64_t k = 0; k < chunk.count; ++k) {
             const std::uint64_t id = first + k;
@@ -80,7 +86,8 @@ public:
         positions_.write(xyz_.data(), xyz_.size() * sizeof(double));
         if (flags_) flags_->write(flags_of_chunk_.data(), flags_of_chunk_.size() * sizeof(std::uint32_t));
         if (first + chunk.count == n) finish();
-        report_progress(options_, "read", 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, n));
+        report_progress(options_, "read",
+                        0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, n));
     }
 
 private:
@@ -120,11 +127,14 @@ public:
     FaceMeasure(InputScan& scan, const WorkDirectory& work, const StreamOptions& options, const WorkBudget& budget)
         : scan_(scan), work_(work), options_(options), budget_(budget) {}
     void add(const PlyElement& chunk, std::uint64_t first) {
-        if (!cache_) cache_ = std::make_unique<PositionCache>(work_.file("positions.bin"), scan_.vertices, budget_.position_cache());
+        if (!cache_)
+            cache_ =
+                std::make_unique<PositionCache>(work_.file("positions.bin"), scan_.vertices, budget_.position_cache());
         auto measure = [this](const std::uint32_t* corners, std::uint32_t count) { face(corners, count); };
         visit_faces(chunk, scan_.name, first, scan_.vertices, faces_, measure);
-        report_progress(options_, "read",
-                        0.5 + 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, scan_.face_records));
+        report_progress(
+            options_, "read",
+            0.5 + 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, scan_.face_records));
     }
 
 private:
@@ -136,9 +146,9 @@ private:
             const std::uint32_t a = corners[c == 0 ? count - 1 : c - 1], b = corners[c];
             scan_.unpaired_sides += side_hash(a, b) - side_hash(b, a);
             const double* p = cache_->get(b);
-            const double length = std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) +
-                                            (p[1] - previous[1]) * (p[1] - previous[1]) +
-                                            (p[2] - previous[2]) * (p[2] - previous[2]));
+            const double length =
+                std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) + (p[1] - previous[1]) * (p[1] - previous[1]) +
+                          (p[2] - previous[2]) * (p[2] - previous[2]));
             scan_.edge_sum += length;
             scan_.edge_max = std::max(scan_.edge_max, length);
             ++scan_.edge_count;

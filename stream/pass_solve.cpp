@@ -113,14 +113,16 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
     return input;
 }
 
-void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass, const std::vector<std::uint32_t>& patches,
-                const WorkBudget& budget, const StreamOptions& options, StreamReport& report) {
+void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
+                const std::vector<std::uint32_t>& patches, const WorkBudget& budget, const StreamOptions& options,
+                StreamReport& report) {
     const auto start = std::chrono::steady_clock::now();
     const std::string pass_directory = work.file("pass" + std::to_string(pass));
     fs::create_directories(pass_directory);
     const std::string previous = work.file("positions-" + std::to_string(pass - 1) + ".bin");
     if (pass > 1 && !fs::exists(previous))
-        throw InputError(work.path() + ": pass " + std::to_string(pass - 1) + " is not blended yet (no " + previous + ")");
+        throw InputError(work.path() + ": pass " + std::to_string(pass - 1) + " is not blended yet (no " + previous +
+                         ")");
     const Boundary boundary = load_boundary(work.file("boundary.bin"));
     const int threads = std::max(1, omp_get_max_threads());
     const std::string patch_directory = work.file("patches");
@@ -129,12 +131,14 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass, c
 #pragma omp parallel num_threads(in_flight)
     {
         std::unique_ptr<PositionCache> cache;
-        if (pass > 1) cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget.previous_cache(in_flight));
+        if (pass > 1)
+            cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget.previous_cache(in_flight));
 #pragma omp for schedule(dynamic, 1)
         for (std::int64_t k = 0; k < static_cast<std::int64_t>(patches.size()); ++k) {
             const std::uint32_t patch = patches[k];
             const std::string result = patch_path(pass_directory, patch, "res");
-            if (!fs::exists(result)) solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
+            if (!fs::exists(result))
+                solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
 #pragma omp critical(gls_patch_progress)
             report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
         }

@@ -14,8 +14,8 @@ namespace {
 
 // normals.bin: area-weighted normals of the faces around each vertex, in vertex ranges (each
 // range reads the faces again).
-void normals_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& result, const WorkBudget& budget,
-                  const StreamOptions& options) {
+void normals_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& result,
+                  const WorkBudget& budget, const StreamOptions& options) {
     const std::uint64_t n = manifest.vertices;
     report_progress(options, "normals", 0);
     FileWriter normals_out(work.file("normals.bin"));
@@ -27,22 +27,23 @@ void normals_pass(const Manifest& manifest, const WorkDirectory& work, const std
         const std::uint64_t count = std::min(range, n - first);
         normals.assign(3 * count, 0.0);
         auto in_range = [&](std::uint32_t v) { return v >= first && v < first + count; };
-        for_each_face(manifest.input, manifest.face_element, manifest.name, n, [&](const std::uint32_t* face, std::uint32_t k) {
-            bool touches = false;
-            for (std::uint32_t c = 0; c < k && !touches; ++c) touches = in_range(face[c]);
-            if (!touches) return;
-            corners.resize(3 * std::size_t{k});
-            pointers.resize(k);
-            for (std::uint32_t c = 0; c < k; ++c) {
-                std::memcpy(&corners[3 * std::size_t{c}], cache.get(face[c]), 3 * sizeof(double));
-                pointers[c] = &corners[3 * std::size_t{c}];
-            }
-            double normal[3] = {0, 0, 0};
-            add_face_normal(pointers.data(), k, normal);
-            for (std::uint32_t c = 0; c < k; ++c)
-                if (in_range(face[c]))
-                    for (int j = 0; j < 3; ++j) normals[3 * (face[c] - first) + j] += normal[j];
-        });
+        for_each_face(manifest.input, manifest.face_element, manifest.name, n,
+                      [&](const std::uint32_t* face, std::uint32_t k) {
+                          bool touches = false;
+                          for (std::uint32_t c = 0; c < k && !touches; ++c) touches = in_range(face[c]);
+                          if (!touches) return;
+                          corners.resize(3 * std::size_t{k});
+                          pointers.resize(k);
+                          for (std::uint32_t c = 0; c < k; ++c) {
+                              std::memcpy(&corners[3 * std::size_t{c}], cache.get(face[c]), 3 * sizeof(double));
+                              pointers[c] = &corners[3 * std::size_t{c}];
+                          }
+                          double normal[3] = {0, 0, 0};
+                          add_face_normal(pointers.data(), k, normal);
+                          for (std::uint32_t c = 0; c < k; ++c)
+                              if (in_range(face[c]))
+                                  for (int j = 0; j < 3; ++j) normals[3 * (face[c] - first) + j] += normal[j];
+                      });
         normalize_normals(normals.data(), count);
         normals_out.write(normals.data(), normals.size() * sizeof(double));
         report_progress(options, "normals", static_cast<double>(first + count) / n);
@@ -52,8 +53,8 @@ void normals_pass(const Manifest& manifest, const WorkDirectory& work, const std
 
 }  // namespace
 
-void write_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& output, const WorkBudget& budget,
-                const StreamOptions& options, StreamReport& report) {
+void write_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& output,
+                const WorkBudget& budget, const StreamOptions& options, StreamReport& report) {
     auto start = std::chrono::steady_clock::now();
     const std::uint64_t n = manifest.vertices;
     const std::string result = work.file("positions-" + std::to_string(manifest.passes) + ".bin");

@@ -17,9 +17,12 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
                             StreamReport* report, const std::string& work_directory) {
     const std::uint64_t n = mesh.vertex_count();
     if (!constraints.fixed_positions.empty())
-        throw InputError("smooth_patches: fixed vertices are held at their input positions; fixed_positions is not supported");
-    if (!constraints.fixed.empty() && constraints.fixed.size() != n) throw InputError("fixed mask size != vertex count");
-    if (!constraints.feature.empty() && constraints.feature.size() != n) throw InputError("feature mask size != vertex count");
+        throw InputError(
+            "smooth_patches: fixed vertices are held at their input positions; fixed_positions is not supported");
+    if (!constraints.fixed.empty() && constraints.fixed.size() != n)
+        throw InputError("fixed mask size != vertex count");
+    if (!constraints.feature.empty() && constraints.feature.size() != n)
+        throw InputError("feature mask size != vertex count");
     // Every vertex isolated: nothing to stream (smooth_stream refuses such files), none moves.
     if (mesh.face_count() == 0) return smooth(mesh, constraints, options.smooth);
     const TemporaryDirectory directory(temporary_directory(work_directory), "gls-patches-");

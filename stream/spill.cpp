@@ -113,7 +113,9 @@ std::string patch_path(const std::string& directory, std::uint32_t patch, const 
 }
 
 Buckets::Buckets(std::string directory, const char* extension, std::uint32_t count, std::size_t buffer_bytes)
-    : directory_(std::move(directory)), extension_(extension), buffers_(count),
+    : directory_(std::move(directory)),
+      extension_(extension),
+      buffers_(count),
       capacity_(std::max<std::size_t>(4096, buffer_bytes)) {}
 
 void Buckets::add(std::uint32_t bucket, const void* data, std::size_t size) {

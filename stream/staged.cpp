@@ -23,7 +23,8 @@ Manifest load_pass(const std::string& work_directory, int pass) {
 
 }  // namespace
 
-std::vector<std::uint32_t> shard_patches(const std::vector<std::uint64_t>& sizes, std::uint32_t shard, std::uint32_t shards) {
+std::vector<std::uint32_t> shard_patches(const std::vector<std::uint64_t>& sizes, std::uint32_t shard,
+                                         std::uint32_t shards) {
     std::vector<std::pair<std::uint64_t, std::uint32_t>> order;
     for (std::uint32_t q = 0; q < sizes.size(); ++q) order.emplace_back(sizes[q], q);
     std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) {
@@ -40,7 +41,8 @@ std::vector<std::uint32_t> shard_patches(const std::vector<std::uint64_t>& sizes
     return mine;
 }
 
-std::uint32_t stream_partition(const std::string& input, const std::string& work_directory, const StreamOptions& options) {
+std::uint32_t stream_partition(const std::string& input, const std::string& work_directory,
+                               const StreamOptions& options) {
     if (input == "-")
         throw InputError("gls partition needs an input file (standard input cannot be read again by later stages)");
     Manifest planned = plan(options);
@@ -78,7 +80,8 @@ void stream_solve(const std::string& work_directory, int pass, std::uint32_t sha
                WorkBudget(resolve_memory_budget(runtime.memory_budget)), runtime, report);
 }
 
-StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output, const StreamOptions& runtime) {
+StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output,
+                          const StreamOptions& runtime) {
     const Manifest manifest = load_pass(work_directory, pass);
     if (!output.empty() && pass != manifest.passes)
         throw InputError(work_directory + ": the output comes from the last pass, " + std::to_string(manifest.passes));
@@ -93,7 +96,8 @@ StreamReport stream_blend(const std::string& work_directory, int pass, const std
     std::error_code error;
     if (fs::file_size(manifest.input, error) != manifest.input_bytes || error ||
         file_checksum(manifest.input) != manifest.input_checksum)
-        throw InputError(manifest.input + ": changed since it was partitioned (size or checksum differ); partition again");
+        throw InputError(manifest.input +
+                         ": changed since it was partitioned (size or checksum differ); partition again");
     write_pass(manifest, work, output, budget, runtime, report);
     return report;
 }

@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "../io/files.h"
-#include "memory.h"
 #include "../solve/gls.h"
+#include "memory.h"
 
 namespace gls {
 
@@ -39,13 +39,13 @@ int default_halo_rings(double lambda);
 /// its memory budget.
 struct StreamOptions {
     PatchOptions patches;
-    std::uint64_t memory_budget = 0;      ///< peak resident bytes of the process; 0 = default_memory_budget()
-    std::string work_directory;           ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
-    bool keep_work = false;               ///< keep the spill files (their directory is reported)
-    std::string feature_property;         ///< vertices with this PLY property non-zero are features
+    std::uint64_t memory_budget = 0;              ///< peak resident bytes of the process; 0 = default_memory_budget()
+    std::string work_directory;                   ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
+    bool keep_work = false;                       ///< keep the spill files (their directory is reported)
+    std::string feature_property;                 ///< vertices with this PLY property non-zero are features
     std::vector<std::uint64_t> feature_vertices;  ///< feature vertex indices (any order)
     std::vector<std::uint64_t> fixed_vertices;    ///< vertices held exactly where they are
-    int output_format = -1;               ///< a PlyFormat, or -1 for the input's
+    int output_format = -1;                       ///< a PlyFormat, or -1 for the input's
     /// Called with the phase ("read", "partition", "route", "boundary", "solve", "blend",
     /// "normals", "write") and the share of it done, in [0, 1].
     std::function<void(const char*, double)> progress;
@@ -55,13 +55,13 @@ struct StreamReport {
     std::uint64_t vertices = 0, faces = 0;  ///< faces: polygons, or triangles decoded from strips
     std::string faces_from;                 ///< the input's face element: "face", "tristrips", "none"
     std::uint64_t patches = 0;
-    std::uint64_t patch_vertices = 0;         ///< the core size aimed at
+    std::uint64_t patch_vertices = 0;  ///< the core size aimed at
     int halo_rings = 0, passes = 0;
     std::int64_t max_iterations = 0;
     double mean_iterations = 0, max_residual = 0;
-    double tolerance = 0;                      ///< the CG tolerance the patches were solved to
-    std::int64_t iteration_cap = 0;            ///< the CG iteration cap they were solved with
-    std::uint64_t max_region_vertices = 0;     ///< largest patch system (core + halo)
+    double tolerance = 0;                   ///< the CG tolerance the patches were solved to
+    std::int64_t iteration_cap = 0;         ///< the CG iteration cap they were solved with
+    std::uint64_t max_region_vertices = 0;  ///< largest patch system (core + halo)
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Halo vertices whose neighbours lay beyond the loaded halo (edges over 3x the mean
     /// length), held like the rim; 0 on regular scans.
@@ -97,7 +97,8 @@ StreamReport smooth_stream(const std::string& input, const std::string& output, 
 /// Reads and partitions `input` into `work_directory` (created if needed); returns the patch
 /// count. Over a directory already partitioned with the same input and options it does
 /// nothing; with others it refuses.
-std::uint32_t stream_partition(const std::string& input, const std::string& work_directory, const StreamOptions& options);
+std::uint32_t stream_partition(const std::string& input, const std::string& work_directory,
+                               const StreamOptions& options);
 /// Solves shard `shard` (0-based) of `shards` for pass `pass` (1-based): the patches dealt out
 /// largest first to the least-loaded shard. Uses `runtime`'s memory budget and progress only.
 void stream_solve(const std::string& work_directory, int pass, std::uint32_t shard, std::uint32_t shards,

@@ -88,7 +88,8 @@ void manifest_fields(M& manifest, Field field) {
     field("halo_rings", manifest.settings.rings);
     field("blend_rings", manifest.settings.blend_rings);
     field("any_feature", manifest.settings.any_feature);
-    for_each_smoothing_field(manifest.settings.smooth, [&](const char* key, const char*, auto& value) { field(key, value); });
+    for_each_smoothing_field(manifest.settings.smooth,
+                             [&](const char* key, const char*, auto& value) { field(key, value); });
 }
 
 template <typename T>
@@ -116,7 +117,8 @@ void parse_manifest_value(const std::string& text, T& value) {
 
 std::string read_text(const std::string& path, const std::string& directory) {
     std::FILE* file = std::fopen(path.c_str(), "rb");
-    if (!file) throw InputError(directory + ": not a partitioned work directory (no manifest: run gls partition first)");
+    if (!file)
+        throw InputError(directory + ": not a partitioned work directory (no manifest: run gls partition first)");
     std::string text;
     char buffer[4096];
     for (std::size_t got; (got = std::fread(buffer, 1, sizeof buffer, file)) > 0;) text.append(buffer, got);
@@ -143,7 +145,8 @@ Manifest plan(const StreamOptions& options) {
     Manifest manifest;
     manifest.version = GLS_VERSION;
     Settings& settings = manifest.settings;
-    settings.rings = patching.halo_rings > 0 ? patching.halo_rings : default_halo_rings(patching.smooth.barycenter_weight);
+    settings.rings =
+        patching.halo_rings > 0 ? patching.halo_rings : default_halo_rings(patching.smooth.barycenter_weight);
     settings.blend_rings = std::max(1, settings.rings / 4);
     settings.smooth = patching.smooth;
     settings.smooth.progress = nullptr;
@@ -189,7 +192,8 @@ Manifest load_manifest(const std::string& directory) {
     const auto format = values.find("format");
     if (version == values.end() || version->second != GLS_VERSION || format == values.end() ||
         format->second != std::to_string(work_format_version))
-        throw InputError(path + ": written by gls " + (version == values.end() ? std::string("before 0.2") : version->second) +
+        throw InputError(path + ": written by gls " +
+                         (version == values.end() ? std::string("before 0.2") : version->second) +
                          (format == values.end() ? std::string(" (an older work format)") : "") + ", this is gls " +
                          GLS_VERSION + "; partition again with this version");
     Manifest manifest;
@@ -215,9 +219,8 @@ void check_same_run(const Manifest& found, const Manifest& planned, const std::s
     for_each_smoothing_field(a, [&](const char*, const char*, auto& value) { values.push_back(manifest_text(value)); });
     SmoothOptions b = planned.settings.smooth;
     std::size_t k = 0;
-    for_each_smoothing_field(b, [&](const char*, const char* what, auto& value) {
-        differs(what, values[k++] != manifest_text(value));
-    });
+    for_each_smoothing_field(
+        b, [&](const char*, const char* what, auto& value) { differs(what, values[k++] != manifest_text(value)); });
     differs("halo", found.settings.rings != planned.settings.rings);
     differs("pass count", found.passes != planned.passes);
     differs("output encoding", found.output_format != planned.output_format);

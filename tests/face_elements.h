@@ -45,8 +45,7 @@ inline std::string strips_file(int columns, int rows) {
         for (int v : record) body += ' ' + std::to_string(v);
         body += '\n';
     }
-    return header("ascii", columns * rows,
-                  "element tristrips 2\nproperty list int int vertex_indices\n") + body;
+    return header("ascii", columns * rows, "element tristrips 2\nproperty list int int vertex_indices\n") + body;
 }
 
 /// The same surface as strips_file(), as a face list with the strips' winding.
@@ -61,7 +60,8 @@ inline std::string faces_file(int columns, int rows) {
             faces += 2;
         }
     return header("ascii", columns * rows,
-                  "element face " + std::to_string(faces) + "\nproperty list uchar int vertex_indices\n") + body;
+                  "element face " + std::to_string(faces) + "\nproperty list uchar int vertex_indices\n") +
+           body;
 }
 
 /// A range grid of `columns` x `rows` cells at depth `depth`, every cell holding its vertex

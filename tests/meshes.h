@@ -75,12 +75,12 @@ inline gls::Mesh mixed_grid(int n, unsigned seed = 3) {
 /// Non-manifold: three triangles on one edge (a fin), a bow-tie vertex, an isolated vertex,
 /// a degenerate face with a repeated corner, and a second component.
 inline gls::Mesh non_manifold() {
-    return from({0, 0, 0,    1, 0, 0,    0.5, 1, 0.1, 0.5, -1, 0.05, 0.5, 0.1, 1,  // fin 0-1 with 2, 3, 4
-                 1.5, 1, 0,  2, 0.1, 0.2,                                        // bow-tie at 1: 1, 5, 6
-                 9, 9, 9,                                                        // isolated 7
-                 3, 0, 0,    4, 0, 0.1,  3.5, 1, 0,   3.5, 0.3, 0.8},            // tetra 8-11
-                {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}, {1, 5, 6}, {1, 6, 6},
-                 {8, 10, 9}, {8, 9, 11}, {9, 10, 11}, {10, 8, 11}});
+    return from(
+        {0,   0, 0, 1, 0,   0,   0.5, 1, 0.1, 0.5, -1,  0.05, 0.5, 0.1, 1,  // fin 0-1 with 2, 3, 4
+         1.5, 1, 0, 2, 0.1, 0.2,                                            // bow-tie at 1: 1, 5, 6
+         9,   9, 9,                                                         // isolated 7
+         3,   0, 0, 4, 0,   0.1, 3.5, 1, 0,   3.5, 0.3, 0.8},               // tetra 8-11
+        {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}, {1, 5, 6}, {1, 6, 6}, {8, 10, 9}, {8, 9, 11}, {9, 10, 11}, {10, 8, 11}});
 }
 
 /// A synthetic noisy scan with its ground truth.

@@ -62,7 +62,8 @@ TEST_F(Cli, SmoothKeepsOrderFacesAndEveryOtherProperty) {
     text << "element vertex " << noisy.vertex_count()
          << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar green\n"
             "property uchar blue\nproperty float confidence\nproperty float nx\nproperty float ny\nproperty float nz\n";
-    text << "element face " << noisy.face_count() << "\nproperty list uchar uint vertex_indices\nproperty int segment\n";
+    text << "element face " << noisy.face_count()
+         << "\nproperty list uchar uint vertex_indices\nproperty int segment\n";
     text << "element camera 1\nproperty float f\nend_header\n";
     // Build the file through the library in ASCII, then re-encode big-endian.
     std::ostringstream body;
@@ -82,32 +83,33 @@ TEST_F(Cli, SmoothKeepsOrderFacesAndEveryOtherProperty) {
 
     // The in-core solve, and the out-of-core driver with many patches: the same contract.
     for (const std::string mode : {"--in-core", "--out-of-core --patch-vertices 200"}) {
-    SCOPED_TRACE(mode);
-    const Outcome run = cli("smooth " + path("in.ply") + " " + path("out.ply") + " " + mode);
-    ASSERT_EQ(run.code, 0) << run.err;
-    EXPECT_NE(run.err.find("vertices"), std::string::npos);
-    const gls::PlyFile output = gls::read_ply(path("out.ply"));
-    EXPECT_EQ(output.format, gls::PlyFormat::binary_big_endian);
-    ASSERT_EQ(output.elements.size(), 3u);
-    EXPECT_EQ(output.header_lines.size(), 1u);
-    EXPECT_EQ(output.elements[1].data, input.elements[1].data) << "faces unchanged";
-    EXPECT_EQ(output.elements[2].data, input.elements[2].data) << "extra element unchanged";
-    for (const char* name : {"red", "green", "blue", "confidence"})
-        EXPECT_EQ(gls::vertex_property(output, name, "out"), gls::vertex_property(input, name, "in")) << name;
-    const auto x_in = gls::vertex_property(input, "x", "in"), x_out = gls::vertex_property(output, "x", "out");
-    EXPECT_NE(x_in, x_out) << "positions moved";
-    const auto nx = gls::vertex_property(output, "nx", "out"), ny = gls::vertex_property(output, "ny", "out"),
-               nz = gls::vertex_property(output, "nz", "out");
-    for (std::size_t v = 0; v < nx.size(); ++v) {
-        EXPECT_NEAR(nx[v] * nx[v] + ny[v] * ny[v] + nz[v] * nz[v], 1.0, 1e-5);
-        // Outward on a sphere: the normal points along the position.
-        EXPECT_GT(nx[v] * x_out[v], -1e-3);
-    }
+        SCOPED_TRACE(mode);
+        const Outcome run = cli("smooth " + path("in.ply") + " " + path("out.ply") + " " + mode);
+        ASSERT_EQ(run.code, 0) << run.err;
+        EXPECT_NE(run.err.find("vertices"), std::string::npos);
+        const gls::PlyFile output = gls::read_ply(path("out.ply"));
+        EXPECT_EQ(output.format, gls::PlyFormat::binary_big_endian);
+        ASSERT_EQ(output.elements.size(), 3u);
+        EXPECT_EQ(output.header_lines.size(), 1u);
+        EXPECT_EQ(output.elements[1].data, input.elements[1].data) << "faces unchanged";
+        EXPECT_EQ(output.elements[2].data, input.elements[2].data) << "extra element unchanged";
+        for (const char* name : {"red", "green", "blue", "confidence"})
+            EXPECT_EQ(gls::vertex_property(output, name, "out"), gls::vertex_property(input, name, "in")) << name;
+        const auto x_in = gls::vertex_property(input, "x", "in"), x_out = gls::vertex_property(output, "x", "out");
+        EXPECT_NE(x_in, x_out) << "positions moved";
+        const auto nx = gls::vertex_property(output, "nx", "out"), ny = gls::vertex_property(output, "ny", "out"),
+                   nz = gls::vertex_property(output, "nz", "out");
+        for (std::size_t v = 0; v < nx.size(); ++v) {
+            EXPECT_NEAR(nx[v] * nx[v] + ny[v] * ny[v] + nz[v] * nz[v], 1.0, 1e-5);
+            // Outward on a sphere: the normal points along the position.
+            EXPECT_GT(nx[v] * x_out[v], -1e-3);
+        }
     }
 }
 
 TEST_F(Cli, StreamsAndEndToEndFigures) {
-    Outcome run = cli("synth torus --vertices 5000 --noise 0.2 --out " + path("noisy.ply") + " --clean " + path("clean.ply"));
+    Outcome run =
+        cli("synth torus --vertices 5000 --noise 0.2 --out " + path("noisy.ply") + " --clean " + path("clean.ply"));
     ASSERT_EQ(run.code, 0) << run.err;
     const std::string command = std::string(GLS_BINARY) + " smooth - - --quiet < " + path("noisy.ply") + " > " +
                                 path("piped.ply") + " 2>" + path("err.txt");
@@ -130,15 +132,16 @@ TEST_F(Cli, StreamsAndEndToEndFigures) {
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(read(path("ascii.ply")).rfind("ply\nformat ascii 1.0\n", 0), 0u);
     // Out of core, standard input is spooled and standard output streamed: the same bytes.
-    const std::string streamed = std::string(GLS_BINARY) + " smooth - - --out-of-core --patch-vertices 500 --quiet --tmp " +
-                                 dir_.string() + " < " + path("noisy.ply") + " > " + path("piped_ooc.ply") + " 2>" +
-                                 path("err.txt");
+    const std::string streamed = std::string(GLS_BINARY) +
+                                 " smooth - - --out-of-core --patch-vertices 500 --quiet --tmp " + dir_.string() +
+                                 " < " + path("noisy.ply") + " > " + path("piped_ooc.ply") + " 2>" + path("err.txt");
     ASSERT_EQ(std::system(streamed.c_str()), 0) << read(path("err.txt"));
     run = cli("smooth " + path("noisy.ply") + " " + path("ooc.ply") + " --out-of-core --patch-vertices 500 --quiet");
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(read(path("piped_ooc.ply")), read(path("ooc.ply")));
     for (const auto& entry : fs::directory_iterator(dir_))
-        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos) << "left behind: " << entry.path();
+        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos)
+            << "left behind: " << entry.path();
 }
 
 TEST_F(Cli, OutOfCoreWhenTheInCoreSolveExceedsTheBudget) {
@@ -151,8 +154,8 @@ TEST_F(Cli, OutOfCoreWhenTheInCoreSolveExceedsTheBudget) {
     const std::string report = read(path("report.json"));
     EXPECT_NE(report.find("\"mode\":\"out-of-core\""), std::string::npos) << report;
     EXPECT_NE(report.find("\"memory_budget_bytes\":16777216"), std::string::npos) << report;
-    for (const char* key : {"\"patches\":", "\"halo_rings\":", "\"passes\":", "\"iterations\":{\"max\":", "\"residual\":",
-                            "\"solve\":", "\"blend\":", "\"peak_rss_bytes\":"})
+    for (const char* key : {"\"patches\":", "\"halo_rings\":", "\"passes\":", "\"iterations\":{\"max\":",
+                            "\"residual\":", "\"solve\":", "\"blend\":", "\"peak_rss_bytes\":"})
         EXPECT_NE(report.find(key), std::string::npos) << key;
     EXPECT_TRUE(fs::is_empty(path("work"))) << "spill files removed";
     run = cli("smooth " + path("noisy.ply") + " " + path("kept.ply") + " --memory-budget 16M --tmp " + path("work") +
@@ -162,10 +165,12 @@ TEST_F(Cli, OutOfCoreWhenTheInCoreSolveExceedsTheBudget) {
     EXPECT_FALSE(fs::is_empty(path("work")));
     EXPECT_EQ(read(path("kept.ply")), read(path("small.ply")));
     // The patches chosen for the budget do not depend on the thread count, nor the bytes.
-    run = cli("smooth " + path("noisy.ply") + " " + path("one_thread.ply") + " --memory-budget 16M --threads 1 --quiet");
+    run =
+        cli("smooth " + path("noisy.ply") + " " + path("one_thread.ply") + " --memory-budget 16M --threads 1 --quiet");
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(read(path("one_thread.ply")), read(path("small.ply")));
-    run = cli("smooth " + path("noisy.ply") + " " + path("big.ply") + " --memory-budget 1G --report " + path("report.json"));
+    run = cli("smooth " + path("noisy.ply") + " " + path("big.ply") + " --memory-budget 1G --report " +
+              path("report.json"));
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_NE(read(path("report.json")).find("\"mode\":\"in-core\""), std::string::npos);
     EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --memory-budget 12Q").code, 2);
@@ -181,9 +186,10 @@ TEST_F(Cli, KilledOutOfCoreRunLeavesNoOutputAndRerunWorks) {
     const std::string smooth = std::string(GLS_BINARY) + " smooth " + path("big.ply") + " " + path("out.ply") +
                                " --out-of-core --patch-vertices 10000 --quiet --tmp " + path("work");
     // SIGKILL once the first patch results exist: mid-solve.
-    const std::string command = smooth + " & pid=$!; for i in $(seq 400); do ls " + path("work") +
-                                "/*/pass1/*.res >/dev/null 2>&1 && break; sleep 0.05; done; kill -9 $pid; wait $pid; echo $? > " +
-                                path("status.txt");
+    const std::string command =
+        smooth + " & pid=$!; for i in $(seq 400); do ls " + path("work") +
+        "/*/pass1/*.res >/dev/null 2>&1 && break; sleep 0.05; done; kill -9 $pid; wait $pid; echo $? > " +
+        path("status.txt");
     ASSERT_EQ(std::system(("bash -c '" + command + "'").c_str()), 0);
     EXPECT_EQ(std::stoi(read(path("status.txt"))), 128 + SIGKILL);
     expect_no_output("out.ply");
@@ -223,7 +229,8 @@ TEST_F(Cli, StagedShardsInAnyOrderGiveTheSameBytesAsOneProcess) {
     run = cli("blend" + work + " --pass 1 --quiet");
     ASSERT_EQ(run.code, 0) << run.err;
     // Pass 2 as one shard, killed once it has finished some patches.
-    const std::string shard = std::string(GLS_BINARY) + " solve-patches" + work + " --pass 2 --shard 0/1 --threads 1 --quiet";
+    const std::string shard =
+        std::string(GLS_BINARY) + " solve-patches" + work + " --pass 2 --shard 0/1 --threads 1 --quiet";
     const std::string command = shard + " & pid=$!; for i in $(seq 400); do ls " + path("work") +
                                 "/pass2/*.res >/dev/null 2>&1 && break; sleep 0.02; done; kill -9 $pid; wait $pid";
     std::system(("bash -c '" + command + "'").c_str());
@@ -245,8 +252,9 @@ TEST_F(Cli, StagedShardsInAnyOrderGiveTheSameBytesAsOneProcess) {
     EXPECT_NE(run.out.find("pass 2: 20/20 patches solved, blended"), std::string::npos) << run.out;
     const Outcome slurm = cli("solve-patches" + work + " --pass 2 --quiet --shards 3");
     EXPECT_EQ(slurm.code, 2) << "--shards without an index";
-    EXPECT_EQ(std::system(("SLURM_ARRAY_TASK_ID=7 SLURM_ARRAY_TASK_MIN=5 SLURM_ARRAY_TASK_COUNT=3 " + std::string(GLS_BINARY) +
-                           " solve-patches" + work + " --pass 2 --quiet").c_str()),
+    EXPECT_EQ(std::system(("SLURM_ARRAY_TASK_ID=7 SLURM_ARRAY_TASK_MIN=5 SLURM_ARRAY_TASK_COUNT=3 " +
+                           std::string(GLS_BINARY) + " solve-patches" + work + " --pass 2 --quiet")
+                              .c_str()),
               0);
 }
 
@@ -268,7 +276,8 @@ TEST_F(Cli, MpiRanksGiveTheSameBytesAsOneProcess) {
         EXPECT_EQ(read(out), read(path("single.ply"))) << ranks << " ranks";
     }
     for (const auto& entry : fs::directory_iterator(dir_))
-        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos) << "left behind: " << entry.path();
+        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos)
+            << "left behind: " << entry.path();
     const std::string missing = mpirun + " --allow-run-as-root --oversubscribe -n 2 " + GLS_BINARY + " smooth " +
                                 path("missing.ply") + " " + path("out.ply") + " --out-of-core 2>" + path("err.txt");
     EXPECT_NE(std::system(missing.c_str()), 0);

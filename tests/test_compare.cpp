@@ -23,7 +23,8 @@ using gls::Mesh;
 using Vec = std::array<double, 3>;
 
 Vec at(const Mesh& mesh, std::uint32_t v) {
-    return {mesh.positions[3 * std::size_t{v}], mesh.positions[3 * std::size_t{v} + 1], mesh.positions[3 * std::size_t{v} + 2]};
+    return {mesh.positions[3 * std::size_t{v}], mesh.positions[3 * std::size_t{v} + 1],
+            mesh.positions[3 * std::size_t{v} + 2]};
 }
 Vec minus(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 Vec along(const Vec& a, const Vec& d, double t) { return {a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]}; }
@@ -79,7 +80,8 @@ Surface brute_force(const Mesh& result, const Mesh& reference) {
         std::vector<double> distance(triangles.size()), offset(triangles.size());
         double nearest = std::numeric_limits<double>::infinity();
         for (std::size_t t = 0; t < triangles.size(); ++t) {
-            const Vec a = at(reference, triangles[t][0]), b = at(reference, triangles[t][1]), c = at(reference, triangles[t][2]);
+            const Vec a = at(reference, triangles[t][0]), b = at(reference, triangles[t][1]),
+                      c = at(reference, triangles[t][2]);
             const Vec d = minus(p, closest_on_triangle(p, a, b, c));
             const Vec n = cross(minus(b, a), minus(c, a));
             distance[t] = length(d);
@@ -125,7 +127,8 @@ std::optional<gls::Comparison> compare_within(const Mesh& result, const Mesh& re
 }
 
 Mesh transformed(Mesh mesh, double factor, const Vec& shift) {
-    for (std::size_t i = 0; i < mesh.positions.size(); ++i) mesh.positions[i] = factor * mesh.positions[i] + shift[i % 3];
+    for (std::size_t i = 0; i < mesh.positions.size(); ++i)
+        mesh.positions[i] = factor * mesh.positions[i] + shift[i % 3];
     return mesh;
 }
 

@@ -53,11 +53,16 @@ PlyFile every_type_file() {
     PlyElement vertex;
     vertex.name = "vertex";
     vertex.count = 4;
-    vertex.properties = {scalar("x", PlyType::float32), scalar("y", PlyType::float32, "float32"),
-                         scalar("z", PlyType::float64), scalar("red", PlyType::uint8, "uchar"),
-                         scalar("c", PlyType::int8), scalar("s", PlyType::int16, "int16"),
-                         scalar("us", PlyType::uint16), scalar("i", PlyType::int32),
-                         scalar("u", PlyType::uint32, "uint32"), scalar("confidence", PlyType::float32)};
+    vertex.properties = {scalar("x", PlyType::float32),
+                         scalar("y", PlyType::float32, "float32"),
+                         scalar("z", PlyType::float64),
+                         scalar("red", PlyType::uint8, "uchar"),
+                         scalar("c", PlyType::int8),
+                         scalar("s", PlyType::int16, "int16"),
+                         scalar("us", PlyType::uint16),
+                         scalar("i", PlyType::int32),
+                         scalar("u", PlyType::uint32, "uint32"),
+                         scalar("confidence", PlyType::float32)};
     const float xs[] = {0.0f, 1.0f, 0.1f, -0.0f};
     const float ys[] = {0.0f, 0.0f, 1.5e-40f, std::numeric_limits<float>::max()};
     const double zs[] = {0.0, 1e-300, 0.30000000000000004, -2.5};
@@ -147,7 +152,8 @@ TEST(Ply, StreamingReaderMatchesWholeFileReader) {
 TEST(Ply, KeepsCommentsObjInfoAndSpellings) {
     const auto bytes = gls::serialize_ply(every_type_file(), PlyFormat::ascii);
     const std::string text(bytes.begin(), bytes.end());
-    EXPECT_NE(text.find("comment made by the gls tests\nobj_info scanner: none\nelement vertex 4\n"), std::string::npos);
+    EXPECT_NE(text.find("comment made by the gls tests\nobj_info scanner: none\nelement vertex 4\n"),
+              std::string::npos);
     EXPECT_NE(text.find("property float32 y\n"), std::string::npos);
     EXPECT_NE(text.find("property uchar red\n"), std::string::npos);
     EXPECT_NE(text.find("comment before the edge element\nelement edge 1\n"), std::string::npos);
@@ -183,7 +189,8 @@ TEST(Ply, ExtractsPolygonsAndStoresPositionsOnly) {
 TEST(Ply, RecomputesNormals) {
     const std::string text =
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-        "property float nx\nproperty float ny\nproperty float nz\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "property float nx\nproperty float ny\nproperty float nz\nelement face 1\nproperty list uchar int "
+        "vertex_indices\n"
         "end_header\n0 0 0 1 0 0\n1 0 0 1 0 0\n0 1 0 1 0 0\n3 0 1 2\n";
     PlyFile ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), "normals");
     const gls::Mesh mesh = gls::extract_mesh(ply, "normals");
@@ -238,8 +245,9 @@ TEST(Ply, TriangleStripsDecodeToTheTrianglesOfTheFaceList) {
     EXPECT_EQ(strips.face_offsets, faces.face_offsets);
     EXPECT_EQ(strips.face_indices, faces.face_indices) << "same triangles, same winding";
     // A stitch (a repeated vertex) flips the parity but adds no triangle.
-    const std::string stitched = face_elements::header("ascii", 4, "element tristrips 1\nproperty list int int vertex_indices\n") +
-                                 "0 0 0\n1 0 0\n0 1 0\n1 1 0\n6 0 1 2 2 3 1\n";
+    const std::string stitched =
+        face_elements::header("ascii", 4, "element tristrips 1\nproperty list int int vertex_indices\n") +
+        "0 0 0\n1 0 0\n0 1 0\n1 1 0\n6 0 1 2 2 3 1\n";
     const gls::Mesh mesh = mesh_of(stitched);
     ASSERT_EQ(mesh.face_count(), 2u) << "(1 2 2) and (2 2 3) repeat a corner";
     EXPECT_EQ(mesh.face_indices, (std::vector<std::uint32_t>{0, 1, 2, 3, 2, 1})) << "consistently oriented";
@@ -253,7 +261,8 @@ TEST(Ply, RangeGridTriangulatesSquaresSkipsHolesAndDepthJumps) {
     // Sample 15 far behind the others: the square's other triangle stays.
     std::string vertices;
     for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) vertices += std::to_string(c) + " " + std::to_string(r) + (r * 4 + c == 15 ? " 50\n" : " 5\n");
+        for (int c = 0; c < 4; ++c)
+            vertices += std::to_string(c) + " " + std::to_string(r) + (r * 4 + c == 15 ? " 50\n" : " 5\n");
     const gls::Mesh jump = mesh_of(face_elements::range_grid_file(4, 4, 5, {0}, vertices));
     EXPECT_EQ(jump.face_count(), 16u);
     for (std::uint32_t v : jump.face_indices) EXPECT_NE(v, 15u);
@@ -261,7 +270,8 @@ TEST(Ply, RangeGridTriangulatesSquaresSkipsHolesAndDepthJumps) {
     const gls::Mesh grid = mesh_of(face_elements::range_grid_file(6, 5, 5, {3, 17}));
     for (std::uint64_t f = 0; f < grid.face_count(); ++f) {
         const double* p[3];
-        for (int k = 0; k < 3; ++k) p[k] = &grid.positions[3 * std::size_t{grid.face_indices[grid.face_offsets[f] + k]}];
+        for (int k = 0; k < 3; ++k)
+            p[k] = &grid.positions[3 * std::size_t{grid.face_indices[grid.face_offsets[f] + k]}];
         double normal[3] = {0, 0, 0};
         gls::add_face_normal(p, 3, normal);
         EXPECT_LT(normal[2], 0) << "face " << f;
@@ -272,9 +282,10 @@ TEST(Ply, RangeGridTriangulatesSquaresSkipsHolesAndDepthJumps) {
 // AddressSanitizer and UndefinedBehaviorSanitizer.
 TEST(Ply, FuzzRegressions) {
     // An empty element followed by data: the reader copied 0 bytes to a null pointer.
-    const std::string empty_element = "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nend_header\n0 0\n";
-    const gls::PlyFile ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(empty_element.data()),
-                                            empty_element.size(), "fuzz");
+    const std::string empty_element =
+        "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nend_header\n0 0\n";
+    const gls::PlyFile ply =
+        gls::parse_ply(reinterpret_cast<const std::uint8_t*>(empty_element.data()), empty_element.size(), "fuzz");
     EXPECT_EQ(ply.elements[0].count, 0u);
     // Billions of records without properties in a binary file: nothing to read, but each
     // would have been a line of an ASCII copy. Refused in ASCII too, so encodings convert.
@@ -323,8 +334,8 @@ TEST(Ply, SeedCorpusForTheFuzzer) {
         save(names[f], std::string(bytes.begin(), bytes.end()));
     }
     // The other face elements in every encoding, for the fuzzer's mutations of their decoders.
-    const std::pair<const char*, std::string> decoded[] = {
-        {"strips", face_elements::strips_file(4, 3)}, {"grid", face_elements::range_grid_file(4, 3, 5, {2})}};
+    const std::pair<const char*, std::string> decoded[] = {{"strips", face_elements::strips_file(4, 3)},
+                                                           {"grid", face_elements::range_grid_file(4, 3, 5, {2})}};
     for (const auto& [stem, text] : decoded)
         for (int f = 0; f < 3; ++f) {
             const auto ply = gls::parse_ply(reinterpret_cast<const std::uint8_t*>(text.data()), text.size(), stem);
@@ -336,10 +347,10 @@ TEST(Ply, SeedCorpusForTheFuzzer) {
         if (c.bytes.size() > 4096) continue;  // the fuzzer's input limit
         save(c.name, c.bytes);
         if (c.reads) continue;
-        EXPECT_THROW(gls::extract_mesh(gls::parse_ply(reinterpret_cast<const std::uint8_t*>(c.bytes.data()),
-                                                      c.bytes.size(), c.name),
-                                       c.name),
-                     gls::Error)
+        EXPECT_THROW(
+            gls::extract_mesh(
+                gls::parse_ply(reinterpret_cast<const std::uint8_t*>(c.bytes.data()), c.bytes.size(), c.name), c.name),
+            gls::Error)
             << c.name;
     }
     EXPECT_GE(std::distance(fs::directory_iterator(dir), fs::directory_iterator{}), 20);

@@ -106,7 +106,8 @@ TEST_F(RunLayer, AGroupGivesTheBytesOfOneProcess) {
     EXPECT_EQ(report.passes, 2);
     EXPECT_TRUE(report.out_of_core);
     for (const auto& entry : fs::directory_iterator(dir_))
-        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos) << "left behind: " << entry.path();
+        EXPECT_EQ(entry.path().filename().string().rfind("gls-", 0), std::string::npos)
+            << "left behind: " << entry.path();
 }
 
 TEST_F(RunLayer, ErrorKindsCanBeToldApart) {

@@ -10,10 +10,10 @@
 
 #include "cli_fixture.h"
 #include "face_elements.h"
-#include "io/ply.h"
-#include "stream/memory.h"
-#include "run/json.h"
 #include "io/files.h"
+#include "io/ply.h"
+#include "run/json.h"
+#include "stream/memory.h"
 
 namespace {
 
@@ -44,9 +44,10 @@ protected:
 
 TEST_F(Safety, FifoOutputIsWrittenIntoAndStaysAFifo) {
     ASSERT_EQ(::mkfifo(path("out.fifo").c_str(), 0600), 0);
-    ASSERT_EQ(shell("timeout 60 cat " + path("out.fifo") + " > " + path("got.ply") + " & reader=$!; " + GLS_BINARY + " smooth " +
-                    path("in.ply") + " " + path("out.fifo") + " --quiet; status=$?; wait $reader; exit $status"),
-              0);
+    ASSERT_EQ(
+        shell("timeout 60 cat " + path("out.fifo") + " > " + path("got.ply") + " & reader=$!; " + GLS_BINARY +
+              " smooth " + path("in.ply") + " " + path("out.fifo") + " --quiet; status=$?; wait $reader; exit $status"),
+        0);
     EXPECT_EQ(kind(path("out.fifo")), S_IFIFO);
     EXPECT_TRUE(read(path("got.ply")) == expected_);
 }
@@ -69,7 +70,8 @@ TEST_F(Safety, SymbolicLinksKeepPointingAtTheReplacedTarget) {
     fs::create_symlink(path("real/old.ply"), path("link.ply"));
     fs::create_symlink("real/new.ply", path("dangling.ply"));  // relative, target not there yet
     fs::create_symlink(path("real/report.json"), path("report.json"));
-    const Outcome run = cli("smooth " + path("in.ply") + " " + path("link.ply") + " --quiet --report " + path("report.json"));
+    const Outcome run =
+        cli("smooth " + path("in.ply") + " " + path("link.ply") + " --quiet --report " + path("report.json"));
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_EQ(kind(path("link.ply")), S_IFLNK);
     EXPECT_TRUE(read(path("real/old.ply")) == expected_);
@@ -85,26 +87,32 @@ TEST_F(Safety, ReplacedFileKeepsItsMode) {
     write("out.ply", "old");
     fs::permissions(path("out.ply"), fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
     ASSERT_EQ(cli("smooth " + path("in.ply") + " " + path("out.ply") + " --quiet").code, 0);
-    EXPECT_EQ(fs::status(path("out.ply")).permissions(), fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+    EXPECT_EQ(fs::status(path("out.ply")).permissions(),
+              fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
 }
 
 TEST_F(Safety, DevStdoutAndProcessSubstitutionOutputs) {
     // /dev/stdout as a link of our own (a broken gls would replace the real one), and /dev/fd/1.
     fs::create_symlink("/proc/self/fd/1", path("stdout"));
-    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " " + path("stdout") + " --quiet > " + path("a.ply")), 0);
+    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " " + path("stdout") + " --quiet > " +
+                    path("a.ply")),
+              0);
     EXPECT_TRUE(read(path("a.ply")) == expected_);
     EXPECT_EQ(kind(path("stdout")), S_IFLNK);
-    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " /dev/fd/1 --quiet > " + path("c.ply")), 0);
+    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " /dev/fd/1 --quiet > " + path("c.ply")),
+              0);
     EXPECT_TRUE(read(path("c.ply")) == expected_);
     // Appended to, as `>>` asks, not truncated.
     write("log.ply", "before\n");
-    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " /dev/stdout --quiet >> " + path("log.ply")), 0);
+    ASSERT_EQ(
+        shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " /dev/stdout --quiet >> " + path("log.ply")), 0);
     EXPECT_TRUE(read(path("log.ply")) == "before\n" + expected_);
     // bash's >(cmd): the reader may finish after gls; wait for its file to be whole.
-    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " >(cat > " + path("b.ply") +
-                    ") --quiet; for i in $(seq 200); do [ $(stat -c %s " + path("b.ply") +
-                    " 2>/dev/null || echo 0) -ge " + std::to_string(expected_.size()) + " ] && break; sleep 0.05; done"),
-              0);
+    ASSERT_EQ(
+        shell(std::string(GLS_BINARY) + " smooth " + path("in.ply") + " >(cat > " + path("b.ply") +
+              ") --quiet; for i in $(seq 200); do [ $(stat -c %s " + path("b.ply") + " 2>/dev/null || echo 0) -ge " +
+              std::to_string(expected_.size()) + " ] && break; sleep 0.05; done"),
+        0);
     EXPECT_TRUE(read(path("b.ply")) == expected_);
 }
 
@@ -159,12 +167,13 @@ TEST_F(Safety, SigtermOutOfCoreLeavesNoSpillDirectoryNorSpool) {
     ASSERT_EQ(cli("synth torus --vertices 200000 --noise 0.2 --out " + path("big.ply")).code, 0);
     fs::create_directories(path("tmp"));
     // Once the first patch result exists, mid-solve: what scancel and a Slurm time limit send.
-    ASSERT_EQ(shell(std::string(GLS_BINARY) + " smooth - " + path("out.ply") +
-                    " --out-of-core --patch-vertices 5000 --quiet --tmp " + path("tmp") + " < " + path("big.ply") +
-                    " & pid=$!; for i in $(seq 600); do ls " + path("tmp") +
-                    "/*/pass1/*.res >/dev/null 2>&1 && break; sleep 0.05; done; kill -TERM $pid; wait $pid; echo $? > " +
-                    path("status.txt")),
-              0);
+    ASSERT_EQ(
+        shell(std::string(GLS_BINARY) + " smooth - " + path("out.ply") +
+              " --out-of-core --patch-vertices 5000 --quiet --tmp " + path("tmp") + " < " + path("big.ply") +
+              " & pid=$!; for i in $(seq 600); do ls " + path("tmp") +
+              "/*/pass1/*.res >/dev/null 2>&1 && break; sleep 0.05; done; kill -TERM $pid; wait $pid; echo $? > " +
+              path("status.txt")),
+        0);
     EXPECT_EQ(std::stoi(read(path("status.txt"))), 128 + SIGTERM);
     expect_no_output("out.ply");
     EXPECT_TRUE(entries(path("tmp")).empty());
@@ -219,7 +228,9 @@ TEST_F(Safety, UnconvergedWarningSaysWhatHappened) {
     EXPECT_EQ(loose.code, 0) << loose.err;
 }
 
-std::vector<double> positions_of(const std::string& file) { return gls::extract_mesh(gls::read_ply(file), file).positions; }
+std::vector<double> positions_of(const std::string& file) {
+    return gls::extract_mesh(gls::read_ply(file), file).positions;
+}
 
 TEST_F(Safety, TriangleStripsSmoothLikeTheirFaceListInEveryMode) {
     write("strips.ply", face_elements::strips_file(40, 30));
@@ -258,12 +269,14 @@ TEST_F(Safety, SlurmArrayWithAStepAndAStagedReportWithTheShardsFigures) {
     for (int task = 3; task <= 17; task += 2)
         ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=" + std::to_string(task) +
                                " SLURM_ARRAY_TASK_MIN=3 SLURM_ARRAY_TASK_MAX=17 SLURM_ARRAY_TASK_STEP=2 "
-                               "SLURM_ARRAY_TASK_COUNT=8 " + GLS_BINARY + " solve-patches" + work + " --quiet")
+                               "SLURM_ARRAY_TASK_COUNT=8 " +
+                               GLS_BINARY + " solve-patches" + work + " --quiet")
                                   .c_str()),
                   0)
             << task;
     run = cli("status" + work);
-    EXPECT_NE(run.out.find(std::to_string(patches) + "/" + std::to_string(patches) + " patches solved"), std::string::npos)
+    EXPECT_NE(run.out.find(std::to_string(patches) + "/" + std::to_string(patches) + " patches solved"),
+              std::string::npos)
         << run.out;
     run = cli("blend" + work + " " + path("staged.ply") + " --quiet --report " + path("r.json"));
     ASSERT_EQ(run.code, 0) << run.err;
@@ -271,9 +284,11 @@ TEST_F(Safety, SlurmArrayWithAStepAndAStagedReportWithTheShardsFigures) {
     EXPECT_EQ(report.find("\"solve\":0,"), std::string::npos) << report;
     EXPECT_EQ(report.find("\"max\":0,"), std::string::npos) << "iterations: " << report;
     EXPECT_EQ(report.find("\"partition\":0,"), std::string::npos) << report;
-    EXPECT_EQ(std::system(("SLURM_ARRAY_TASK_ID=4 SLURM_ARRAY_TASK_MIN=3 SLURM_ARRAY_TASK_STEP=2 SLURM_ARRAY_TASK_COUNT=8 " +
-                           std::string(GLS_BINARY) + " solve-patches" + work + " --quiet 2>/dev/null").c_str()) == 0,
-              false)
+    EXPECT_EQ(
+        std::system(("SLURM_ARRAY_TASK_ID=4 SLURM_ARRAY_TASK_MIN=3 SLURM_ARRAY_TASK_STEP=2 SLURM_ARRAY_TASK_COUNT=8 " +
+                     std::string(GLS_BINARY) + " solve-patches" + work + " --quiet 2>/dev/null")
+                        .c_str()) == 0,
+        false)
         << "task 4 is not in 3-17:2";
 }
 
@@ -301,8 +316,8 @@ TEST_F(Safety, AutoFeaturesRefusalAdvisesWhatTheCommandAccepts) {
     const Outcome streamed = cli("smooth " + path("in.ply") + " " + path("o.ply") + " --features auto --out-of-core");
     EXPECT_EQ(streamed.code, 2);
     EXPECT_NE(streamed.err.find("--in-core"), std::string::npos) << streamed.err;
-    const Outcome in_core = cli("smooth " + path("in.ply") + " " + path("o.ply") + " --features auto --quiet --report " +
-                                path("r.json"));
+    const Outcome in_core =
+        cli("smooth " + path("in.ply") + " " + path("o.ply") + " --features auto --quiet --report " + path("r.json"));
     ASSERT_EQ(in_core.code, 0) << in_core.err;
     EXPECT_NE(read(path("r.json")).find("\"features\":"), std::string::npos) << "detection timed on its own";
 }
@@ -332,8 +347,9 @@ TEST_F(Safety, DefaultBudgetFollowsTheCgroupAndTheSlurmJob) {
     // A limit on an ancestor (a Slurm job above its step) binds the step too.
     fs::create_directories(path("cg/job/step_0"));
     write("cg/job/memory.max", "1073741824\n");
-    EXPECT_EQ(gls::available_memory(physical, "0::/job/step_0\n", root, [](const char*) -> const char* { return nullptr; }),
-              1ull << 30);
+    EXPECT_EQ(
+        gls::available_memory(physical, "0::/job/step_0\n", root, [](const char*) -> const char* { return nullptr; }),
+        1ull << 30);
     environment.clear();
     environment["SLURM_MEM_PER_CPU"] = "100";
     environment["SLURM_CPUS_ON_NODE"] = "3";
@@ -389,8 +405,9 @@ TEST(Json, StringsEscapedAndNonFiniteNumbersNull) {
 
 TEST_F(Safety, ReportWithAQuoteInItsPathsAndNoMixingWithStandardOutput) {
     fs::create_directories(path("q\"uote"));
-    const Outcome run = cli("smooth " + path("in.ply") + " " + path("out.ply") + " --out-of-core --keep-work --quiet --tmp '" +
-                            path("q\"uote") + "' --report " + path("r.json"));
+    const Outcome run =
+        cli("smooth " + path("in.ply") + " " + path("out.ply") + " --out-of-core --keep-work --quiet --tmp '" +
+            path("q\"uote") + "' --report " + path("r.json"));
     ASSERT_EQ(run.code, 0) << run.err;
     EXPECT_NE(read(path("r.json")).find("q\\\"uote"), std::string::npos) << read(path("r.json"));
     fs::remove_all(path("q\"uote"));

@@ -63,7 +63,9 @@ std::vector<double> dense_reference(const Mesh& mesh, const std::vector<std::uin
         Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(unknowns);
         for (const auto& [v, c] : terms) {
             if (unknown[v] >= 0) row(unknown[v]) += c;
-            else target -= c * Eigen::RowVector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
+            else
+                target -=
+                    c * Eigen::RowVector3d(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
         }
         rows.push_back(row);
         rhs.push_back(target);
@@ -75,7 +77,8 @@ std::vector<double> dense_reference(const Mesh& mesh, const std::vector<std::uin
         const std::uint64_t begin = adjacency.offsets[i], end = adjacency.offsets[i + 1];
         if (begin == end) continue;
         std::vector<std::pair<std::size_t, double>> terms{{i, 1.0}};
-        for (std::uint64_t e = begin; e < end; ++e) terms.push_back({adjacency.neighbours[e], -1.0 / double(end - begin)});
+        for (std::uint64_t e = begin; e < end; ++e)
+            terms.push_back({adjacency.neighbours[e], -1.0 / double(end - begin)});
         add_row(terms, Eigen::RowVector3d::Zero());
     }
     for (std::size_t k = 0; k < n; ++k)
@@ -182,10 +185,11 @@ std::vector<Mesh> property_meshes() {
 
 TEST(Gls, LaplacianRowsSumToZeroForEveryWeighting) {
     for (const Mesh& mesh : property_meshes())
-        for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
-                             gls::LaplacianWeights::edge_length}) {
+        for (auto weights :
+             {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent, gls::LaplacianWeights::edge_length}) {
             const gls::Adjacency adjacency = gls::build_adjacency(mesh);
-            const gls::SparseMatrix l = gls::laplacian(adjacency, gls::laplacian_weights(mesh, mesh.positions, adjacency, weights));
+            const gls::SparseMatrix l =
+                gls::laplacian(adjacency, gls::laplacian_weights(mesh, mesh.positions, adjacency, weights));
             for (std::uint64_t r = 0; r < l.rows; ++r) {
                 double sum = 0;
                 for (std::uint64_t e = l.row_offsets[r]; e < l.row_offsets[r + 1]; ++e) {
@@ -203,18 +207,22 @@ TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
     for (const Mesh& mesh : property_meshes()) {
         const gls::Adjacency adjacency = gls::build_adjacency(mesh);
         std::vector<std::uint8_t> fixed(mesh.vertex_count(), 0);
-        for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) fixed[v] = adjacency.offsets[v + 1] == adjacency.offsets[v];
-        const auto system = gls::assemble_system(mesh, adjacency, {}, mesh.positions, mesh.positions, {}, fixed, with(0.05));
+        for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
+            fixed[v] = adjacency.offsets[v + 1] == adjacency.offsets[v];
+        const auto system =
+            gls::assemble_system(mesh, adjacency, {}, mesh.positions, mesh.positions, {}, fixed, with(0.05));
         const auto& m = system.matrix;
         Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(m.rows, m.rows);
         for (std::uint64_t r = 0; r < m.rows; ++r)
-            for (std::uint64_t e = m.row_offsets[r]; e < m.row_offsets[r + 1]; ++e) dense(r, m.columns[e]) = m.values[e];
+            for (std::uint64_t e = m.row_offsets[r]; e < m.row_offsets[r + 1]; ++e)
+                dense(r, m.columns[e]) = m.values[e];
         EXPECT_LT((dense - dense.transpose()).cwiseAbs().maxCoeff(), 1e-14);
         Eigen::LLT<Eigen::MatrixXd> llt(dense);
         EXPECT_EQ(llt.info(), Eigen::Success);
         // Sorted columns within each row.
         for (std::uint64_t r = 0; r < m.rows; ++r)
-            for (std::uint64_t e = m.row_offsets[r] + 1; e < m.row_offsets[r + 1]; ++e) EXPECT_LT(m.columns[e - 1], m.columns[e]);
+            for (std::uint64_t e = m.row_offsets[r] + 1; e < m.row_offsets[r + 1]; ++e)
+                EXPECT_LT(m.columns[e - 1], m.columns[e]);
     }
 }
 
@@ -226,15 +234,18 @@ TEST(Gls, MatrixFreeOperatorEqualsTheAssembledMatrix) {
             const auto weights = gls::laplacian_weights(mesh, mesh.positions, adjacency, kind);
             std::vector<std::uint8_t> feature(n, 0), fixed(n, 0);
             for (std::uint64_t v = 0; v < n; v += 3) feature[v] = 1;
-            for (std::uint64_t v = 0; v < n; ++v) fixed[v] = v % 11 == 5 || adjacency.offsets[v + 1] == adjacency.offsets[v];
+            for (std::uint64_t v = 0; v < n; ++v)
+                fixed[v] = v % 11 == 5 || adjacency.offsets[v + 1] == adjacency.offsets[v];
             SmoothOptions options = with(0.07);
             options.feature_weight = 3;
-            const auto system = gls::assemble_system(mesh, adjacency, weights, mesh.positions, mesh.positions, feature, fixed, options);
+            const auto system =
+                gls::assemble_system(mesh, adjacency, weights, mesh.positions, mesh.positions, feature, fixed, options);
             const gls::NormalOperator op(mesh, adjacency, weights, feature, 0.07, 3);
             // M_UU p_U through both, with p zero on fixed vertices.
             std::vector<double> p(3 * n, 0.0), pu(3 * system.vertex_of_unknown.size()), y, yu;
             for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u)
-                for (int c = 0; c < 3; ++c) pu[3 * u + c] = p[3 * system.vertex_of_unknown[u] + c] = std::sin(1.0 + u + c);
+                for (int c = 0; c < 3; ++c)
+                    pu[3 * u + c] = p[3 * system.vertex_of_unknown[u] + c] = std::sin(1.0 + u + c);
             op.apply(p, y);
             gls::multiply(system.matrix, pu, yu);
             const auto diagonal = op.diagonal();
@@ -324,7 +335,8 @@ TEST(Gls, IncompleteCholeskyIsExactWithoutFill) {
     const gls::IncompleteCholesky ic(a, 0.0);
     EXPECT_EQ(ic.shifts(), 0);
     std::vector<double> x(3 * n), b, z(3 * n);
-    for (std::uint64_t i = 0; i < 3 * n; ++i) x[i] = std::sin(0.7 * static_cast<double>(i)) + 0.1 * static_cast<double>(i % 3);
+    for (std::uint64_t i = 0; i < 3 * n; ++i)
+        x[i] = std::sin(0.7 * static_cast<double>(i)) + 0.1 * static_cast<double>(i % 3);
     gls::multiply(a, x, b);
     ic.solve(b.data(), z.data());
     for (std::uint64_t i = 0; i < 3 * n; ++i) EXPECT_NEAR(z[i], x[i], 1e-12);
@@ -484,7 +496,8 @@ TEST(Features, FindsCubeEdgesAndNothingOnASphere) {
         ++crease;
         for (std::uint64_t f : features) {
             double d2 = 0;
-            for (int c = 0; c < 3; ++c) d2 += std::pow(cube.clean.positions[3 * v + c] - cube.clean.positions[3 * f + c], 2);
+            for (int c = 0; c < 3; ++c)
+                d2 += std::pow(cube.clean.positions[3 * v + c] - cube.clean.positions[3 * f + c], 2);
             if (d2 < 9 * h * h) {
                 ++covered;
                 break;

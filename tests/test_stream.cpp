@@ -50,7 +50,8 @@ TEST(Patches, AgreeWithTheExactSolveAtDefaultSettings) {
         const auto result = gls::smooth_patches(meshes.noisy, {}, patched(0.05, 1500), &report);
         EXPECT_GE(report.patches, 32u);
         const double error = max_distance_h(meshes.noisy, result.positions, reference.positions);
-        EXPECT_LT(error, 1e-4) << "shape " << int(shape) << ", " << report.patches << " patches, " << report.halo_rings << " rings";
+        EXPECT_LT(error, 1e-4) << "shape " << int(shape) << ", " << report.patches << " patches, " << report.halo_rings
+                               << " rings";
         std::printf("shape %d: %llu patches, %d rings, max error %.2e h\n", int(shape),
                     static_cast<unsigned long long>(report.patches), report.halo_rings, error);
         EXPECT_EQ(result.boundary_vertices, reference.boundary_vertices);
@@ -72,9 +73,11 @@ TEST(Patches, SmallLambdaConvergesWithSchwarzPasses) {
     // A halo far too small for one pass still converges with passes.
     gls::PatchOptions thin = patched(0.01, 1500, 1);
     thin.halo_rings = 6;
-    const double thin1 = max_distance_h(meshes.noisy, gls::smooth_patches(meshes.noisy, {}, thin).positions, reference.positions);
+    const double thin1 =
+        max_distance_h(meshes.noisy, gls::smooth_patches(meshes.noisy, {}, thin).positions, reference.positions);
     thin.passes = 6;
-    const double thin6 = max_distance_h(meshes.noisy, gls::smooth_patches(meshes.noisy, {}, thin).positions, reference.positions);
+    const double thin6 =
+        max_distance_h(meshes.noisy, gls::smooth_patches(meshes.noisy, {}, thin).positions, reference.positions);
     EXPECT_LT(thin6, 0.1 * thin1) << thin1 << " -> " << thin6;
     std::printf("lambda 0.01: default halo %.2e h, 2 passes %.2e h; 6 rings: 1 pass %.2e h, 6 passes %.2e h\n",
                 error_one, error_two, thin1, thin6);
@@ -92,7 +95,8 @@ TEST(Patches, FeaturesFixedVerticesAndAbsurdlySmallPatches) {
     gls::StreamReport report;
     const auto result = gls::smooth_patches(meshes.noisy, constraints, patched(0.05, 40), &report);
     EXPECT_GE(report.patches, 100u);
-    EXPECT_LT(max_distance_h(meshes.noisy, result.positions, reference.positions), 1e-4) << report.patches << " patches";
+    EXPECT_LT(max_distance_h(meshes.noisy, result.positions, reference.positions), 1e-4)
+        << report.patches << " patches";
     for (std::uint64_t v = 0; v < n; ++v) {
         if (!constraints.fixed[v]) continue;
         for (int c = 0; c < 3; ++c) EXPECT_EQ(result.positions[3 * v + c], meshes.noisy.positions[3 * v + c]);
@@ -130,7 +134,8 @@ TEST(Patches, RealScansAgreeWithTheExactSolve) {
         EXPECT_GE(report.patches, 32u);
         const double error = max_distance_h(mesh, result.positions, reference.positions);
         EXPECT_LT(error, 1e-4) << name;
-        std::printf("%s: %llu patches, max error %.2e h\n", name.c_str(), static_cast<unsigned long long>(report.patches), error);
+        std::printf("%s: %llu patches, max error %.2e h\n", name.c_str(),
+                    static_cast<unsigned long long>(report.patches), error);
     }
     if (found == 0) GTEST_SKIP() << "shared data not present in " << GLS_SHARED_DATA;
 }
@@ -143,10 +148,12 @@ namespace {
 TEST(HardInput, DegenerateButValidMeshesSmoothWithoutNaN) {
     using test_meshes::from;
     std::vector<std::pair<std::string, gls::Mesh>> meshes;
-    meshes.push_back({"duplicate vertices", from({0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 1, 1, 0}, {{0, 1, 2}, {1, 4, 3}})});
+    meshes.push_back(
+        {"duplicate vertices", from({0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 1, 1, 0}, {{0, 1, 2}, {1, 4, 3}})});
     meshes.push_back({"zero-area and repeated faces",
                       from({0, 0, 0, 1, 0, 0, 2, 0, 0, 0, 1, 0}, {{0, 1, 2}, {0, 1, 3}, {0, 1, 3}, {1, 2, 3}})});
-    meshes.push_back({"valence 1 (a face with a repeated corner)", from({0, 0, 0, 1, 0, 0, 0, 1, 0}, {{0, 1, 1}, {0, 1, 2}})});
+    meshes.push_back(
+        {"valence 1 (a face with a repeated corner)", from({0, 0, 0, 1, 0, 0, 0, 1, 0}, {{0, 1, 1}, {0, 1, 2}})});
     {
         std::vector<double> p = {0, 0, 0.1};
         std::vector<std::vector<std::uint32_t>> faces;
@@ -164,12 +171,14 @@ TEST(HardInput, DegenerateButValidMeshesSmoothWithoutNaN) {
     meshes.push_back({"only boundary", test_meshes::strip(5)});
     meshes.push_back({"empty", from({}, {})});
     for (const auto& [name, mesh] : meshes)
-        for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent, gls::LaplacianWeights::edge_length})
+        for (auto weights :
+             {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent, gls::LaplacianWeights::edge_length})
             for (int mode = 0; mode < 3; ++mode) {
                 gls::PatchOptions options = patched(0.05, 2);
                 options.smooth.weights = weights;
                 options.smooth.solver = mode == 1 ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient;
-                const auto result = mode == 2 ? gls::smooth_patches(mesh, {}, options) : gls::smooth(mesh, {}, options.smooth);
+                const auto result =
+                    mode == 2 ? gls::smooth_patches(mesh, {}, options) : gls::smooth(mesh, {}, options.smooth);
                 ASSERT_EQ(result.positions.size(), mesh.positions.size()) << name;
                 for (double p : result.positions) ASSERT_TRUE(std::isfinite(p)) << name << " mode " << mode;
             }
@@ -248,13 +257,15 @@ TEST(Stream, TinyBuffersGiveTheSameBytes) {
         EXPECT_GT(report.boundary_vertices, 0u);
     }
     std::ifstream a(outputs[0], std::ios::binary), b(outputs[1], std::ios::binary);
-    const std::string bytes_a((std::istreambuf_iterator<char>(a)), {}), bytes_b((std::istreambuf_iterator<char>(b)), {});
+    const std::string bytes_a((std::istreambuf_iterator<char>(a)), {}),
+        bytes_b((std::istreambuf_iterator<char>(b)), {});
     EXPECT_EQ(bytes_a, bytes_b);
     const gls::PlyFile output = gls::read_ply(outputs[0]);
     gls::PlyFile expected = input;
     const gls::Mesh mesh = gls::extract_mesh(input, "in");
     gls::store_positions(expected, mesh, gls::extract_mesh(output, "out").positions);
-    EXPECT_EQ(output.elements[0].data, expected.elements[0].data) << "normals and colours as the in-core writer has them";
+    EXPECT_EQ(output.elements[0].data, expected.elements[0].data)
+        << "normals and colours as the in-core writer has them";
     EXPECT_EQ(output.elements[1].data, input.elements[1].data);
     const auto reference = exact(meshes.noisy, {}, 0.05);
     EXPECT_LT(max_distance_h(meshes.noisy, gls::extract_mesh(output, "out").positions, reference.positions), 1e-4);

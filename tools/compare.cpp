@@ -19,7 +19,8 @@ namespace {
 using Vec = std::array<double, 3>;
 
 Vec at(const Mesh& mesh, std::uint32_t v) {
-    return {mesh.positions[3 * std::size_t{v}], mesh.positions[3 * std::size_t{v} + 1], mesh.positions[3 * std::size_t{v} + 2]};
+    return {mesh.positions[3 * std::size_t{v}], mesh.positions[3 * std::size_t{v} + 1],
+            mesh.positions[3 * std::size_t{v} + 2]};
 }
 Vec sub(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 Vec add(const Vec& a, const Vec& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
@@ -73,8 +74,9 @@ public:
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
             for (std::uint64_t c = mesh.face_offsets[f] + 1; c + 1 < mesh.face_offsets[f + 1]; ++c) {
                 Item item;
-                item.triangle = {{mesh.face_indices[mesh.face_offsets[f]], mesh.face_indices[c], mesh.face_indices[c + 1]},
-                                 static_cast<std::uint32_t>(items.size())};
+                item.triangle = {
+                    {mesh.face_indices[mesh.face_offsets[f]], mesh.face_indices[c], mesh.face_indices[c + 1]},
+                    static_cast<std::uint32_t>(items.size())};
                 for (int k = 0; k < 3; ++k) {
                     double sum = 0;
                     for (std::uint32_t v : item.triangle.v) {
@@ -117,7 +119,8 @@ public:
             if (at_least > reach) continue;  // the best improved since the push
             const Node& n = nodes_[node];
             if (n.count == 0) {
-                const std::pair<double, std::uint32_t> a{bound(nodes_[node + 1], p), node + 1}, b{bound(nodes_[n.first], p), n.first};
+                const std::pair<double, std::uint32_t> a{bound(nodes_[node + 1], p), node + 1},
+                    b{bound(nodes_[n.first], p), n.first};
                 stack[size++] = a.first < b.first ? b : a;
                 stack[size++] = a.first < b.first ? a : b;
                 continue;
@@ -146,7 +149,7 @@ public:
 private:
     static constexpr std::size_t leaf_size = 4;
     static constexpr std::size_t parallel_size = 1 << 14;  // triangles worth a task
-    static constexpr std::size_t max_depth = 64;  // the median split halves: depth < 32
+    static constexpr std::size_t max_depth = 64;           // the median split halves: depth < 32
 
     struct Triangle {
         std::array<std::uint32_t, 3> v;
@@ -275,7 +278,8 @@ Vec face_normal(const Mesh& mesh, std::uint64_t f) {
 bool closed(const Mesh& mesh) {
     if (mesh.face_count() == 0) return false;
     const Adjacency adjacency = build_adjacency(mesh);
-    return std::none_of(adjacency.edge_faces.begin(), adjacency.edge_faces.end(), [](std::uint32_t c) { return c == 1; });
+    return std::none_of(adjacency.edge_faces.begin(), adjacency.edge_faces.end(),
+                        [](std::uint32_t c) { return c == 1; });
 }
 
 void put(std::ostringstream& out, const char* name, double value) {
@@ -317,7 +321,8 @@ Comparison compare_meshes(const Mesh& result, const Mesh& reference) {
     if (c.vertices == c.reference_vertices) {
         double sum = 0, worst = 0;
         for (std::uint64_t v = 0; v < c.vertices; ++v) {
-            const double d = norm(sub(at(result, static_cast<std::uint32_t>(v)), at(reference, static_cast<std::uint32_t>(v))));
+            const double d =
+                norm(sub(at(result, static_cast<std::uint32_t>(v)), at(reference, static_cast<std::uint32_t>(v))));
             sum += d * d;
             worst = std::max(worst, d);
         }

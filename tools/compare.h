@@ -15,11 +15,11 @@ struct Comparison {
     double mean_edge_length = 0;  ///< h of the reference, model units
     double diagonal = 0;          ///< bounding-box diagonal of the reference, model units
     double rms_h = 0, max_h = 0, rms_diagonal = 0, max_diagonal = 0;  ///< vertex-to-vertex (equal counts)
-    double normal_angle_degrees = 0;  ///< mean angle between corresponding face normals (equal faces)
-    double volume_change_percent = 0; ///< (V_result - V_reference) / |V_reference|, closed references
+    double normal_angle_degrees = 0;              ///< mean angle between corresponding face normals (equal faces)
+    double volume_change_percent = 0;             ///< (V_result - V_reference) / |V_reference|, closed references
     double surface_rms_h = 0, surface_max_h = 0;  ///< result vertices (in faces) to reference surface
-    double mean_signed_offset_h = 0;  ///< along the closest reference triangle's normal (the first in
-                                      ///< face order of equally close ones); negative = shrinkage
+    double mean_signed_offset_h = 0;              ///< along the closest reference triangle's normal (the first in
+                                                  ///< face order of equally close ones); negative = shrinkage
 };
 
 /// Compares `result` with `reference`. Vertex-to-vertex and normal figures need equal counts;

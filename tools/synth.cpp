@@ -69,7 +69,8 @@ private:
 class Sheet : public Shape {
 public:
     explicit Sheet(std::uint64_t target) {
-        side_ = std::max<std::uint64_t>(2, static_cast<std::uint64_t>(std::llround(std::sqrt(static_cast<double>(target)))));
+        side_ = std::max<std::uint64_t>(
+            2, static_cast<std::uint64_t>(std::llround(std::sqrt(static_cast<double>(target)))));
     }
     std::uint64_t vertex_count() const override { return side_ * side_; }
     std::uint64_t face_count() const override { return 2 * (side_ - 1) * (side_ - 1); }
@@ -166,10 +167,19 @@ private:
         }
         l[2] = 1 + v / ring;
         const std::uint64_t r = v % ring;
-        if (r < m_) { l[0] = r; l[1] = 0; }
-        else if (r < 2 * m_) { l[0] = m_; l[1] = r - m_; }
-        else if (r < 3 * m_) { l[0] = m_ - (r - 2 * m_); l[1] = m_; }
-        else { l[0] = 0; l[1] = m_ - (r - 3 * m_); }
+        if (r < m_) {
+            l[0] = r;
+            l[1] = 0;
+        } else if (r < 2 * m_) {
+            l[0] = m_;
+            l[1] = r - m_;
+        } else if (r < 3 * m_) {
+            l[0] = m_ - (r - 2 * m_);
+            l[1] = m_;
+        } else {
+            l[0] = 0;
+            l[1] = m_ - (r - 3 * m_);
+        }
     }
     std::uint64_t m_;
     bool round_;
@@ -197,7 +207,8 @@ private:
 
 std::unique_ptr<Shape> make_shape(const SynthOptions& options) {
     if (options.vertices < 4) throw InputError("synth: --vertices must be at least 4");
-    if (!(options.noise >= 0) || !std::isfinite(options.noise)) throw InputError("synth: --noise must be a number >= 0");
+    if (!(options.noise >= 0) || !std::isfinite(options.noise))
+        throw InputError("synth: --noise must be a number >= 0");
     switch (options.shape) {
     case SynthShape::torus: return std::make_unique<Torus>(options.vertices);
     case SynthShape::sphere: return std::make_unique<CubeLattice>(options.vertices, true);
@@ -232,7 +243,8 @@ double shape_mean_edge_length(const Shape& shape) {
         for (int k = 0; k < 3; ++k) {
             shape.vertex(t[k], a, n);
             shape.vertex(t[(k + 1) % 3], b, n);
-            total += std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+            total += std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                               (a[2] - b[2]) * (a[2] - b[2]));
         }
     }
     return total / (3.0 * static_cast<double>(shape.face_count()));
@@ -259,7 +271,8 @@ PlyFile mesh_header(std::uint64_t vertices, std::uint64_t faces, const SynthOpti
     PlyElement vertex;
     vertex.name = "vertex";
     vertex.count = vertices;
-    for (const char* axis : {"x", "y", "z"}) vertex.properties.push_back({axis, PlyType::float32, false, PlyType::uint8, "", ""});
+    for (const char* axis : {"x", "y", "z"})
+        vertex.properties.push_back({axis, PlyType::float32, false, PlyType::uint8, "", ""});
     PlyElement face;
     face.name = "face";
     face.count = faces;

@@ -25,7 +25,8 @@ public:
     std::uint64_t voxel_cache() const { return bytes_ / 8; }
     /// Each patch's routing buffer: an eighth shared by the patches, at most 1 MiB.
     std::size_t bucket_bytes(std::uint32_t patches) const {
-        return static_cast<std::size_t>(std::min<std::uint64_t>(1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches)));
+        return static_cast<std::size_t>(
+            std::min<std::uint64_t>(1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches)));
     }
     /// Largest default core: two patches in flight, between 1000 and 200000 vertices.
     std::uint64_t default_patch_cap() const {
@@ -33,9 +34,9 @@ public:
     }
     /// Patches solved at once: as many as the budget holds, at most `threads`.
     int patches_in_flight(std::uint64_t patch_vertices, int threads) const {
-        return static_cast<int>(std::clamp<std::uint64_t>(
-            bytes_ / (patch_bytes_per_vertex * std::max<std::uint64_t>(1, patch_vertices)), 1,
-            static_cast<std::uint64_t>(threads)));
+        return static_cast<int>(
+            std::clamp<std::uint64_t>(bytes_ / (patch_bytes_per_vertex * std::max<std::uint64_t>(1, patch_vertices)), 1,
+                                      static_cast<std::uint64_t>(threads)));
     }
     /// Each solving thread's block cache of the previous pass's positions: a sixteenth shared.
     std::uint64_t previous_cache(int in_flight) const { return bytes_ / 16 / static_cast<std::uint64_t>(in_flight); }

@@ -21,8 +21,8 @@ struct InputScan {
     bool has_faces = false, output_normals = false, any_feature = false, constrained = false;
     std::string faces_from = "none";
     std::uint64_t vertices = 0;
-    std::uint64_t face_records = 0;  ///< records of the face element
-    std::uint64_t polygons = 0;      ///< faces, or the triangles of strips
+    std::uint64_t face_records = 0;               ///< records of the face element
+    std::uint64_t polygons = 0;                   ///< faces, or the triangles of strips
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  ///< bounding box
     double edge_sum = 0, edge_max = 0;
     std::uint64_t edge_count = 0;  ///< face sides, counted once per face
@@ -44,8 +44,8 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
 
 /// route: every vertex to every patch whose halo may hold it (patches/P.vtx), then the
 /// input's faces likewise (patches/P.fac, a second read of the input: cheaper than spilling).
-void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition,
-                const Settings& settings, const WorkBudget& budget, const StreamOptions& options);
+void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition, const Settings& settings,
+                const WorkBudget& budget, const StreamOptions& options);
 
 /// boundary: sides used by one face, found at their smaller end's home patch, and the curves
 /// solved as one small system (they are O(sqrt n)).
@@ -57,8 +57,9 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch);
 
 /// solve: the patches of `patches` of pass `pass` that have no result yet, in parallel
 /// (passK/P.res, each atomic).
-void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass, const std::vector<std::uint32_t>& patches,
-                const WorkBudget& budget, const StreamOptions& options, StreamReport& report);
+void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
+                const std::vector<std::uint32_t>& patches, const WorkBudget& budget, const StreamOptions& options,
+                StreamReport& report);
 
 /// blend: the results of pass `pass`, in vertex ranges that fit the budget, summed in patch
 /// order (any thread count gives the same bits) -> positions-K.bin.
@@ -67,8 +68,8 @@ void blend_pass(const Manifest& manifest, const WorkDirectory& work, int pass, c
 
 /// normals (if the output has nx, ny, nz) and write: the input again, record by record, x y z
 /// and normals replaced, everything else as it was -> `output` (atomic).
-void write_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& output, const WorkBudget& budget,
-                const StreamOptions& options, StreamReport& report);
+void write_pass(const Manifest& manifest, const WorkDirectory& work, const std::string& output,
+                const WorkBudget& budget, const StreamOptions& options, StreamReport& report);
 
 /// Every patch of a run, ascending.
 std::vector<std::uint32_t> all_patches(const Manifest& manifest);

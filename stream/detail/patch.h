@@ -60,8 +60,8 @@ struct PatchSystem {
     std::vector<std::uint32_t> region;  ///< indices into PatchInput::vertices, ascending
     Mesh mesh;                          ///< over the region
     Constraints constraints;
-    std::vector<std::uint8_t> exact;    ///< held where the result must be copied exactly (fixed, boundary)
-    ResultHeader stats;                 ///< truncated, features, fixed (of the core)
+    std::vector<std::uint8_t> exact;  ///< held where the result must be copied exactly (fixed, boundary)
+    ResultHeader stats;               ///< truncated, features, fixed (of the core)
 };
 
 /// Where a patch's rim vertex is held in pass > 1 (the previous pass's blended position, by

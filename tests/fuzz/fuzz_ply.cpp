@@ -17,8 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (mesh.face_offsets.empty() || mesh.face_offsets.back() != mesh.face_indices.size()) std::abort();
         for (std::uint32_t v : mesh.face_indices)
             if (v >= mesh.vertex_count()) std::abort();
-    } catch (const gls::Error&) {
-    }
+    } catch (const gls::Error&) {}
     for (gls::PlyFormat format :
          {gls::PlyFormat::ascii, gls::PlyFormat::binary_little_endian, gls::PlyFormat::binary_big_endian}) {
         const auto bytes = gls::serialize_ply(ply, format);
