@@ -67,44 +67,28 @@ const char* default_spelling(PlyType type) { return type_names[static_cast<std::
 
 bool is_integer(PlyType type) { return type != PlyType::float32 && type != PlyType::float64; }
 
+// A value of type T from unaligned bytes, and back.
+template <typename T>
+T load_as(const std::uint8_t* p) {
+    T v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+template <typename T>
+void store_as(std::uint8_t* p, T v) {
+    std::memcpy(p, &v, sizeof v);
+}
+
 double load_value(const std::uint8_t* p, PlyType type) {
     switch (type) {
-    case PlyType::int8: {
-        std::int8_t v;
-        std::memcpy(&v, p, 1);
-        return v;
-    }
+    case PlyType::int8: return load_as<std::int8_t>(p);
     case PlyType::uint8: return *p;
-    case PlyType::int16: {
-        std::int16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-    }
-    case PlyType::uint16: {
-        std::uint16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-    }
-    case PlyType::int32: {
-        std::int32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-    }
-    case PlyType::uint32: {
-        std::uint32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-    }
-    case PlyType::float32: {
-        float v;
-        std::memcpy(&v, p, 4);
-        return v;
-    }
-    case PlyType::float64: {
-        double v;
-        std::memcpy(&v, p, 8);
-        return v;
-    }
+    case PlyType::int16: return load_as<std::int16_t>(p);
+    case PlyType::uint16: return load_as<std::uint16_t>(p);
+    case PlyType::int32: return load_as<std::int32_t>(p);
+    case PlyType::uint32: return load_as<std::uint32_t>(p);
+    case PlyType::float32: return load_as<float>(p);
+    case PlyType::float64: return load_as<double>(p);
     }
     return 0;
 }
@@ -112,40 +96,18 @@ double load_value(const std::uint8_t* p, PlyType type) {
 // Integer-valued load for list counts and indices (exact for all 32-bit types).
 std::int64_t load_integer(const std::uint8_t* p, PlyType type) {
     switch (type) {
-    case PlyType::int8: {
-        std::int8_t v;
-        std::memcpy(&v, p, 1);
-        return v;
-    }
+    case PlyType::int8: return load_as<std::int8_t>(p);
     case PlyType::uint8: return *p;
-    case PlyType::int16: {
-        std::int16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-    }
-    case PlyType::uint16: {
-        std::uint16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-    }
-    case PlyType::int32: {
-        std::int32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-    }
-    case PlyType::uint32: {
-        std::uint32_t v;
-        std::memcpy(&v, p, 4);
-        return v;
-    }
+    case PlyType::int16: return load_as<std::int16_t>(p);
+    case PlyType::uint16: return load_as<std::uint16_t>(p);
+    case PlyType::int32: return load_as<std::int32_t>(p);
+    case PlyType::uint32: return load_as<std::uint32_t>(p);
     case PlyType::float32: {
-        float v;
-        std::memcpy(&v, p, 4);
+        const float v = load_as<float>(p);
         return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1;
     }
     case PlyType::float64: {
-        double v;
-        std::memcpy(&v, p, 8);
+        const double v = load_as<double>(p);
         return std::isfinite(v) ? static_cast<std::int64_t>(v) : -1;
     }
     }
@@ -158,42 +120,14 @@ void store_value(std::uint8_t* p, PlyType type, double value) {
         return std::isnan(value) ? 0.0 : std::min(std::max(std::round(value), lo), hi);
     };
     switch (type) {
-    case PlyType::int8: {
-        auto v = static_cast<std::int8_t>(integer(-128, 127));
-        std::memcpy(p, &v, 1);
-        break;
-    }
-    case PlyType::uint8: {
-        auto v = static_cast<std::uint8_t>(integer(0, 255));
-        std::memcpy(p, &v, 1);
-        break;
-    }
-    case PlyType::int16: {
-        auto v = static_cast<std::int16_t>(integer(-32768, 32767));
-        std::memcpy(p, &v, 2);
-        break;
-    }
-    case PlyType::uint16: {
-        auto v = static_cast<std::uint16_t>(integer(0, 65535));
-        std::memcpy(p, &v, 2);
-        break;
-    }
-    case PlyType::int32: {
-        auto v = static_cast<std::int32_t>(integer(-2147483648.0, 2147483647.0));
-        std::memcpy(p, &v, 4);
-        break;
-    }
-    case PlyType::uint32: {
-        auto v = static_cast<std::uint32_t>(integer(0, 4294967295.0));
-        std::memcpy(p, &v, 4);
-        break;
-    }
-    case PlyType::float32: {
-        auto v = static_cast<float>(value);
-        std::memcpy(p, &v, 4);
-        break;
-    }
-    case PlyType::float64: std::memcpy(p, &value, 8); break;
+    case PlyType::int8: store_as(p, static_cast<std::int8_t>(integer(-128, 127))); break;
+    case PlyType::uint8: store_as(p, static_cast<std::uint8_t>(integer(0, 255))); break;
+    case PlyType::int16: store_as(p, static_cast<std::int16_t>(integer(-32768, 32767))); break;
+    case PlyType::uint16: store_as(p, static_cast<std::uint16_t>(integer(0, 65535))); break;
+    case PlyType::int32: store_as(p, static_cast<std::int32_t>(integer(-2147483648.0, 2147483647.0))); break;
+    case PlyType::uint32: store_as(p, static_cast<std::uint32_t>(integer(0, 4294967295.0))); break;
+    case PlyType::float32: store_as(p, static_cast<float>(value)); break;
+    case PlyType::float64: store_as(p, value); break;
     }
 }
 
