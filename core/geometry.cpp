@@ -29,6 +29,18 @@ void normalize_normals(double* normals, std::uint64_t n) {
     }
 }
 
+double BoundingBox::diagonal() const {
+    if (empty()) return 0.0;
+    return std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                     (hi[2] - lo[2]) * (hi[2] - lo[2]));
+}
+
+BoundingBox bounding_box(const double* positions, std::uint64_t n) {
+    BoundingBox box;
+    for (std::uint64_t v = 0; v < n; ++v) box.add(positions + 3 * v);
+    return box;
+}
+
 VertexFaces vertex_faces(const Mesh& mesh) {
     const std::uint64_t n = mesh.vertex_count();
     if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -15,6 +16,23 @@ namespace gls {
 void add_face_normal(const double* const* corners, std::size_t count, double normal[3]);
 /// Scales each of `n` 3-vectors to unit length (zero stays zero).
 void normalize_normals(double* normals, std::uint64_t n);
+
+/// Axis-aligned bounding box of positions, grown one position at a time.
+struct BoundingBox {
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL};
+    double hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    bool empty() const { return lo[0] > hi[0]; }
+    void add(const double p[3]) {
+        for (int c = 0; c < 3; ++c) {
+            lo[c] = p[c] < lo[c] ? p[c] : lo[c];
+            hi[c] = p[c] > hi[c] ? p[c] : hi[c];
+        }
+    }
+    /// Length of the diagonal; 0 when empty.
+    double diagonal() const;
+};
+/// The box of `n` positions (3n doubles).
+BoundingBox bounding_box(const double* positions, std::uint64_t n);
 
 /// Vertex -> incident faces: `faces[offsets[v] .. offsets[v + 1])`, ascending, one entry per
 /// corner occurrence (a face listing a vertex twice appears twice, next to itself).

@@ -117,7 +117,10 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
     const auto start = std::chrono::steady_clock::now();
     report_progress(options, "partition", 0);
     const double margin = (settings.rings + 2) * std::min(scan.edge_max, 3 * scan.mean_edge());
-    SpatialPartition partition(scan.lo, scan.hi, std::max<std::uint64_t>(n, 1), report.patch_vertices, margin / 8);
+    const double origin[3] = {0, 0, 0};
+    const bool empty = scan.box.empty();
+    SpatialPartition partition(empty ? origin : scan.box.lo, empty ? origin : scan.box.hi,
+                               std::max<std::uint64_t>(n, 1), report.patch_vertices, margin / 8);
     {
         SequentialPositions positions(work.file("positions.bin"));
         for (std::uint64_t first = 0; first < n; first += chunk_records) {

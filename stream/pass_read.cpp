@@ -74,14 +74,8 @@ public:
             property = element_property(chunk, options_.feature_property, scan_.name);
         flags_of_chunk_.assign(chunk.count, 0);
         for (std::uint64_t k = 0; k < chunk.count; ++k) {
-            const std::uint64_t id = first + k;
-            for (int c = 0; c < 3; ++c) {
-                const double value = xyz_[3 * k + c];
-                if (id == 0) scan_.lo[c] = scan_.hi[c] = value;
-                scan_.lo[c] = std::min(scan_.lo[c], value);
-                scan_.hi[c] = std::max(scan_.hi[c], value);
-            }
-            flags_of_chunk_[k] = flags_of(id, property.empty() ? 0.0 : property[k]);
+            scan_.box.add(&xyz_[3 * k]);
+            flags_of_chunk_[k] = flags_of(first + k, property.empty() ? 0.0 : property[k]);
         }
         positions_.write(xyz_.data(), xyz_.size() * sizeof(double));
         if (flags_) flags_->write(flags_of_chunk_.data(), flags_of_chunk_.size() * sizeof(std::uint32_t));

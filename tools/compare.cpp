@@ -306,14 +306,7 @@ Comparison compare_meshes(const Mesh& result, const Mesh& reference) {
     c.vertices = result.vertex_count();
     c.reference_vertices = reference.vertex_count();
     c.mean_edge_length = mean_edge_length(reference);
-    Vec lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
-    Vec hi = scale(lo, -1);
-    for (std::uint64_t v = 0; v < reference.vertex_count(); ++v)
-        for (int k = 0; k < 3; ++k) {
-            lo[k] = std::min(lo[k], reference.positions[3 * v + k]);
-            hi[k] = std::max(hi[k], reference.positions[3 * v + k]);
-        }
-    c.diagonal = reference.vertex_count() ? norm(sub(hi, lo)) : 0.0;
+    c.diagonal = bounding_box(reference.positions.data(), reference.vertex_count()).diagonal();
     const double h = c.mean_edge_length > 0 ? c.mean_edge_length : 1.0;
     const double diagonal = c.diagonal > 0 ? c.diagonal : 1.0;
 

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "../../core/geometry.h"
 #include "../../partition/partition.h"
 #include "budget.h"
 #include "patch.h"
@@ -21,9 +22,9 @@ struct InputScan {
     bool has_faces = false, output_normals = false, any_feature = false, constrained = false;
     std::string faces_from = "none";
     std::uint64_t vertices = 0;
-    std::uint64_t face_records = 0;               ///< records of the face element
-    std::uint64_t polygons = 0;                   ///< faces, or the triangles of strips
-    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  ///< bounding box
+    std::uint64_t face_records = 0;  ///< records of the face element
+    std::uint64_t polygons = 0;      ///< faces, or the triangles of strips
+    BoundingBox box;
     double edge_sum = 0, edge_max = 0;
     std::uint64_t edge_count = 0;  ///< face sides, counted once per face
     /// Sum of hash(a -> b) - hash(b -> a) over every face side: 0 when each side has a twin
