@@ -54,7 +54,7 @@ endfunction()
 gls_library(core core/geometry.cpp)
 
 # io: PLY reading and writing, output files and temporaries.
-gls_library(io io/ply.cpp io/files.cpp)
+gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp)
 target_link_libraries(gls_io PUBLIC gls_core)
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
@@ -110,7 +110,8 @@ endif()
 
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.
 if(GLS_FUZZ)
-  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp core/geometry.cpp io/ply.cpp io/files.cpp)
+  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp core/geometry.cpp io/ply.cpp io/ply_header.cpp io/ply_decode.cpp
+    io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp)
   target_include_directories(fuzz_ply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
   target_link_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined)
