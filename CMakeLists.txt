@@ -78,7 +78,7 @@ gls_library(run run/run.cpp)
 target_link_libraries(gls_run PUBLIC gls_stream gls_io gls_solve)
 
 # tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
-gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/compare.cpp)
+gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/synth_cad.cpp tools/compare.cpp)
 target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb OpenMP::OpenMP_CXX)
 
 # gls::gls: every stage.
@@ -106,6 +106,9 @@ if(GLS_BUILD_BENCH)
   add_executable(gls_bench bench/bench.cpp)
   target_link_libraries(gls_bench PRIVATE gls_run gls_tools)
   gls_warnings(gls_bench)
+  add_executable(gls_irregular bench/irregular.cpp)
+  target_link_libraries(gls_irregular PRIVATE gls_solve gls_tools)
+  gls_warnings(gls_irregular)
 endif()
 
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.

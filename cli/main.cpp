@@ -95,8 +95,11 @@ const char* const synth_usage = R"(gls synth SHAPE --vertices N --noise SIGMA --
 
 Writes a synthetic noisy scan and, with --clean, its ground truth (float x y z, triangles).
 Shapes: torus, sphere, cube (sharp edges), sheet (open, one boundary loop), eight (the paper's
-genus-2 "8" shape, meshed from an implicit surface with OpenVDB). The noise is Gaussian along
-the surface normal, SIGMA in mean edge lengths. Grid shapes are written in a stream, so
+genus-2 "8" shape, meshed from an implicit surface with OpenVDB), and two parts triangulated
+the way CAD exporters do it, with long thin triangles: plate (a block with six round
+through-holes, its faces fanned from the corners) and cylinder (caps fanned from their
+centres). The noise is Gaussian along the surface normal (on sharp edges, the mean of the
+faces' normals), SIGMA in mean edge lengths. Grid shapes are written in a stream, so
 hundreds of millions of vertices need no more memory than a few million.
 )";
 

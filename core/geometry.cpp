@@ -2,6 +2,7 @@
 // Ten Hidden-Surface Algorithms", 1974).
 #include "geometry.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -19,6 +20,19 @@ void add_face_normal(const double* const* corners, std::size_t count, double nor
         normal[1] += (a[2] - b[2]) * (a[0] + b[0]);
         normal[2] += (a[0] - b[0]) * (a[1] + b[1]);
     }
+}
+
+double face_aspect(const double* const* corners, std::size_t count) {
+    double normal[3] = {0, 0, 0}, longest = 0;
+    add_face_normal(corners, count, normal);
+    for (std::size_t c = 0; c < count; ++c) {
+        const double* a = corners[c];
+        const double* b = corners[c + 1 < count ? c + 1 : 0];
+        longest = std::max(
+            longest, (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+    }
+    const double twice_area = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
+    return twice_area > 0 ? longest / twice_area : HUGE_VAL;
 }
 
 void normalize_normals(double* normals, std::uint64_t n) {
@@ -39,6 +53,18 @@ BoundingBox bounding_box(const double* positions, std::uint64_t n) {
     BoundingBox box;
     for (std::uint64_t v = 0; v < n; ++v) box.add(positions + 3 * v);
     return box;
+}
+
+std::uint64_t thin_faces(const Mesh& mesh) {
+    std::uint64_t thin = 0;
+    std::vector<const double*> corners;
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        corners.clear();
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            corners.push_back(&mesh.positions[3 * std::uint64_t{mesh.face_indices[c]}]);
+        thin += face_aspect(corners.data(), corners.size()) > thin_face_aspect;
+    }
+    return thin;
 }
 
 VertexFaces vertex_faces(const Mesh& mesh) {

@@ -14,6 +14,20 @@ namespace gls {
 /// Adds the area-weighted normal of the polygon `corners[0 .. count)` (Newell's method) to
 /// `normal`: summed over a vertex's faces, the area-weighted vertex normal.
 void add_face_normal(const double* const* corners, std::size_t count, double normal[3]);
+/// A face's longest side over its altitude (longest side squared over twice the area, from
+/// Newell's normal): 1.15 for an equilateral triangle, 2 for half of a square, in the hundreds
+/// for the slivers CAD exporters fan from a polygon's corners; infinite for a face of no area.
+double face_aspect(const double* const* corners, std::size_t count);
+/// Faces with a larger face_aspect() are thin. Scans have under 5% of them (measured on the 96
+/// meshes of ../shared/data: 0-4.9%); CAD-style fans 40-100%.
+constexpr double thin_face_aspect = 10;
+/// A mesh with more thin faces than this share is irregular enough that uniform umbrella
+/// weights pull vertices along the surface (the run warns).
+constexpr double irregular_thin_share = 0.10;
+
+/// How many faces of `mesh` are thin (face_aspect() above thin_face_aspect).
+std::uint64_t thin_faces(const Mesh& mesh);
+
 /// Scales each of `n` 3-vectors to unit length (zero stays zero).
 void normalize_normals(double* normals, std::uint64_t n);
 

@@ -125,11 +125,29 @@ void add_convergence_warning(RunReport& report) {
     report.warnings.emplace_back(text);
 }
 
+// Long thin triangles: uniform weights pull each vertex towards its neighbours' centroid,
+// which is far from it along the surface (measured on a CAD-style block with holes at noise
+// 0.3 h: RMS distance 0.42 h against 0.24 h before smoothing, holes 49% wider; cotangent
+// weights: 0.15 h, 7%).
+void add_triangulation_warning(RunReport& report) {
+    if (report.faces == 0) return;
+    const double share = static_cast<double>(report.thin_faces) / static_cast<double>(report.faces);
+    if (share <= irregular_thin_share) return;
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  "%.0f%% of the faces are long thin triangles (longest side over %g times its altitude, as CAD "
+                  "exports have): uniform weights pull vertices along the surface there, widening holes and "
+                  "shrinking the part; --weights cotangent does better on such meshes, remeshing better still",
+                  100 * share, thin_face_aspect);
+    report.warnings.emplace_back(text);
+}
+
 RunReport from_stream(const StreamReport& r) {
     RunReport report;
     report.out_of_core = true;
     report.vertices = r.vertices;
     report.faces = r.faces;
+    report.thin_faces = r.thin_faces;
     report.faces_from = r.faces_from;
     report.feature_vertices = r.feature_vertices;
     report.fixed_vertices = r.fixed_vertices;
@@ -156,6 +174,7 @@ RunReport from_stream(const StreamReport& r) {
     report.seconds.blend = r.blend_seconds;
     report.seconds.write = r.write_seconds;
     report.work_directory = r.work_directory;
+    add_triangulation_warning(report);
     if (r.truncated_vertices > 0)
         report.warnings.push_back(std::to_string(r.truncated_vertices) +
                                   " halo vertices had edges longer than the halo allowed for and were held");
@@ -209,6 +228,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.input_format = format_name(ply.format);
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();
+    report.thin_faces = thin_faces(mesh);
     phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) +
                        " faces (" + report.input_format + ")");
     report.seconds.read = seconds_since(clock);
@@ -241,6 +261,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.tolerance = smoothing.tolerance;
     report.seconds.assemble = result.assemble_seconds;
     report.seconds.solve = result.solve_seconds;
+    add_triangulation_warning(report);
     if (!report.direct) add_convergence_warning(report);
     return report;
 }
@@ -374,6 +395,7 @@ std::string report_json(const RunReport& r) {
     seconds.number("write", r.seconds.write).number("total", r.seconds.total);
     iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
     json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
+    json.count("thin_faces", r.thin_faces);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
     json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");

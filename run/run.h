@@ -44,6 +44,9 @@ struct RunReport {
     std::uint64_t vertices = 0, faces = 0;  ///< faces: polygons, or the triangles decoded from strips or a grid
     std::string faces_from = "face";        ///< face_source_name() of the input's faces
     std::string input_format;               ///< the input's PLY encoding, when it was read in core
+    /// Faces with face_aspect() above thin_face_aspect (long thin triangles, as CAD exports
+    /// have); above irregular_thin_share of the faces the run warns.
+    std::uint64_t thin_faces = 0;
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     std::uint64_t patches = 1, patch_vertices = 0, max_region_vertices = 0, truncated_vertices = 0;
     int halo_rings = 0, passes = 1;

@@ -44,6 +44,7 @@ void record_input(const InputScan& scan, Manifest& manifest, bool checksum) {
     manifest.faces_from = scan.faces_from;
     manifest.vertices = scan.vertices;
     manifest.faces = scan.polygons;
+    manifest.thin_faces = scan.thin_faces;
     manifest.vertex_element = scan.vertex_element;
     manifest.face_element = scan.face_element;
     manifest.has_faces = scan.has_faces;

@@ -134,6 +134,13 @@ public:
 private:
     void face(const std::uint32_t* corners, std::uint32_t count) {
         ++scan_.polygons;
+        corners_.resize(3 * std::size_t{count});
+        pointers_.resize(count);
+        for (std::uint32_t c = 0; c < count; ++c) {
+            std::memcpy(&corners_[3 * std::size_t{c}], cache_->get(corners[c]), 3 * sizeof(double));
+            pointers_[c] = &corners_[3 * std::size_t{c}];
+        }
+        scan_.thin_faces += face_aspect(pointers_.data(), count) > thin_face_aspect;
         double previous[3];
         std::memcpy(previous, cache_->get(corners[count - 1]), sizeof previous);
         for (std::uint32_t c = 0; c < count; ++c) {
@@ -155,6 +162,8 @@ private:
     const WorkBudget& budget_;
     std::unique_ptr<PositionCache> cache_;
     Mesh faces_;
+    std::vector<double> corners_;
+    std::vector<const double*> pointers_;
 };
 
 }  // namespace

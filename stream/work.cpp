@@ -70,6 +70,7 @@ void manifest_fields(M& manifest, Field field) {
     field("input_checksum", manifest.input_checksum);
     field("vertices", manifest.vertices);
     field("faces", manifest.faces);
+    field("thin_faces", manifest.thin_faces);
     field("vertex_element", manifest.vertex_element);
     field("face_element", manifest.face_element);
     field("has_faces", manifest.has_faces);
@@ -231,6 +232,7 @@ void check_same_run(const Manifest& found, const Manifest& planned, const std::s
 void fill_report(const Manifest& manifest, StreamReport& report) {
     report.vertices = manifest.vertices;
     report.faces = manifest.faces;
+    report.thin_faces = manifest.thin_faces;
     report.patches = manifest.settings.patches;
     report.patch_vertices = manifest.patch_vertices;
     report.halo_rings = manifest.settings.rings;

@@ -2,14 +2,18 @@
 // caller can tell apart without reading messages.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
+#include "core/geometry.h"
 #include "io/ply.h"
 #include "meshes.h"
 #include "run/run.h"
+#include "tools/compare.h"
 #include "tools/synth.h"
 
 namespace {
@@ -135,3 +139,72 @@ TEST_F(RunLayer, ErrorKindsCanBeToldApart) {
 }
 
 }  // namespace
+
+namespace {
+
+// Every side of a closed, consistently oriented triangle mesh appears once in each direction.
+void expect_closed_and_oriented(const gls::Mesh& mesh, const char* what) {
+    std::map<std::pair<std::uint32_t, std::uint32_t>, int> sides;
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
+        for (int k = 0; k < 3; ++k) {
+            const std::uint32_t a = mesh.face_indices[3 * f + k], b = mesh.face_indices[3 * f + (k + 1) % 3];
+            ++sides[{a, b}];
+        }
+    for (const auto& [side, count] : sides) {
+        ASSERT_EQ(count, 1) << what << ": side " << side.first << "-" << side.second << " used twice one way";
+        ASSERT_EQ(sides.count({side.second, side.first}), 1u) << what << ": side without its twin";
+    }
+}
+
+TEST(CadParts, AreClosedOrientedAndMostlyThinTriangles) {
+    gls::SynthOptions options;
+    options.vertices = 3000;
+    options.noise = 0;
+    options.shape = gls::SynthShape::plate;
+    const gls::Mesh plate = gls::make_synthetic(options).clean;
+    options.shape = gls::SynthShape::cylinder;
+    const gls::Mesh cylinder = gls::make_synthetic(options).clean;
+    expect_closed_and_oriented(plate, "plate");
+    expect_closed_and_oriented(cylinder, "cylinder");
+    // Volumes of the polygonal solids: the block less six prisms over 4k-gons, the cylinder a
+    // prism over its polygon (to float rounding: the meshes hold float positions).
+    const int plate_segments = static_cast<int>((plate.vertex_count() - 24) / 12);
+    const double hole = 0.5 * plate_segments * 0.09 * std::sin(2 * M_PI / plate_segments) * 0.5;
+    EXPECT_NEAR(gls::signed_volume(plate), 3.0 - 6 * hole, 1e-6);
+    const int sides = static_cast<int>((cylinder.vertex_count() - 2) / 2);
+    EXPECT_NEAR(gls::signed_volume(cylinder), 0.5 * sides * std::sin(2 * M_PI / sides) * 2.0, 1e-6);
+    EXPECT_GT(gls::thin_faces(plate), 0.9 * static_cast<double>(plate.face_count()));
+    EXPECT_GT(gls::thin_faces(cylinder), 0.9 * static_cast<double>(cylinder.face_count()));
+    options.shape = gls::SynthShape::torus;
+    EXPECT_EQ(gls::thin_faces(gls::make_synthetic(options).clean), 0u);
+}
+
+}  // namespace
+
+// The warning for long thin triangles, with the same count in core and out of core; none on a
+// scan-like mesh.
+TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {
+    gls::SynthOptions synth;
+    synth.shape = gls::SynthShape::plate;
+    synth.vertices = 3000;
+    synth.noise = 0.3;
+    gls::write_synthetic(synth, path("plate.ply"), "");
+    gls::RunOptions options;
+    options.mode = gls::RunMode::in_core;
+    const gls::RunReport in_core = gls::smooth_file(path("plate.ply"), path("a.ply"), options);
+    options.mode = gls::RunMode::out_of_core;
+    options.patches.patch_vertices = 500;
+    const gls::RunReport streamed = gls::smooth_file(path("plate.ply"), path("b.ply"), options);
+    EXPECT_GT(in_core.thin_faces, in_core.faces / 10);
+    EXPECT_EQ(in_core.thin_faces, streamed.thin_faces);
+    for (const gls::RunReport* report : {&in_core, &streamed}) {
+        ASSERT_EQ(report->warnings.size(), 1u);
+        EXPECT_NE(report->warnings[0].find("long thin triangles"), std::string::npos) << report->warnings[0];
+        EXPECT_NE(gls::report_json(*report).find("\"thin_faces\":" + std::to_string(report->thin_faces)),
+                  std::string::npos);
+    }
+    options.mode = gls::RunMode::automatic;
+    const gls::RunReport torus = gls::smooth_file(path("in.ply"), path("c.ply"), options);
+    EXPECT_EQ(torus.thin_faces, 0u);
+    EXPECT_TRUE(torus.warnings.empty());
+}

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "io/files.h"
+#include "synth_cad.h"
 #include "synth_eight.h"
 
 namespace gls {
@@ -185,9 +186,18 @@ private:
     bool round_;
 };
 
-class Eight : public Shape {
+// A mesh made in memory: the "8", the CAD-style parts.
+class Explicit : public Shape {
 public:
-    explicit Eight(std::uint64_t target) { mesh_eight(target, positions_, normals_, triangles_); }
+    explicit Explicit(CadMesh mesh)
+        : positions_(std::move(mesh.positions)),
+          normals_(std::move(mesh.normals)),
+          triangles_(std::move(mesh.triangles)) {}
+    static std::unique_ptr<Explicit> eight(std::uint64_t target) {
+        CadMesh mesh;
+        mesh_eight(target, mesh.positions, mesh.normals, mesh.triangles);
+        return std::make_unique<Explicit>(std::move(mesh));
+    }
     std::uint64_t vertex_count() const override { return positions_.size() / 3; }
     std::uint64_t face_count() const override { return triangles_.size() / 3; }
     void vertex(std::uint64_t v, double p[3], double n[3]) const override {
@@ -214,7 +224,9 @@ std::unique_ptr<Shape> make_shape(const SynthOptions& options) {
     case SynthShape::sphere: return std::make_unique<CubeLattice>(options.vertices, true);
     case SynthShape::cube: return std::make_unique<CubeLattice>(options.vertices, false);
     case SynthShape::sheet: return std::make_unique<Sheet>(options.vertices);
-    case SynthShape::eight: return std::make_unique<Eight>(options.vertices);
+    case SynthShape::eight: return Explicit::eight(options.vertices);
+    case SynthShape::plate: return std::make_unique<Explicit>(mesh_plate(options.vertices));
+    case SynthShape::cylinder: return std::make_unique<Explicit>(mesh_cylinder(options.vertices));
     }
     throw InputError("synth: unknown shape");
 }
@@ -263,7 +275,7 @@ void synth_vertex(const Shape& shape, const SynthOptions& options, double h, std
 }
 
 PlyFile mesh_header(std::uint64_t vertices, std::uint64_t faces, const SynthOptions& options, double h, bool noisy) {
-    static const char* names[] = {"torus", "sphere", "cube", "sheet", "eight"};
+    static const char* names[] = {"torus", "sphere", "cube", "sheet", "eight", "plate", "cylinder"};
     PlyFile ply;
     ply.header_lines.push_back({0, std::string("comment gls synth ") + names[static_cast<int>(options.shape)] +
                                        (noisy ? " noisy" : " clean") + " seed " + std::to_string(options.seed) +
@@ -290,7 +302,9 @@ SynthShape parse_shape(const std::string& name) {
     if (name == "cube") return SynthShape::cube;
     if (name == "sheet") return SynthShape::sheet;
     if (name == "eight") return SynthShape::eight;
-    throw InputError("synth: unknown shape '" + name + "' (torus, sphere, cube, sheet, eight)");
+    if (name == "plate") return SynthShape::plate;
+    if (name == "cylinder") return SynthShape::cylinder;
+    throw InputError("synth: unknown shape '" + name + "' (torus, sphere, cube, sheet, eight, plate, cylinder)");
 }
 
 SynthMeshes make_synthetic(const SynthOptions& options) {

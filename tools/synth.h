@@ -9,11 +9,13 @@
 namespace gls {
 
 enum class SynthShape : std::uint8_t {
-    torus,   ///< closed, genus 1, radii 1 and 0.4
-    sphere,  ///< closed, radius 1, a cube lattice projected onto the sphere
-    cube,    ///< closed, edge 2, sharp edges and corners
-    sheet,   ///< open height field over [0,1]^2 with one boundary loop
-    eight,   ///< the paper's "8": closed genus-2 surface, meshed from an implicit with OpenVDB
+    torus,     ///< closed, genus 1, radii 1 and 0.4
+    sphere,    ///< closed, radius 1, a cube lattice projected onto the sphere
+    cube,      ///< closed, edge 2, sharp edges and corners
+    sheet,     ///< open height field over [0,1]^2 with one boundary loop
+    eight,     ///< the paper's "8": closed genus-2 surface, meshed from an implicit with OpenVDB
+    plate,     ///< closed block with six through-holes, triangulated like a CAD export (long thin fans)
+    cylinder,  ///< closed cylinder, caps fanned from their centres, one row of tall side triangles
 };
 
 /// Parses "torus", "sphere", ...; throws gls::Error on an unknown name.

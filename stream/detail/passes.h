@@ -24,6 +24,7 @@ struct InputScan {
     std::uint64_t vertices = 0;
     std::uint64_t face_records = 0;  ///< records of the face element
     std::uint64_t polygons = 0;      ///< faces, or the triangles of strips
+    std::uint64_t thin_faces = 0;    ///< with face_aspect() above thin_face_aspect
     BoundingBox box;
     double edge_sum = 0, edge_max = 0;
     std::uint64_t edge_count = 0;  ///< face sides, counted once per face

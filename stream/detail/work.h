@@ -44,7 +44,7 @@ struct Manifest {
     std::string version;  ///< of the gls that partitioned
     std::string input, name;
     std::uint64_t input_bytes = 0, input_checksum = 0;  // 0: not recorded
-    std::uint64_t vertices = 0, faces = 0, vertex_element = 0, face_element = 0;
+    std::uint64_t vertices = 0, faces = 0, thin_faces = 0, vertex_element = 0, face_element = 0;
     bool has_faces = false, output_normals = false;
     std::string faces_from = "none";  // face_source_name() of the input's faces
     int output_format = -1, passes = 1;

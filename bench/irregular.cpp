@@ -1,0 +1,99 @@
+// gls_irregular: how the weightings cope with CAD-style triangulations (issue 13's figures).
+// For `gls synth plate` (a block with six through-holes, fans of long thin triangles) and
+// `gls synth cylinder` (fanned caps, one row of tall side triangles), noise 0.3 h along the
+// normals: RMS distance to the clean surface, mean signed offset (negative = shrinkage), the
+// holes' (or the cylinder's) mean radius against the clean one, and time, per weighting.
+//   gls_irregular [--vertices 8600] [--noise 0.3] [--seed 1]
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "core/geometry.h"
+#include "solve/gls.h"
+#include "tools/compare.h"
+#include "tools/synth.h"
+
+namespace {
+
+// The axis of the round hole (or cylinder) a clean position lies on, and its radius; false
+// for a position on no circle.
+bool circle_of(gls::SynthShape shape, const double* p, double centre[2], double& radius) {
+    if (shape == gls::SynthShape::plate) {
+        if (p[0] >= 3 || p[1] >= 2) return false;
+        centre[0] = std::floor(p[0]) + 0.5;
+        centre[1] = std::floor(p[1]) + 0.5;
+        radius = 0.3;
+    } else {
+        centre[0] = centre[1] = 0;
+        radius = 1;
+    }
+    return std::abs(std::hypot(p[0] - centre[0], p[1] - centre[1]) - radius) < 1e-4;
+}
+
+// Mean radius of the circle vertices of `result` over the clean radius, minus one.
+double radius_error(gls::SynthShape shape, const gls::Mesh& clean, const gls::Mesh& result) {
+    double sum = 0, truth = 0, count = 0;
+    for (std::uint64_t v = 0; v < clean.vertex_count(); ++v) {
+        double centre[2], radius;
+        if (!circle_of(shape, &clean.positions[3 * v], centre, radius)) continue;
+        const double* q = &result.positions[3 * v];
+        sum += std::hypot(q[0] - centre[0], q[1] - centre[1]);
+        truth += radius;
+        ++count;
+    }
+    return count > 0 ? sum / truth - 1 : 0.0;
+}
+
+void row(const char* shape, const char* variant, const gls::SynthMeshes& meshes, gls::SynthShape kind,
+         const gls::Mesh& result, double seconds) {
+    const gls::Comparison c = gls::compare_meshes(result, meshes.clean);
+    std::printf("%-9s %-10s %9.4f %+10.4f %+9.2f %8.3f\n", shape, variant, c.surface_rms_h, c.mean_signed_offset_h,
+                100 * radius_error(kind, meshes.clean, result), seconds);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    gls::SynthOptions synth;
+    synth.vertices = 8600;
+    synth.noise = 0.3;
+    for (int i = 1; i + 1 < argc; i += 2) {
+        const std::string a = argv[i];
+        if (a == "--vertices") synth.vertices = std::strtoull(argv[i + 1], nullptr, 10);
+        else if (a == "--noise") synth.noise = std::strtod(argv[i + 1], nullptr);
+        else if (a == "--seed") synth.seed = std::strtoull(argv[i + 1], nullptr, 10);
+        else {
+            std::fprintf(stderr, "usage: gls_irregular [--vertices N] [--noise SIGMA] [--seed S]\n");
+            return 2;
+        }
+    }
+    std::printf("gls_irregular: %llu vertices, noise %.2f h along the normals, seed %llu\n",
+                static_cast<unsigned long long>(synth.vertices), synth.noise,
+                static_cast<unsigned long long>(synth.seed));
+    std::printf("%-9s %-10s %9s %10s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%", "seconds");
+    for (const auto& [name, kind] :
+         {std::pair{"plate", gls::SynthShape::plate}, {"cylinder", gls::SynthShape::cylinder}}) {
+        synth.shape = kind;
+        const gls::SynthMeshes meshes = gls::make_synthetic(synth);
+        std::printf(
+            "%-9s thin faces: %.1f%% of %llu (clean %.1f%%)\n", name,
+            100.0 * static_cast<double>(gls::thin_faces(meshes.noisy)) / static_cast<double>(meshes.noisy.face_count()),
+            static_cast<unsigned long long>(meshes.noisy.face_count()),
+            100.0 * static_cast<double>(gls::thin_faces(meshes.clean)) /
+                static_cast<double>(meshes.clean.face_count()));
+        row(name, "input", meshes, kind, meshes.noisy, 0);
+        for (const auto& [label, weights] : {std::pair{"uniform", gls::LaplacianWeights::uniform},
+                                             {"cotangent", gls::LaplacianWeights::cotangent},
+                                             {"edge", gls::LaplacianWeights::edge_length}}) {
+            gls::SmoothOptions options;
+            options.weights = weights;
+            const auto start = std::chrono::steady_clock::now();
+            gls::Mesh result = meshes.noisy;
+            result.positions = gls::smooth(meshes.noisy, {}, options).positions;
+            row(name, label, meshes, kind, result, gls::seconds_since(start));
+        }
+    }
+    return 0;
+}
