@@ -213,6 +213,11 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 [&run](const std::string&, const std::string& value) { run.features = value; });
     table.value("--fixed", "FILE", "vertices (same file format) held exactly where they are",
                 [&run](const std::string&, const std::string& value) { run.fixed_file = value; });
+    table.value("--confidence", "NAME",
+                "PLY vertex property (scanner confidence, quality, intensity; >= 0) that weights each vertex's data "
+                "terms: low-confidence vertices are smoothed more (normalised to a mean of 1, so lambda keeps its "
+                "meaning)",
+                [&run](const std::string&, const std::string& value) { run.confidence = value; });
     table.value("--weights", "W", "uniform (default) | cotangent | edge : umbrella weights, normalised to 1",
                 [&options](const std::string&, const std::string& w) {
                     if (w == "uniform") options.weights = gls::LaplacianWeights::uniform;

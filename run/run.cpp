@@ -95,6 +95,7 @@ StreamOptions stream_options(const RunOptions& options, std::uint64_t vertex_cou
     if (options.features.rfind("prop:", 0) == 0) stream.feature_property = options.features.substr(5);
     else if (options.features != "none") stream.feature_vertices = read_vertex_indices(options.features, vertex_count);
     if (!options.fixed_file.empty()) stream.fixed_vertices = read_vertex_indices(options.fixed_file, vertex_count);
+    stream.confidence_property = options.confidence;
     stream.progress = stage_progress(options);
     return stream;
 }
@@ -203,6 +204,8 @@ Constraints constraints_in_core(const RunOptions& options, const PlyFile& ply, c
         constraints.feature = mask_of(read_vertex_indices(options.features, n));
     }
     if (!options.fixed_file.empty()) constraints.fixed = mask_of(read_vertex_indices(options.fixed_file, n));
+    if (!options.confidence.empty())
+        constraints.confidence = normalised_confidence(vertex_property(ply, options.confidence, name), name);
     return constraints;
 }
 

@@ -26,7 +26,10 @@ struct RunOptions {
     /// Feature vertices: "none", "auto" (detect_features(); in core only), a FILE of
     /// 0-based indices, or "prop:NAME" (vertices whose PLY property NAME is non-zero).
     std::string features = "none";
-    std::string fixed_file;           ///< vertices held exactly where they are ("" = none)
+    std::string fixed_file;  ///< vertices held exactly where they are ("" = none)
+    /// PLY vertex property (scanner confidence, quality, intensity) weighting each vertex's data
+    /// terms, normalised to a mean of 1 (Constraints::confidence); "" = none.
+    std::string confidence;
     std::uint64_t memory_budget = 0;  ///< peak resident bytes of the process; 0 = default_memory_budget()
     std::string work_directory;       ///< temporaries and spill files go inside; "" = $TMPDIR or /tmp
     bool keep_work = false;           ///< keep the spill files (their directory is reported)

@@ -218,10 +218,24 @@ SparseMatrix laplacian(const Adjacency& adjacency, const std::vector<double>& we
     return l;
 }
 
+std::vector<double> face_confidence(const Mesh& mesh, const std::vector<double>& confidence) {
+    std::vector<double> weights;
+    if (confidence.empty()) return weights;
+    weights.resize(mesh.face_count());
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        double sum = 0;
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            sum += confidence[mesh.face_indices[c]];
+        const std::uint64_t corners = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+        weights[f] = corners ? sum / static_cast<double>(corners) : 0.0;
+    }
+    return weights;
+}
+
 GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                           const std::vector<double>& data, const std::vector<double>& fixed_values,
                           const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
-                          const SmoothOptions& options) {
+                          const SmoothOptions& options, const std::vector<double>& confidence) {
     const std::uint64_t n = mesh.vertex_count();
     if (n >= static_cast<std::uint64_t>(INT32_MAX)) throw InputError("mesh too large for one system (2^31 vertices)");
     const double lambda2 = options.barycenter_weight * options.barycenter_weight;
@@ -237,6 +251,7 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const st
         }
     const std::uint64_t unknowns = system.vertex_of_unknown.size();
 
+    const std::vector<double> face_weight = face_confidence(mesh, confidence);
     const VertexFaces incidence = vertex_faces(mesh);
     const std::vector<std::uint64_t>& face_offsets_of_vertex = incidence.offsets;
     const std::vector<std::uint32_t>& faces_of_vertex = incidence.faces;
@@ -287,13 +302,15 @@ GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const st
             double* b = &system.rhs[3 * u];
             for (std::uint64_t k = face_offsets_of_vertex[a]; k < face_offsets_of_vertex[a + 1]; ++k) {
                 const std::uint64_t f = faces_of_vertex[k];
+                const double weight = face_weight.empty() ? lambda2 : lambda2 * face_weight[f];
                 for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-                    add(mesh.face_indices[c], lambda2);
-                for (int d = 0; d < 3; ++d) b[d] += lambda2 * face_sum[3 * f + d];
+                    add(mesh.face_indices[c], weight);
+                for (int d = 0; d < 3; ++d) b[d] += weight * face_sum[3 * f + d];
             }
             if (!feature.empty() && feature[a]) {
-                add(a, omega2);
-                for (int d = 0; d < 3; ++d) b[d] += omega2 * data[3 * a + d];
+                const double weight = confidence.empty() ? omega2 : omega2 * confidence[a];
+                add(a, weight);
+                for (int d = 0; d < 3; ++d) b[d] += weight * data[3 * a + d];
             }
             std::sort(pattern.begin(), pattern.end());
             std::uint64_t kept = 0;

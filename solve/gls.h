@@ -88,6 +88,10 @@ struct Constraints {
     std::vector<std::uint8_t> feature;    ///< feature vertices (soft, weight omega)
     std::vector<std::uint8_t> fixed;      ///< hard constraints: held, eliminated from the unknowns
     std::vector<double> fixed_positions;  ///< 3n: where fixed vertices are held; empty = their input positions
+    /// Per-vertex weight (>= 0) of the data terms, the paper's future work: a face's barycenter
+    /// row is weighted by the mean of its corners', a feature row by its vertex's. Empty = 1.
+    /// Scanner confidence normalised to a mean of 1 keeps lambda's meaning.
+    std::vector<double> confidence;
 };
 
 struct SmoothResult {
@@ -187,8 +191,10 @@ class NormalOperator {
 public:
     /// `weights` as from laplacian_weights(); `feature` may be empty. Keeps references to
     /// `mesh`, `adjacency` and `weights`, which must outlive it.
+    /// `confidence` (n, may be empty) weights the data terms as Constraints::confidence says.
     NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
-                   const std::vector<std::uint8_t>& feature, double barycenter_weight, double feature_weight);
+                   const std::vector<std::uint8_t>& feature, double barycenter_weight, double feature_weight,
+                   const std::vector<double>& confidence = {});
     std::uint64_t rows() const { return adjacency_.offsets.size() - 1; }
     /// y = M p for 3 interleaved columns (3n each).
     void apply(const std::vector<double>& p, std::vector<double>& y) const;
@@ -203,6 +209,8 @@ private:
     // z = (Z^T Z v)_a
     void barycenter_term(std::uint64_t a, const double* v, double z[3]) const;
     double transposed_weight(std::uint64_t entry) const;
+    // omega^2 (times the vertex's confidence) for a feature vertex, else 0.
+    double feature_term(std::uint64_t a) const;
 
     const Mesh& mesh_;
     const Adjacency& adjacency_;
@@ -211,6 +219,7 @@ private:
     bool ring_only_ = true;           // all faces are triangles with distinct corners
     VertexFaces incidence_;
     std::vector<std::uint8_t> feature_;
+    std::vector<double> confidence_, face_confidence_;  // empty: 1
     double lambda2_, omega2_;
     mutable std::vector<double> scratch_;  // L p
 };
@@ -226,11 +235,15 @@ struct GlsSystem {
 
 /// Assembles the system row by row. `data` are the noisy positions x (feature and barycenter
 /// terms); `fixed_values` give the positions of fixed vertices (3n, may equal `data`);
-/// `feature` and `fixed` are per-vertex flags (empty = none).
+/// `feature` and `fixed` are per-vertex flags (empty = none); `confidence` weights the data
+/// terms (empty = 1).
 GlsSystem assemble_system(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                           const std::vector<double>& data, const std::vector<double>& fixed_values,
                           const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
-                          const SmoothOptions& options);
+                          const SmoothOptions& options, const std::vector<double>& confidence = {});
+
+/// Each face's data weight: the mean of its corners' `confidence` (empty in, empty out).
+std::vector<double> face_confidence(const Mesh& mesh, const std::vector<double>& confidence);
 
 struct SolveReport {
     std::int64_t iterations = 0;

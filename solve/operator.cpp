@@ -9,15 +9,19 @@ namespace gls {
 
 NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                                const std::vector<std::uint8_t>& feature, double barycenter_weight,
-                               double feature_weight)
+                               double feature_weight, const std::vector<double>& confidence)
     : mesh_(mesh),
       adjacency_(adjacency),
       weights_(weights),
       feature_(feature),
+      confidence_(confidence),
+      face_confidence_(face_confidence(mesh, confidence)),
       lambda2_(barycenter_weight * barycenter_weight),
       omega2_(feature_weight * feature_weight) {
     // On triangles with distinct corners (Z^T Z)_ab is the number of faces on edge ab and
     // (Z^T Z)_aa the number of faces at a, so the 1-ring lists serve the barycenter term too.
+    // With per-face weights the counts no longer serve: the faces are walked.
+    ring_only_ = confidence.empty();
     for (std::uint64_t f = 0; f < mesh.face_count() && ring_only_; ++f) {
         const std::uint64_t c = mesh.face_offsets[f];
         const std::uint32_t* t = &mesh.face_indices[c];
@@ -38,6 +42,11 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
 double NormalOperator::weight(std::uint64_t entry, std::uint64_t row) const {
     return weights_.empty() ? 1.0 / static_cast<double>(adjacency_.offsets[row + 1] - adjacency_.offsets[row])
                             : weights_[entry];
+}
+
+double NormalOperator::feature_term(std::uint64_t a) const {
+    if (feature_.empty() || !feature_[a]) return 0.0;
+    return confidence_.empty() ? omega2_ : omega2_ * confidence_[a];
 }
 
 double NormalOperator::transposed_weight(std::uint64_t entry) const {
@@ -64,12 +73,18 @@ void NormalOperator::barycenter_term(std::uint64_t a, const double* v, double z[
     }
     for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
         const std::uint32_t f = incidence_.faces[k];
+        // Unweighted, the corners go straight into z (the bits of the paper's term).
+        const double weight = face_confidence_.empty() ? 1.0 : face_confidence_[f];
+        double s[3] = {0, 0, 0};
+        double* sum = face_confidence_.empty() ? z : s;
         for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c) {
             const double* q = v + 3 * static_cast<std::uint64_t>(mesh_.face_indices[c]);
-            z[0] += q[0];
-            z[1] += q[1];
-            z[2] += q[2];
+            sum[0] += q[0];
+            sum[1] += q[1];
+            sum[2] += q[2];
         }
+        if (sum == s)
+            for (int d = 0; d < 3; ++d) z[d] += weight * s[d];
     }
 }
 
@@ -112,7 +127,7 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
             }
             double z[3];
             barycenter_term(a, p.data(), z);
-            const double f2 = !feature_.empty() && feature_[a] ? omega2_ : 0.0;
+            const double f2 = feature_term(a);
             for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
         }
     }
@@ -133,11 +148,12 @@ std::vector<double> NormalOperator::diagonal() const {
         } else {
             for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
                 const std::uint32_t f = incidence_.faces[k];
+                const double weight = face_confidence_.empty() ? 1.0 : face_confidence_[f];
                 for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
-                    sum += mesh_.face_indices[c] == static_cast<std::uint32_t>(a) ? lambda2_ : 0.0;
+                    sum += mesh_.face_indices[c] == static_cast<std::uint32_t>(a) ? lambda2_ * weight : 0.0;
             }
         }
-        if (!feature_.empty() && feature_[a]) sum += omega2_;
+        sum += feature_term(a);
         d[a] = sum;
     }
     return d;
@@ -150,7 +166,7 @@ std::vector<double> NormalOperator::data_term(const std::vector<double>& data) c
     for (std::int64_t a = 0; a < n; ++a) {
         double z[3];
         barycenter_term(a, data.data(), z);
-        const double f2 = !feature_.empty() && feature_[a] ? omega2_ : 0.0;
+        const double f2 = feature_term(a);
         for (int d = 0; d < 3; ++d) b[3 * a + d] = lambda2_ * z[d] + f2 * data[3 * a + d];
     }
     return b;

@@ -21,7 +21,8 @@ struct Stage {
 // Solves one GLS system over `mesh`'s faces and returns all positions (fixed ones copied).
 Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind, const std::vector<double>& data,
                   const std::vector<double>& fixed_values, const std::vector<std::uint8_t>& feature,
-                  const std::vector<std::uint8_t>& fixed, const SmoothOptions& options, SmoothResult& totals) {
+                  const std::vector<std::uint8_t>& fixed, const std::vector<double>& confidence,
+                  const SmoothOptions& options, SmoothResult& totals) {
     auto start = std::chrono::steady_clock::now();
     // Vertices with no neighbours in this mesh stay where they are.
     std::vector<std::uint8_t> held = fixed;
@@ -33,7 +34,8 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     const std::vector<double> weights = laplacian_weights(mesh, data, adjacency, kind);
     Stage stage;
     if (options.solver == SolverKind::direct) {
-        const GlsSystem system = assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options);
+        const GlsSystem system =
+            assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options, confidence);
         totals.assemble_seconds += seconds_since(start);
         start = std::chrono::steady_clock::now();
         std::vector<double> x;
@@ -42,13 +44,15 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u)
             for (int c = 0; c < 3; ++c) stage.positions[3 * system.vertex_of_unknown[u] + c] = x[3 * u + c];
     } else {
-        const NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight);
+        const NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight,
+                                confidence);
         const std::vector<double> b = op.data_term(data);
         const bool use_ic = uses_incomplete_cholesky(options);
         std::unique_ptr<IncompleteCholesky> ic;
         std::vector<std::uint32_t> vertex_of_unknown;
         if (use_ic) {
-            GlsSystem system = assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options);
+            GlsSystem system =
+                assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options, confidence);
             ic = std::make_unique<IncompleteCholesky>(system.matrix);
             vertex_of_unknown = std::move(system.vertex_of_unknown);
         }
@@ -123,7 +127,7 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         result.feature_vertices += !constraints.feature.empty() && constraints.feature[v] && !fixed[v] && !isolated;
     }
     const Stage surface = solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature,
-                                      fixed, options, result);
+                                      fixed, constraints.confidence, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
     result.positions = surface.positions;
@@ -150,6 +154,11 @@ void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOpti
         throw InputError("fixed mask size != vertex count");
     if (!constraints.fixed_positions.empty() && constraints.fixed_positions.size() != 3 * n)
         throw InputError("fixed positions size != 3 * vertex count");
+    if (!constraints.confidence.empty() && constraints.confidence.size() != n)
+        throw InputError("confidence size != vertex count");
+    for (std::uint64_t v = 0; v < constraints.confidence.size(); ++v)
+        if (!(constraints.confidence[v] >= 0) || !std::isfinite(constraints.confidence[v]))
+            throw InputError("confidence of vertex " + std::to_string(v) + " is not a finite number >= 0");
 }
 
 }  // namespace
@@ -166,6 +175,7 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     curve_constraints.feature = constraints.feature;
     curve_constraints.fixed = constraints.fixed.empty() ? std::vector<std::uint8_t>(n, 0) : constraints.fixed;
     curve_constraints.fixed_positions = constraints.fixed_positions;
+    curve_constraints.confidence = constraints.confidence;
     for (std::uint64_t v = 0; v < n; ++v) {
         const std::uint64_t degree = curve_adjacency.offsets[v + 1] - curve_adjacency.offsets[v];
         if (degree != 0 && degree != 2) curve_constraints.fixed[v] = 1;

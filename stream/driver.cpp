@@ -24,6 +24,29 @@
 #include "detail/spill.h"
 
 namespace gls {
+
+void check_confidence(const double* values, std::uint64_t count, std::uint64_t first, const std::string& name) {
+    for (std::uint64_t k = 0; k < count; ++k)
+        if (!(values[k] >= 0) || !std::isfinite(values[k]))
+            throw InputError(name + ": vertex " + std::to_string(first + k) + " has confidence " +
+                             std::to_string(values[k]) + "; confidences must be finite numbers >= 0");
+}
+
+double confidence_mean(double sum, std::uint64_t count, const std::string& name) {
+    const double mean = count ? sum / static_cast<double>(count) : 0.0;
+    if (count && !(mean > 0)) throw InputError(name + ": every confidence is 0");
+    return mean;
+}
+
+std::vector<double> normalised_confidence(std::vector<double> values, const std::string& name) {
+    check_confidence(values.data(), values.size(), 0, name);
+    double sum = 0;
+    for (double c : values) sum += c;
+    const double mean = confidence_mean(sum, values.size(), name);
+    for (double& c : values) c /= mean;
+    return values;
+}
+
 namespace stream_detail {
 
 void report_progress(const StreamOptions& options, const char* stage, double done) {
@@ -50,6 +73,8 @@ void record_input(const InputScan& scan, Manifest& manifest, bool checksum) {
     manifest.has_faces = scan.has_faces;
     manifest.output_normals = scan.output_normals;
     manifest.settings.any_feature = scan.any_feature;
+    if (scan.confidence)
+        manifest.settings.confidence_mean = confidence_mean(scan.confidence_sum, scan.vertices, scan.name);
     if (checksum) {
         manifest.input_bytes = std::filesystem::file_size(scan.input);
         manifest.input_checksum = file_checksum(scan.input);

@@ -13,8 +13,14 @@ namespace {
 
 using Side = std::pair<std::uint32_t, std::uint32_t>;
 
+// A side's vertex as its patch holds it.
+struct BoundaryEnd {
+    VertexRecord record;
+    double confidence;  // 0 without a confidence property
+};
+
 // The curves over the boundary vertices (ascending ids), solved.
-BoundaryCurves solve_curves(const std::vector<VertexRecord>& vertices, const std::vector<std::uint32_t>& ids,
+BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std::vector<std::uint32_t>& ids,
                             const std::vector<std::vector<Side>>& sides, const Settings& settings) {
     const std::uint64_t m = vertices.size();
     auto index = [&](std::uint32_t id) {
@@ -32,10 +38,13 @@ BoundaryCurves solve_curves(const std::vector<VertexRecord>& vertices, const std
     curves.positions.resize(3 * m);
     constraints.fixed.assign(m, 0);
     if (settings.any_feature) constraints.feature.assign(m, 0);
+    if (settings.confidence_mean > 0) constraints.confidence.resize(m);
     for (std::uint64_t k = 0; k < m; ++k) {
-        for (int c = 0; c < 3; ++c) curves.positions[3 * k + c] = vertices[k].position[c];
-        constraints.fixed[k] = (vertices[k].flags & fixed_flag) != 0;
-        if (settings.any_feature) constraints.feature[k] = (vertices[k].flags & feature_flag) != 0;
+        const VertexRecord& vertex = vertices[k].record;
+        for (int c = 0; c < 3; ++c) curves.positions[3 * k + c] = vertex.position[c];
+        constraints.fixed[k] = (vertex.flags & fixed_flag) != 0;
+        if (settings.any_feature) constraints.feature[k] = (vertex.flags & feature_flag) != 0;
+        if (settings.confidence_mean > 0) constraints.confidence[k] = vertices[k].confidence / settings.confidence_mean;
     }
     return smooth_curves(curves, constraints, settings.smooth);
 }
@@ -52,32 +61,32 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     }
     report_progress(options, "boundary", 0);
     const std::string patch_directory = work.file("patches");
-    std::vector<std::vector<Side>> sides(settings.patches);         // global ids
-    std::vector<std::vector<VertexRecord>> ends(settings.patches);  // the sides' vertices
+    std::vector<std::vector<Side>> sides(settings.patches);        // global ids
+    std::vector<std::vector<BoundaryEnd>> ends(settings.patches);  // the sides' vertices
     std::uint64_t patches_done = 0;
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
         const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
         for (const auto& [a, b] : core_boundary_sides(patch)) {
             sides[q].emplace_back(patch.vertices[a].id, patch.vertices[b].id);
-            ends[q].push_back(patch.vertices[a]);
-            ends[q].push_back(patch.vertices[b]);
+            for (const std::uint32_t end : {a, b})
+                ends[q].push_back({patch.vertices[end], patch.confidence.empty() ? 0.0 : patch.confidence[end]});
         }
 #pragma omp critical(gls_boundary_progress)
         report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
     }
     // The boundary vertices, ascending, with their positions and flags from the patches.
-    std::vector<VertexRecord> vertices;
+    std::vector<BoundaryEnd> vertices;
     for (auto& patch_ends : ends) {
         vertices.insert(vertices.end(), patch_ends.begin(), patch_ends.end());
-        std::vector<VertexRecord>().swap(patch_ends);
+        std::vector<BoundaryEnd>().swap(patch_ends);
     }
     std::sort(vertices.begin(), vertices.end(),
-              [](const VertexRecord& a, const VertexRecord& b) { return a.id < b.id; });
+              [](const BoundaryEnd& a, const BoundaryEnd& b) { return a.record.id < b.record.id; });
     vertices.erase(std::unique(vertices.begin(), vertices.end(),
-                               [](const VertexRecord& a, const VertexRecord& b) { return a.id == b.id; }),
+                               [](const BoundaryEnd& a, const BoundaryEnd& b) { return a.record.id == b.record.id; }),
                    vertices.end());
-    for (const VertexRecord& v : vertices) boundary.ids.push_back(v.id);
+    for (const BoundaryEnd& v : vertices) boundary.ids.push_back(v.record.id);
     if (!vertices.empty()) {
         BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, settings);
         boundary.positions = std::move(solved.positions);

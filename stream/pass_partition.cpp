@@ -46,14 +46,23 @@ void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPar
                     const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
     const std::uint64_t n = scan.vertices;
     Buckets vertex_buckets(work.file("patches"), "vtx", settings.patches, budget.bucket_bytes(settings.patches));
-    SequentialPositions positions(work.file("positions.bin"));
+    SequentialValues positions(work.file("positions.bin"));
     FileWriter voxels(work.file("voxels.bin"));
     SequentialFlags flags(work.file("flags.bin"), scan.constrained);
+    // Each routed vertex's confidence goes to patches/P.cnf, in the order of P.vtx.
+    std::unique_ptr<SequentialValues> confidence;
+    std::unique_ptr<Buckets> confidence_buckets;
+    if (scan.confidence) {
+        confidence = std::make_unique<SequentialValues>(work.file("confidence.bin"), 1);
+        confidence_buckets = std::make_unique<Buckets>(work.file("patches"), "cnf", settings.patches,
+                                                       budget.bucket_bytes(settings.patches));
+    }
     std::vector<std::uint32_t> chunk_voxels;
     for (std::uint64_t first = 0; first < n; first += chunk_records) {
         const std::uint64_t count = std::min(chunk_records, n - first);
         const double* p = positions.next(count);
         const std::uint32_t* chunk_flags = flags.next(count);
+        const double* chunk_confidence = confidence ? confidence->next(count) : nullptr;
         chunk_voxels.resize(count);
         for (std::uint64_t k = 0; k < count; ++k) {
             VertexRecord record{
@@ -65,12 +74,14 @@ void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPar
             for (std::size_t j = 0; j < near_count; ++j) {
                 record.flags = chunk_flags[k] | (near[j] == home ? home_flag : 0);
                 vertex_buckets.add(near[j], &record, sizeof record);
+                if (confidence_buckets) confidence_buckets->add(near[j], &chunk_confidence[k], sizeof(double));
             }
         }
         voxels.write(chunk_voxels.data(), count * sizeof(std::uint32_t));
         report_progress(options, "route", 0.5 * static_cast<double>(first + count) / n);
     }
     vertex_buckets.finish();
+    if (confidence_buckets) confidence_buckets->finish();
     voxels.close();
 }
 
@@ -122,7 +133,7 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
     SpatialPartition partition(empty ? origin : scan.box.lo, empty ? origin : scan.box.hi,
                                std::max<std::uint64_t>(n, 1), report.patch_vertices, margin / 8);
     {
-        SequentialPositions positions(work.file("positions.bin"));
+        SequentialValues positions(work.file("positions.bin"));
         for (std::uint64_t first = 0; first < n; first += chunk_records) {
             const std::uint64_t count = std::min(chunk_records, n - first);
             partition.count(positions.next(count), count);
@@ -145,6 +156,7 @@ void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartiti
     // Everything later reads the patches: dropped now, these pages need never reach the disk.
     work.discard("flags.bin");
     work.discard("positions.bin");
+    work.discard("confidence.bin");
     route_faces(scan, work, partition, settings, budget, options);
     work.discard("voxels.bin");
 }

@@ -32,8 +32,10 @@ void inspect_header(InputScan& scan, const StreamOptions& options) {
     scan.face_element = scan.has_faces ? static_cast<std::size_t>(source.element) : 0;
     scan.face_records = scan.has_faces ? header.elements[scan.face_element].count : 0;
     scan.output_normals = has_normals(header.elements[scan.vertex_element]);
-    if (!options.feature_property.empty() && header.elements[scan.vertex_element].find(options.feature_property) < 0)
-        throw InputError(scan.name + ": vertex element has no property '" + options.feature_property + "'");
+    for (const std::string* property : {&options.feature_property, &options.confidence_property})
+        if (!property->empty() && header.elements[scan.vertex_element].find(*property) < 0)
+            throw InputError(scan.name + ": vertex element has no property '" + *property + "'");
+    scan.confidence = !options.confidence_property.empty();
 }
 
 std::vector<std::uint64_t> sorted(std::vector<std::uint64_t> list) {
@@ -58,6 +60,7 @@ public:
         scan.any_feature = !features_.empty() || !options.feature_property.empty();
         scan.constrained = scan.any_feature || !fixed_.empty();
         if (scan.constrained) flags_ = std::make_unique<FileWriter>(work.file("flags.bin"));
+        if (scan.confidence) confidence_ = std::make_unique<FileWriter>(work.file("confidence.bin"));
         if (scan.vertices == 0) finish();
     }
     bool done() const { return done_; }
@@ -76,6 +79,12 @@ public:
         for (std::uint64_t k = 0; k < chunk.count; ++k) {
             scan_.box.add(&xyz_[3 * k]);
             flags_of_chunk_[k] = flags_of(first + k, property.empty() ? 0.0 : property[k]);
+        }
+        if (confidence_) {
+            const std::vector<double> confidence = element_property(chunk, options_.confidence_property, scan_.name);
+            check_confidence(confidence.data(), chunk.count, first, scan_.name);
+            for (double c : confidence) scan_.confidence_sum += c;
+            confidence_->write(confidence.data(), confidence.size() * sizeof(double));
         }
         positions_.write(xyz_.data(), xyz_.size() * sizeof(double));
         if (flags_) flags_->write(flags_of_chunk_.data(), flags_of_chunk_.size() * sizeof(std::uint32_t));
@@ -101,6 +110,7 @@ private:
     void finish() {
         positions_.close();
         if (flags_) flags_->close();
+        if (confidence_) confidence_->close();
         done_ = true;
     }
     InputScan& scan_;
@@ -109,7 +119,7 @@ private:
     const std::vector<std::uint64_t> features_, fixed_;
     std::size_t next_feature_ = 0, next_fixed_ = 0;
     FileWriter positions_;
-    std::unique_ptr<FileWriter> flags_;
+    std::unique_ptr<FileWriter> flags_, confidence_;
     std::vector<double> xyz_;
     std::vector<std::uint32_t> flags_of_chunk_;
     bool done_ = false;

@@ -89,6 +89,11 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
         for (int c = 0; c < 3; ++c) input.mesh.positions[3 * i + c] = input.vertices[i].position[c];
     input.truncated.assign(n, 0);
     input.mesh.face_offsets.push_back(0);
+    const std::string confidence = patch_path(directory, patch, "cnf");
+    if (fs::exists(confidence)) {
+        input.confidence = read_records<double>(confidence);
+        if (input.confidence.size() != n) throw IoError(confidence + ": spill file does not match its patch");
+    }
     const std::string faces = patch_path(directory, patch, "fac");
     if (!fs::exists(faces)) return input;
     const LocalIndex index(input.vertices);

@@ -69,9 +69,9 @@ void write_pass(const Manifest& manifest, const WorkDirectory& work, const std::
     if (manifest.output_format >= 0) header.format = static_cast<PlyFormat>(manifest.output_format);
     const std::string text = ply_header(header, header.format);
     out.write(text.data(), text.size());
-    SequentialPositions positions(result);
-    std::unique_ptr<SequentialPositions> normals;
-    if (manifest.output_normals) normals = std::make_unique<SequentialPositions>(work.file("normals.bin"));
+    SequentialValues positions(result);
+    std::unique_ptr<SequentialValues> normals;
+    if (manifest.output_normals) normals = std::make_unique<SequentialValues>(work.file("normals.bin"));
     PlyElement chunk;
     std::uint64_t written = 0;
     for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {

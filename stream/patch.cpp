@@ -77,6 +77,7 @@ PatchSystem patch_system(const PatchInput& input, const VertexFaces& incidence, 
     constraints.fixed.assign(m, 0);
     constraints.fixed_positions.resize(3 * m);
     if (settings.any_feature) constraints.feature.assign(m, 0);
+    if (settings.confidence_mean > 0) constraints.confidence.resize(m);
     system.exact.assign(m, 0);
     ResultHeader& stats = system.stats;
     for (std::uint64_t k = 0; k < m; ++k) {
@@ -100,6 +101,7 @@ PatchSystem patch_system(const PatchInput& input, const VertexFaces& incidence, 
             constraints.fixed_positions[3 * k + c] = held_at[c];
         }
         if (settings.any_feature) constraints.feature[k] = (record.flags & feature_flag) != 0;
+        if (settings.confidence_mean > 0) constraints.confidence[k] = input.confidence[i] / settings.confidence_mean;
         if (record.flags & home_flag) {
             const bool isolated = incidence.offsets[i + 1] == incidence.offsets[i];
             stats.fixed += (record.flags & fixed_flag) || isolated;

@@ -37,8 +37,21 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
         p.type = PlyType::float64;
         vertices.properties.push_back(p);
     }
-    vertices.data.resize(mesh.positions.size() * sizeof(double));
-    if (!mesh.positions.empty()) std::memcpy(vertices.data.data(), mesh.positions.data(), vertices.data.size());
+    const bool confidence = !constraints.confidence.empty();
+    if (confidence) {
+        PlyProperty p;
+        p.name = "confidence";
+        p.type = PlyType::float64;
+        vertices.properties.push_back(p);
+    }
+    const std::size_t per_vertex = confidence ? 4 : 3;
+    vertices.data.resize(per_vertex * n * sizeof(double));
+    for (std::uint64_t v = 0; v < n; ++v) {
+        double record[4];
+        for (int c = 0; c < 3; ++c) record[c] = mesh.positions[3 * v + c];
+        if (confidence) record[3] = constraints.confidence[v];
+        std::memcpy(vertices.data.data() + per_vertex * v * sizeof(double), record, per_vertex * sizeof(double));
+    }
     PlyElement faces;
     faces.name = "face";
     faces.count = mesh.face_count();
@@ -64,6 +77,7 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
     stream.patches = options;
     stream.work_directory = directory.path();
     stream.progress = options.smooth.progress;
+    if (confidence) stream.confidence_property = "confidence";
     for (std::uint64_t v = 0; v < n; ++v) {
         if (!constraints.feature.empty() && constraints.feature[v]) stream.feature_vertices.push_back(v);
         if (!constraints.fixed.empty() && constraints.fixed[v]) stream.fixed_vertices.push_back(v);

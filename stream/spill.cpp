@@ -73,6 +73,7 @@ std::vector<T> read_records(const std::string& path) {
 }
 template std::vector<VertexRecord> read_records(const std::string&);
 template std::vector<std::uint32_t> read_records(const std::string&);
+template std::vector<double> read_records(const std::string&);
 
 template <typename T, std::size_t K>
 BlockCache<T, K>::BlockCache(const std::string& path, std::uint64_t vertices, std::uint64_t bytes)
@@ -151,10 +152,11 @@ const std::uint32_t* SequentialFlags::next(std::uint64_t vertices) {
     return buffer_.data();
 }
 
-SequentialPositions::SequentialPositions(const std::string& path) : in_(path) {}
+SequentialValues::SequentialValues(const std::string& path, std::size_t per_vertex)
+    : in_(path), per_vertex_(per_vertex) {}
 
-const double* SequentialPositions::next(std::uint64_t vertices) {
-    buffer_.resize(3 * vertices);
+const double* SequentialValues::next(std::uint64_t vertices) {
+    buffer_.resize(per_vertex_ * vertices);
     in_.read_exactly(buffer_.data(), buffer_.size() * sizeof(double));
     return buffer_.data();
 }

@@ -39,10 +39,13 @@ int default_halo_rings(double lambda);
 /// its memory budget.
 struct StreamOptions {
     PatchOptions patches;
-    std::uint64_t memory_budget = 0;              ///< peak resident bytes of the process; 0 = default_memory_budget()
-    std::string work_directory;                   ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
-    bool keep_work = false;                       ///< keep the spill files (their directory is reported)
-    std::string feature_property;                 ///< vertices with this PLY property non-zero are features
+    std::uint64_t memory_budget = 0;  ///< peak resident bytes of the process; 0 = default_memory_budget()
+    std::string work_directory;       ///< spill files go in a new directory inside; "" = $TMPDIR or /tmp
+    bool keep_work = false;           ///< keep the spill files (their directory is reported)
+    std::string feature_property;     ///< vertices with this PLY property non-zero are features
+    /// PLY vertex property weighting each vertex's data terms (Constraints::confidence),
+    /// normalised to a mean of 1 over the scan; "" = none.
+    std::string confidence_property;
     std::vector<std::uint64_t> feature_vertices;  ///< feature vertex indices (any order)
     std::vector<std::uint64_t> fixed_vertices;    ///< vertices held exactly where they are
     int output_format = -1;                       ///< a PlyFormat, or -1 for the input's
@@ -121,13 +124,21 @@ struct StreamStatus {
 };
 StreamStatus stream_status(const std::string& work_directory);
 
+/// Refuses (InputError naming `name` and the vertex) a confidence that is not a finite number
+/// >= 0 among `count` values of vertices first, first + 1, ...
+void check_confidence(const double* values, std::uint64_t count, std::uint64_t first, const std::string& name);
+/// Every confidence divided by their mean, so that lambda keeps its meaning; refuses
+/// (InputError) values that check_confidence() refuses and a mean of 0.
+std::vector<double> normalised_confidence(std::vector<double> values, const std::string& name);
+
 /// Bytes of memory an in-core smooth of `vertices` and `faces` with `options` needs (measured
 /// with the CG solver: 431 MiB for a 1M-vertex torus with Jacobi, 1074 MiB with IC(0)).
 std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const SmoothOptions& options);
 
 /// Smooths `mesh` with smooth_stream(), through files in a directory made inside
 /// `work_directory` ("" = the system's temporary directory) and removed at the end. Same
-/// inputs and result as gls::smooth() (fixed vertices are held at their input positions);
+/// inputs and result as gls::smooth() (fixed vertices are held at their input positions;
+/// confidence is normalised to a mean of 1, as smooth_file() does, so pass it normalised);
 /// the result agrees with it to the halo's accuracy and is identical for any thread count.
 SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, const PatchOptions& options,
                             StreamReport* report = nullptr, const std::string& work_directory = "");

@@ -89,6 +89,7 @@ void manifest_fields(M& manifest, Field field) {
     field("halo_rings", manifest.settings.rings);
     field("blend_rings", manifest.settings.blend_rings);
     field("any_feature", manifest.settings.any_feature);
+    field("confidence_mean", manifest.settings.confidence_mean);
     for_each_smoothing_field(manifest.settings.smooth,
                              [&](const char* key, const char*, auto& value) { field(key, value); });
 }
@@ -157,7 +158,7 @@ Manifest plan(const StreamOptions& options) {
     std::vector<std::uint64_t> features = options.feature_vertices, fixed = options.fixed_vertices;
     std::sort(features.begin(), features.end());
     std::sort(fixed.begin(), fixed.end());
-    std::uint64_t hash = std::hash<std::string>{}(options.feature_property);
+    std::uint64_t hash = std::hash<std::string>{}(options.feature_property + "\n" + options.confidence_property);
     for (const auto* list : {&features, &fixed}) {
         hash = side_hash(static_cast<std::uint32_t>(hash >> 32), static_cast<std::uint32_t>(hash)) ^ list->size();
         for (std::uint64_t v : *list)
@@ -225,7 +226,8 @@ void check_same_run(const Manifest& found, const Manifest& planned, const std::s
     differs("halo", found.settings.rings != planned.settings.rings);
     differs("pass count", found.passes != planned.passes);
     differs("output encoding", found.output_format != planned.output_format);
-    differs("set of feature or fixed vertices", found.constraints_checksum != planned.constraints_checksum);
+    differs("set of feature or fixed vertices or confidence property",
+            found.constraints_checksum != planned.constraints_checksum);
     differs("patch size", planned.patch_vertices != 0 && found.patch_vertices != planned.patch_vertices);
 }
 

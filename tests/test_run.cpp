@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -207,4 +208,74 @@ TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {
     const gls::RunReport torus = gls::smooth_file(path("in.ply"), path("c.ply"), options);
     EXPECT_EQ(torus.thin_faces, 0u);
     EXPECT_TRUE(torus.warnings.empty());
+}
+
+// A scan whose confidence marks a noisier half: weighting by it comes closer to the clean
+// surface than ignoring it, in core and out of core alike.
+TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
+    gls::SynthOptions synth;
+    synth.vertices = 20000;
+    synth.noise = 0.1;
+    const gls::SynthMeshes quiet = gls::make_synthetic(synth);
+    synth.noise = 0.5;
+    synth.seed = 2;
+    const gls::SynthMeshes loud = gls::make_synthetic(synth);
+    const std::uint64_t n = quiet.noisy.vertex_count();
+    gls::PlyFile ply;
+    gls::PlyElement vertices;
+    vertices.name = "vertex";
+    vertices.count = n;
+    for (const char* name : {"x", "y", "z", "quality"})
+        vertices.properties.push_back({name, gls::PlyType::float32, false, gls::PlyType::uint8, "", ""});
+    for (std::uint64_t v = 0; v < n; ++v) {
+        const bool noisy_half = quiet.clean.positions[3 * v] < 0;
+        const gls::Mesh& source = noisy_half ? loud.noisy : quiet.noisy;
+        float record[4] = {static_cast<float>(source.positions[3 * v]), static_cast<float>(source.positions[3 * v + 1]),
+                           static_cast<float>(source.positions[3 * v + 2]), noisy_half ? 0.1f : 1.0f};
+        const auto* bytes = reinterpret_cast<const std::uint8_t*>(record);
+        vertices.data.insert(vertices.data.end(), bytes, bytes + sizeof record);
+    }
+    gls::PlyElement faces;
+    faces.name = "face";
+    faces.count = quiet.clean.face_count();
+    faces.properties.push_back({"vertex_indices", gls::PlyType::int32, true, gls::PlyType::uint8, "", ""});
+    for (std::uint64_t f = 0; f < faces.count; ++f) {
+        faces.data.push_back(3);
+        const auto* bytes = reinterpret_cast<const std::uint8_t*>(&quiet.clean.face_indices[3 * f]);
+        faces.data.insert(faces.data.end(), bytes, bytes + 12);
+    }
+    ply.elements = {vertices, faces};
+    gls::write_ply(ply, path("mixed.ply"), gls::PlyFormat::binary_little_endian);
+
+    auto rms = [&](const std::string& file) {
+        return gls::compare_meshes(gls::extract_mesh(gls::read_ply(file), file), quiet.clean).surface_rms_h;
+    };
+    gls::RunOptions options;
+    gls::smooth_file(path("mixed.ply"), path("plain.ply"), options);
+    options.confidence = "quality";
+    gls::smooth_file(path("mixed.ply"), path("weighted.ply"), options);
+    options.mode = gls::RunMode::out_of_core;
+    options.patches.patch_vertices = 500;
+    const gls::RunReport streamed = gls::smooth_file(path("mixed.ply"), path("streamed.ply"), options);
+    EXPECT_GE(streamed.patches, 32u);
+    const double plain = rms(path("plain.ply")), weighted = rms(path("weighted.ply"));
+    std::printf("RMS to the clean surface: input %.4f h, plain %.4f h, weighted %.4f h, out of core %.4f h\n",
+                rms(path("mixed.ply")), plain, weighted, rms(path("streamed.ply")));
+    EXPECT_LT(weighted, 0.95 * plain);
+    EXPECT_NEAR(rms(path("streamed.ply")), weighted, 1e-4);
+    // A negative confidence is refused, naming the file and the vertex, in both modes.
+    gls::PlyFile bad = gls::read_ply(path("mixed.ply"));
+    float minus = -1;
+    std::memcpy(bad.elements[0].data.data() + 16 * 123 + 12, &minus, 4);
+    gls::write_ply(bad, path("bad.ply"), gls::PlyFormat::binary_little_endian);
+    for (auto mode : {gls::RunMode::in_core, gls::RunMode::out_of_core}) {
+        options.mode = mode;
+        try {
+            gls::smooth_file(path("bad.ply"), path("o.ply"), options);
+            ADD_FAILURE() << "accepted a negative confidence";
+        } catch (const gls::InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("bad.ply: vertex 123 has confidence"), std::string::npos) << e.what();
+        }
+    }
+    EXPECT_FALSE(fs::exists(path("o.ply")));
 }

@@ -543,3 +543,36 @@ TEST(RealScans, CgAgreesWithDirectSolve) {
 }
 
 }  // namespace
+
+namespace {
+
+// Confidence weights: all equal to 1 is the paper's system; any weights keep CG = direct and
+// the normal matrix symmetric positive definite (its CG converges); negative ones are refused.
+TEST(Gls, ConfidenceWeightsTheDataTerms) {
+    gls::SynthOptions o;
+    o.shape = gls::SynthShape::sheet;
+    o.vertices = 20000;
+    const auto meshes = gls::make_synthetic(o);
+    const std::uint64_t n = meshes.noisy.vertex_count();
+    const double h = gls::mean_edge_length(meshes.noisy);
+    gls::Constraints ones;
+    ones.confidence.assign(n, 1.0);
+    const auto plain = gls::smooth(meshes.noisy, {}, with(0.05));
+    EXPECT_LT(max_vertex_distance(gls::smooth(meshes.noisy, ones, with(0.05)).positions, plain.positions) / h, 1e-9);
+    gls::Constraints varied;
+    varied.confidence.resize(n);
+    varied.feature.assign(n, 0);
+    for (std::uint64_t v = 0; v < n; ++v) {
+        varied.confidence[v] = v % 3 == 0 ? 0.1 : 1.6;
+        varied.feature[v] = v % 97 == 0;
+    }
+    const auto direct = gls::smooth(meshes.noisy, varied, with(0.05));
+    const auto cg = gls::smooth(meshes.noisy, varied, with(0.05, gls::SolverKind::conjugate_gradient));
+    EXPECT_LT(max_vertex_distance(cg.positions, direct.positions) / h, 1e-4);
+    EXPECT_LE(cg.residual, SmoothOptions{}.tolerance);
+    EXPECT_GT(max_vertex_distance(direct.positions, plain.positions) / h, 1e-3) << "the weights change the result";
+    varied.confidence[7] = -1;
+    EXPECT_THROW(gls::smooth(meshes.noisy, varied, with(0.05)), gls::InputError);
+}
+
+}  // namespace

@@ -271,3 +271,30 @@ TEST(Stream, TinyBuffersGiveTheSameBytes) {
     EXPECT_LT(max_distance_h(meshes.noisy, gls::extract_mesh(output, "out").positions, reference.positions), 1e-4);
     std::filesystem::remove_all(directory);
 }
+
+namespace {
+
+// Confidence weights and features crossing 32+ patches: the exact solve's result.
+TEST(Patches, ConfidenceAndFeaturesAgreeWithTheExactSolve) {
+    const auto meshes = synthetic(gls::SynthShape::torus, 40000);
+    const std::uint64_t n = meshes.noisy.vertex_count();
+    gls::Constraints constraints;
+    constraints.confidence.resize(n);
+    constraints.feature.assign(n, 0);
+    std::mt19937 random(5);
+    std::uniform_real_distribution<double> spread(0.2, 2.0);
+    double sum = 0;
+    for (std::uint64_t v = 0; v < n; ++v) sum += constraints.confidence[v] = spread(random);
+    for (double& c : constraints.confidence) c /= sum / static_cast<double>(n);
+    for (std::uint64_t v = 0; v < n; v += 50) constraints.feature[v] = 1;
+    const auto reference = exact(meshes.noisy, constraints, 0.05);
+    gls::StreamReport report;
+    const auto result = gls::smooth_patches(meshes.noisy, constraints, patched(0.05, 1200), &report);
+    EXPECT_GE(report.patches, 32u);
+    EXPECT_LT(max_distance_h(meshes.noisy, result.positions, reference.positions), 1e-4);
+    // The weights change the result: this is not the unweighted solve.
+    const auto unweighted = exact(meshes.noisy, {{}, constraints.feature, {}, {}}, 0.05);
+    EXPECT_GT(max_distance_h(meshes.noisy, unweighted.positions, reference.positions), 1e-3);
+}
+
+}  // namespace

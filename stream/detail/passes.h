@@ -20,6 +20,8 @@ struct InputScan {
     std::string name;   ///< the input as messages name it
     std::size_t vertex_element = 0, face_element = 0;
     bool has_faces = false, output_normals = false, any_feature = false, constrained = false;
+    bool confidence = false;    ///< confidence.bin was written
+    double confidence_sum = 0;  ///< of the confidence property, in vertex order
     std::string faces_from = "none";
     std::uint64_t vertices = 0;
     std::uint64_t face_records = 0;  ///< records of the face element

@@ -23,6 +23,8 @@ struct Settings {
     int rings = 0;        ///< R: halo rings around each core
     int blend_rings = 0;  ///< rings of each patch that the blend uses (R / 4, at least 1)
     bool any_feature = false;
+    /// The mean of the input's confidence property, which every confidence is divided by; 0: none.
+    double confidence_mean = 0;
     SmoothOptions smooth;
 };
 
@@ -40,6 +42,7 @@ struct Boundary {
 /// loaded corners marked in `truncated`.
 struct PatchInput {
     std::vector<VertexRecord> vertices;
+    std::vector<double> confidence;  ///< per vertex, as in the input; empty: none
     Mesh mesh;
     std::vector<std::uint8_t> truncated;
 };

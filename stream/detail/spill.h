@@ -111,14 +111,15 @@ private:
     std::vector<std::uint32_t> buffer_;
 };
 
-/// Three doubles per vertex, in order, from a file, chunk by chunk.
-class SequentialPositions {
+/// `per_vertex` doubles per vertex (positions: 3), in order, from a file, chunk by chunk.
+class SequentialValues {
 public:
-    explicit SequentialPositions(const std::string& path);
+    explicit SequentialValues(const std::string& path, std::size_t per_vertex = 3);
     const double* next(std::uint64_t vertices);
 
 private:
     FileReader in_;
+    std::size_t per_vertex_;
     std::vector<double> buffer_;
 };
 
