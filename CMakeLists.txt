@@ -58,7 +58,7 @@ gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp 
 target_link_libraries(gls_io PUBLIC gls_core)
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
-gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp)
+gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp)
 target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::pcl PkgConfig::FLANN gls_deps::cholmod)
 
 # partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).
@@ -67,7 +67,7 @@ target_link_libraries(gls_partition PUBLIC gls_core PRIVATE OpenVDB::openvdb)
 
 # stream: the patch driver over partition and solve.
 gls_library(stream stream/memory.cpp stream/spill.cpp stream/work.cpp stream/patch.cpp stream/pass_read.cpp
-  stream/pass_partition.cpp stream/pass_boundary.cpp stream/pass_solve.cpp stream/pass_blend.cpp stream/pass_write.cpp
+  stream/pass_partition.cpp stream/pass_noise.cpp stream/pass_boundary.cpp stream/pass_solve.cpp stream/pass_blend.cpp stream/pass_write.cpp
   stream/driver.cpp stream/staged.cpp stream/patches.cpp)
 target_link_libraries(gls_stream PUBLIC gls_io gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
@@ -109,6 +109,9 @@ if(GLS_BUILD_BENCH)
   add_executable(gls_irregular bench/irregular.cpp)
   target_link_libraries(gls_irregular PRIVATE gls_solve gls_tools)
   gls_warnings(gls_irregular)
+  add_executable(gls_lambda bench/lambda.cpp)
+  target_link_libraries(gls_lambda PRIVATE gls_solve gls_tools)
+  gls_warnings(gls_lambda)
 endif()
 
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.

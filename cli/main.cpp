@@ -343,17 +343,17 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
             r.faces_from == "face" || r.faces_from == "none" ? "" : " (triangles from " + r.faces_from + ")";
         if (r.out_of_core)
             std::fprintf(stderr,
-                         "gls: %llu vertices, %llu faces%s, out of core in %llu patches (halo %d rings, %d passes), up "
-                         "to %lld iterations, residual %.2e, %.2f s\n",
+                         "gls: %llu vertices, %llu faces%s, noise %.3f h, out of core in %llu patches (halo %d rings, "
+                         "%d passes), up to %lld iterations, residual %.2e, %.2f s\n",
                          static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
-                         decoded.c_str(), static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
+                         decoded.c_str(), r.noise_h, static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
                          static_cast<long long>(r.max_iterations), r.residual, r.seconds.total);
         else
             std::fprintf(stderr,
-                         "gls: %llu vertices, %llu faces%s, %llu feature vertices, %llu boundary vertices, solver %s, "
-                         "%lld iterations, residual %.2e, %.2f s\n",
+                         "gls: %llu vertices, %llu faces%s, noise %.3f h, %llu feature vertices, %llu boundary "
+                         "vertices, solver %s, %lld iterations, residual %.2e, %.2f s\n",
                          static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
-                         decoded.c_str(), static_cast<unsigned long long>(r.feature_vertices),
+                         decoded.c_str(), r.noise_h, static_cast<unsigned long long>(r.feature_vertices),
                          static_cast<unsigned long long>(r.boundary_vertices), r.direct ? "direct" : "cg",
                          static_cast<long long>(r.max_iterations), r.residual, r.seconds.total);
         if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());

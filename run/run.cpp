@@ -149,6 +149,7 @@ RunReport from_stream(const StreamReport& r) {
     report.vertices = r.vertices;
     report.faces = r.faces;
     report.thin_faces = r.thin_faces;
+    report.noise_h = r.noise_h;
     report.faces_from = r.faces_from;
     report.feature_vertices = r.feature_vertices;
     report.fixed_vertices = r.fixed_vertices;
@@ -232,6 +233,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();
     report.thin_faces = thin_faces(mesh);
+    report.noise_h = estimate_noise(mesh, build_adjacency(mesh)).sigma_h();
     phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) +
                        " faces (" + report.input_format + ")");
     report.seconds.read = seconds_since(clock);
@@ -398,7 +400,7 @@ std::string report_json(const RunReport& r) {
     seconds.number("write", r.seconds.write).number("total", r.seconds.total);
     iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
     json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
-    json.count("thin_faces", r.thin_faces);
+    json.count("thin_faces", r.thin_faces).number("noise_h", r.noise_h);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
     json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");

@@ -50,6 +50,9 @@ struct RunReport {
     /// Faces with face_aspect() above thin_face_aspect (long thin triangles, as CAD exports
     /// have); above irregular_thin_share of the faces the run warns.
     std::uint64_t thin_faces = 0;
+    /// The scan's noise, estimated from local fits (estimate_noise()), in units of its mean
+    /// side length with the noise's lengthening taken out.
+    double noise_h = 0;
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     std::uint64_t patches = 1, patch_vertices = 0, max_region_vertices = 0, truncated_vertices = 0;
     int halo_rings = 0, passes = 1;

@@ -132,9 +132,47 @@ std::vector<std::uint8_t> detect_features(const Mesh& mesh, const FeatureOptions
 /// Mean length of the mesh's distinct edges (0 for a mesh without edges).
 double mean_edge_length(const Mesh& mesh);
 
-// --- Building blocks, exposed for patch solvers and tests --------------------------------
-
 struct Adjacency;
+
+/// Scanner noise: the standard deviation of each vertex's offset from the smooth surface,
+/// estimated from local fits (a plane by PCA over the vertex's 2-ring, then a quadric height
+/// field over it, the vertex itself left out). Each residual is divided by sqrt(1 + q), q the
+/// fit's own variance at the vertex in units of the noise's, so the estimate needs no
+/// calibration; the median of |r| (x 1.4826) makes it robust to edges and outliers. A sample of
+/// at most about noise_samples vertices (every k-th vertex by index) is fitted.
+constexpr std::uint64_t noise_samples = 20000;
+/// The stride of that sample for a mesh of `vertices` vertices.
+std::uint64_t noise_sample_stride(std::uint64_t vertices);
+/// The scaled residual of vertex `v` (model units), or NaN when its 2-ring has fewer than 10
+/// vertices or is degenerate. Depends only on the 2-ring, so a patch holding it gives the bits
+/// the whole mesh gives.
+double noise_residual(const Mesh& mesh, const Adjacency& adjacency, std::uint32_t v);
+/// The noise's standard deviation (model units) from residuals (NaN ones skipped); 0 if none.
+double noise_from_residuals(std::vector<double> residuals);
+/// The lengths of the face sides, each side counted once per face (in the order the
+/// out-of-core read pass streams them, so both give the same bits).
+struct SideLengths {
+    double sum = 0, sum_squares = 0;
+    std::uint64_t count = 0;
+    void add(double length) {
+        sum += length;
+        sum_squares += length * length;
+        ++count;
+    }
+    /// The mean side length with the noise's lengthening taken out: noise of `sigma` (model
+    /// units) across a side adds about 2 sigma^2 to its square. The unit h of the noise.
+    double denoised_mean(double sigma) const;
+};
+SideLengths face_side_lengths(const Mesh& mesh);
+struct NoiseEstimate {
+    double sigma = 0;  ///< model units
+    double h = 0;      ///< SideLengths::denoised_mean(sigma)
+    /// The noise in units of h.
+    double sigma_h() const { return h > 0 ? sigma / h : 0.0; }
+};
+NoiseEstimate estimate_noise(const Mesh& mesh, const Adjacency& adjacency);
+
+// --- Building blocks, exposed for patch solvers and tests --------------------------------
 
 /// The first step of smooth(): open boundary loops (sides used by one face) smoothed as curves
 /// by a 1-D GLS, with curve ends and junctions held. `positions` (3n) are the input's except on

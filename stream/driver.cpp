@@ -105,6 +105,7 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     const auto route_start = std::chrono::steady_clock::now();
     route_pass(scan, work, partition, manifest.settings, budget, options);
     report.partition_seconds += seconds_since(route_start);
+    manifest.noise_h = noise_pass(work, manifest.settings, scan, options, report).sigma_h();
     const Boundary boundary = boundary_pass(work, manifest.settings, scan, options, report);
 
     record_figures(report, manifest);

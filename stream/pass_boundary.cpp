@@ -56,7 +56,7 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     const auto start = std::chrono::steady_clock::now();
     Boundary boundary;
     if (!settings.smooth.smooth_boundaries || scan.unpaired_sides == 0) {
-        report.boundary_seconds = seconds_since(start);
+        report.boundary_seconds += seconds_since(start);
         return boundary;
     }
     report_progress(options, "boundary", 0);
@@ -95,7 +95,7 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
         report.boundary_curves = solved.curves;
     }
     report_progress(options, "boundary", 1);
-    report.boundary_seconds = seconds_since(start);
+    report.boundary_seconds += seconds_since(start);
     return boundary;
 }
 

@@ -33,7 +33,7 @@ std::uint64_t disk_estimate(const InputScan& scan, const SpatialPartition& parti
     const double copies = static_cast<double>(partition.routed_vertices());
     const double share = scan.vertices ? copies / static_cast<double>(scan.vertices) : 1.0;
     const double corners =
-        scan.polygons ? static_cast<double>(scan.edge_count) / static_cast<double>(scan.polygons) : 3.0;
+        scan.polygons ? static_cast<double>(scan.sides.count) / static_cast<double>(scan.polygons) : 3.0;
     const double vertices = static_cast<double>(scan.vertices), faces = static_cast<double>(scan.polygons);
     return static_cast<std::uint64_t>(
         32.0 * vertices + copies * sizeof(VertexRecord) + share * faces * 4.0 * (1.0 + corners) +

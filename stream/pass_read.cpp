@@ -160,9 +160,8 @@ private:
             const double length =
                 std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) + (p[1] - previous[1]) * (p[1] - previous[1]) +
                           (p[2] - previous[2]) * (p[2] - previous[2]));
-            scan_.edge_sum += length;
+            scan_.sides.add(length);
             scan_.edge_max = std::max(scan_.edge_max, length);
-            ++scan_.edge_count;
             std::memcpy(previous, p, sizeof previous);
         }
     }

@@ -71,6 +71,7 @@ void manifest_fields(M& manifest, Field field) {
     field("vertices", manifest.vertices);
     field("faces", manifest.faces);
     field("thin_faces", manifest.thin_faces);
+    field("noise_h", manifest.noise_h);
     field("vertex_element", manifest.vertex_element);
     field("face_element", manifest.face_element);
     field("has_faces", manifest.has_faces);
@@ -235,6 +236,7 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.vertices = manifest.vertices;
     report.faces = manifest.faces;
     report.thin_faces = manifest.thin_faces;
+    report.noise_h = manifest.noise_h;
     report.patches = manifest.settings.patches;
     report.patch_vertices = manifest.patch_vertices;
     report.halo_rings = manifest.settings.rings;

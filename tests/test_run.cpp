@@ -198,6 +198,8 @@ TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {
     const gls::RunReport streamed = gls::smooth_file(path("plate.ply"), path("b.ply"), options);
     EXPECT_GT(in_core.thin_faces, in_core.faces / 10);
     EXPECT_EQ(in_core.thin_faces, streamed.thin_faces);
+    EXPECT_GT(in_core.noise_h, 0.0);
+    EXPECT_DOUBLE_EQ(in_core.noise_h, streamed.noise_h);
     for (const gls::RunReport* report : {&in_core, &streamed}) {
         ASSERT_EQ(report->warnings.size(), 1u);
         EXPECT_NE(report->warnings[0].find("long thin triangles"), std::string::npos) << report->warnings[0];
@@ -258,6 +260,11 @@ TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
     options.patches.patch_vertices = 500;
     const gls::RunReport streamed = gls::smooth_file(path("mixed.ply"), path("streamed.ply"), options);
     EXPECT_GE(streamed.patches, 32u);
+    const gls::RunOptions defaults;
+    const gls::RunReport in_core = gls::smooth_file(path("mixed.ply"), path("again.ply"), defaults);
+    EXPECT_DOUBLE_EQ(in_core.noise_h, streamed.noise_h) << "the noise estimate out of core is the in-core one";
+    EXPECT_GT(in_core.noise_h, 0.1);
+    EXPECT_LT(in_core.noise_h, 0.5);
     const double plain = rms(path("plain.ply")), weighted = rms(path("weighted.ply"));
     std::printf("RMS to the clean surface: input %.4f h, plain %.4f h, weighted %.4f h, out of core %.4f h\n",
                 rms(path("mixed.ply")), plain, weighted, rms(path("streamed.ply")));

@@ -28,12 +28,12 @@ struct InputScan {
     std::uint64_t polygons = 0;      ///< faces, or the triangles of strips
     std::uint64_t thin_faces = 0;    ///< with face_aspect() above thin_face_aspect
     BoundingBox box;
-    double edge_sum = 0, edge_max = 0;
-    std::uint64_t edge_count = 0;  ///< face sides, counted once per face
+    SideLengths sides;  ///< face sides, counted once per face
+    double edge_max = 0;
     /// Sum of hash(a -> b) - hash(b -> a) over every face side: 0 when each side has a twin
     /// running the other way, so there is no boundary (and no boundary pass), unless 2^-64.
     std::uint64_t unpaired_sides = 0;
-    double mean_edge() const { return edge_count ? edge_sum / static_cast<double>(edge_count) : 0.0; }
+    double mean_edge() const { return sides.count ? sides.sum / static_cast<double>(sides.count) : 0.0; }
 };
 
 /// read: positions.bin (3 doubles per vertex), flags.bin (if any vertex is constrained), the
@@ -50,6 +50,11 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
 /// input's faces likewise (patches/P.fac, a second read of the input: cheaper than spilling).
 void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition, const Settings& settings,
                 const WorkBudget& budget, const StreamOptions& options);
+
+/// noise: the residuals of the sampled core vertices of every patch from local fits, merged
+/// into the scan's noise estimate (the same sample and fits as estimate_noise() in core).
+NoiseEstimate noise_pass(const WorkDirectory& work, const Settings& settings, const InputScan& scan,
+                         const StreamOptions& options, StreamReport& report);
 
 /// boundary: sides used by one face, found at their smaller end's home patch, and the curves
 /// solved as one small system (they are O(sqrt n)).
