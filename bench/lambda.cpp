@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
             synth.vertices = vertices;
             synth.noise = noise;
             const gls::SynthMeshes meshes = gls::make_synthetic(synth);
-            const double estimate = gls::estimate_noise(meshes.noisy, gls::build_adjacency(meshes.noisy)).sigma_h();
+            const double estimate = gls::estimate_noise(meshes.noisy).sigma_h();
             std::printf("%-7s %5.2f %8.4f", names[static_cast<int>(shape)], noise, estimate);
             double best = 1e300, best_lambda = 0;
             for (double lambda : lambdas) {

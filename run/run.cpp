@@ -233,7 +233,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();
     report.thin_faces = thin_faces(mesh);
-    report.noise_h = estimate_noise(mesh, build_adjacency(mesh)).sigma_h();
+    report.noise_h = estimate_noise(mesh).sigma_h();
     phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) +
                        " faces (" + report.input_format + ")");
     report.seconds.read = seconds_since(clock);

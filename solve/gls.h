@@ -143,10 +143,10 @@ struct Adjacency;
 constexpr std::uint64_t noise_samples = 20000;
 /// The stride of that sample for a mesh of `vertices` vertices.
 std::uint64_t noise_sample_stride(std::uint64_t vertices);
-/// The scaled residual of vertex `v` (model units), or NaN when its 2-ring has fewer than 10
-/// vertices or is degenerate. Depends only on the 2-ring, so a patch holding it gives the bits
-/// the whole mesh gives.
-double noise_residual(const Mesh& mesh, const Adjacency& adjacency, std::uint32_t v);
+/// The scaled residual of vertex `v` (model units), or NaN when its 2-ring (two steps across
+/// faces, from `incidence` = vertex_faces(mesh)) has fewer than 10 vertices or is degenerate.
+/// Depends only on the 2-ring, so a patch holding it gives the bits the whole mesh gives.
+double noise_residual(const Mesh& mesh, const VertexFaces& incidence, std::uint32_t v);
 /// The noise's standard deviation (model units) from residuals (NaN ones skipped); 0 if none.
 double noise_from_residuals(std::vector<double> residuals);
 /// The lengths of the face sides, each side counted once per face (in the order the
@@ -170,7 +170,7 @@ struct NoiseEstimate {
     /// The noise in units of h.
     double sigma_h() const { return h > 0 ? sigma / h : 0.0; }
 };
-NoiseEstimate estimate_noise(const Mesh& mesh, const Adjacency& adjacency);
+NoiseEstimate estimate_noise(const Mesh& mesh);
 
 // --- Building blocks, exposed for patch solvers and tests --------------------------------
 

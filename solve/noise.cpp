@@ -15,18 +15,36 @@ std::uint64_t noise_sample_stride(std::uint64_t vertices) {
     return std::max<std::uint64_t>(1, vertices / noise_samples);
 }
 
-double noise_residual(const Mesh& mesh, const Adjacency& adjacency, std::uint32_t v) {
+namespace {
+
+// The corners of the faces around each of `vertices`, appended to `out`.
+void face_neighbours(const Mesh& mesh, const VertexFaces& incidence, const std::vector<std::uint32_t>& vertices,
+                     std::vector<std::uint32_t>& out) {
+    for (std::uint32_t u : vertices)
+        for (std::uint64_t k = incidence.offsets[u]; k < incidence.offsets[u + 1]; ++k) {
+            const std::uint32_t f = incidence.faces[k];
+            out.insert(out.end(), mesh.face_indices.begin() + static_cast<std::ptrdiff_t>(mesh.face_offsets[f]),
+                       mesh.face_indices.begin() + static_cast<std::ptrdiff_t>(mesh.face_offsets[f + 1]));
+        }
+}
+
+void sort_unique(std::vector<std::uint32_t>& list) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+}
+
+}  // namespace
+
+double noise_residual(const Mesh& mesh, const VertexFaces& incidence, std::uint32_t v) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    // The 2-ring without v, ascending (so any numbering in the same order gives the same sums).
-    std::vector<std::uint32_t> ring;
-    for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e) {
-        const std::uint32_t u = adjacency.neighbours[e];
-        ring.push_back(u);
-        for (std::uint64_t f = adjacency.offsets[u]; f < adjacency.offsets[u + 1]; ++f)
-            if (adjacency.neighbours[f] != v) ring.push_back(adjacency.neighbours[f]);
-    }
-    std::sort(ring.begin(), ring.end());
-    ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+    // Two steps across faces from v, without v, ascending (so any numbering in the same order
+    // gives the same sums).
+    std::vector<std::uint32_t> first, ring;
+    face_neighbours(mesh, incidence, {v}, first);
+    sort_unique(first);
+    face_neighbours(mesh, incidence, first, ring);
+    sort_unique(ring);
+    ring.erase(std::remove(ring.begin(), ring.end(), v), ring.end());
     if (ring.size() < 10) return nan;
     auto point = [&](std::uint32_t u) { return Eigen::Vector3d(mesh.positions.data() + 3 * std::uint64_t{u}); };
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -102,12 +120,13 @@ double SideLengths::denoised_mean(double sigma) const {
     return mean / std::sqrt(mean_square) * std::sqrt(std::max(0.0, mean_square - 2 * sigma * sigma));
 }
 
-NoiseEstimate estimate_noise(const Mesh& mesh, const Adjacency& adjacency) {
+NoiseEstimate estimate_noise(const Mesh& mesh) {
+    const VertexFaces incidence = vertex_faces(mesh);
     const std::uint64_t n = mesh.vertex_count(), stride = noise_sample_stride(n);
     std::vector<double> residuals((n + stride - 1) / stride);
 #pragma omp parallel for schedule(dynamic, 64)
     for (std::int64_t k = 0; k < static_cast<std::int64_t>(residuals.size()); ++k)
-        residuals[k] = noise_residual(mesh, adjacency, static_cast<std::uint32_t>(k * stride));
+        residuals[k] = noise_residual(mesh, incidence, static_cast<std::uint32_t>(k * stride));
     NoiseEstimate estimate;
     estimate.sigma = noise_from_residuals(std::move(residuals));
     estimate.h = face_side_lengths(mesh).denoised_mean(estimate.sigma);

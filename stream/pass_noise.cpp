@@ -19,11 +19,11 @@ NoiseEstimate noise_pass(const WorkDirectory& work, const Settings& settings, co
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
         const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
-        const Adjacency adjacency = build_adjacency(patch.mesh);
+        const VertexFaces incidence = vertex_faces(patch.mesh);
         for (std::uint32_t i = 0; i < patch.vertices.size(); ++i) {
             const VertexRecord& vertex = patch.vertices[i];
             if ((vertex.flags & home_flag) && vertex.id % stride == 0)
-                samples[q].emplace_back(vertex.id, noise_residual(patch.mesh, adjacency, i));
+                samples[q].emplace_back(vertex.id, noise_residual(patch.mesh, incidence, i));
         }
 #pragma omp critical(gls_noise_progress)
         report_progress(options, "noise", static_cast<double>(++done) / settings.patches);

@@ -151,18 +151,17 @@ private:
             pointers_[c] = &corners_[3 * std::size_t{c}];
         }
         scan_.thin_faces += face_aspect(pointers_.data(), count) > thin_face_aspect;
-        double previous[3];
-        std::memcpy(previous, cache_->get(corners[count - 1]), sizeof previous);
+        const double* previous = pointers_[count - 1];
         for (std::uint32_t c = 0; c < count; ++c) {
             const std::uint32_t a = corners[c == 0 ? count - 1 : c - 1], b = corners[c];
             scan_.unpaired_sides += side_hash(a, b) - side_hash(b, a);
-            const double* p = cache_->get(b);
+            const double* p = pointers_[c];
             const double length =
                 std::sqrt((p[0] - previous[0]) * (p[0] - previous[0]) + (p[1] - previous[1]) * (p[1] - previous[1]) +
                           (p[2] - previous[2]) * (p[2] - previous[2]));
             scan_.sides.add(length);
             scan_.edge_max = std::max(scan_.edge_max, length);
-            std::memcpy(previous, p, sizeof previous);
+            previous = p;
         }
     }
     InputScan& scan_;

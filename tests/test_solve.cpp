@@ -588,13 +588,12 @@ TEST(Noise, EstimateIsWithinFivePercentOfTheTruth) {
             o.vertices = 40000;
             o.noise = sigma;
             gls::SynthMeshes meshes = gls::make_synthetic(o);
-            const gls::NoiseEstimate estimate = gls::estimate_noise(meshes.noisy, gls::build_adjacency(meshes.noisy));
+            const gls::NoiseEstimate estimate = gls::estimate_noise(meshes.noisy);
             // In the clean mesh's h, as synthesised; the denoised h must recover it too.
             EXPECT_NEAR(estimate.sigma / meshes.mean_edge_length, sigma, 0.05 * sigma) << int(shape) << " " << sigma;
             EXPECT_NEAR(estimate.sigma_h(), sigma, 0.05 * sigma) << int(shape) << " " << sigma;
             for (double& p : meshes.noisy.positions) p *= 1e-4;
-            EXPECT_NEAR(gls::estimate_noise(meshes.noisy, gls::build_adjacency(meshes.noisy)).sigma_h(),
-                        estimate.sigma_h(), 1e-6 * sigma)
+            EXPECT_NEAR(gls::estimate_noise(meshes.noisy).sigma_h(), estimate.sigma_h(), 1e-6 * sigma)
                 << "the estimate does not depend on the units";
         }
     }
