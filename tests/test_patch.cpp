@@ -169,7 +169,7 @@ TEST(PatchMath, TheRimFixedAndBoundaryVerticesAreHeldWhereTheyBelong) {
         const double* held = &system.constraints.fixed_positions[3 * k];
         if (v == 40) {
             EXPECT_TRUE(system.constraints.fixed[k] && system.exact[k]);
-            EXPECT_EQ(held[0], mesh.positions[3 * v]);
+            EXPECT_EQ(held[0], mesh.positions[3 * std::size_t{v}]);
         } else if (v == 42) {
             EXPECT_TRUE(system.constraints.fixed[k] && system.exact[k]);
             EXPECT_EQ(held[0], 7);

@@ -273,7 +273,7 @@ TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
     // A negative confidence is refused, naming the file and the vertex, in both modes.
     gls::PlyFile bad = gls::read_ply(path("mixed.ply"));
     float minus = -1;
-    std::memcpy(bad.elements[0].data.data() + 16 * 123 + 12, &minus, 4);
+    std::memcpy(bad.elements[0].data.data() + std::ptrdiff_t{16} * 123 + 12, &minus, 4);
     gls::write_ply(bad, path("bad.ply"), gls::PlyFormat::binary_little_endian);
     for (auto mode : {gls::RunMode::in_core, gls::RunMode::out_of_core}) {
         options.mode = mode;

@@ -53,8 +53,9 @@ CadMesh mesh_plate(std::uint64_t target_vertices) {
     constexpr double radius = 0.3, thickness = 0.5;
     constexpr int cells = cells_x * cells_y, grid = (cells_x + 1) * (cells_y + 1);
     // Circle points per hole, a multiple of 4 so that each quadrant fans to one corner.
-    const std::uint64_t per_hole =
-        std::max<std::uint64_t>(8, (target_vertices > 2 * grid ? target_vertices - 2 * grid : 0) / (2 * cells));
+    const std::uint64_t per_hole = std::max<std::uint64_t>(
+        8, (target_vertices > 2 * std::uint64_t{grid} ? target_vertices - 2 * std::uint64_t{grid} : 0) /
+               (2 * std::uint64_t{cells}));
     const int segments = static_cast<int>(std::max<std::uint64_t>(8, per_hole / 4 * 4));
     Builder b;
     std::uint32_t corner[2][cells_y + 1][cells_x + 1];
