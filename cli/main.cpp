@@ -628,7 +628,7 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    gls::reexec_with_huge_pages(argv);
+    if (gls::wants_huge_pages(argc, argv)) gls::reexec_with_huge_pages(argv);
     const gls::MpiSession mpi(argc, argv);
     // Patches allocate and free buffers of the same sizes over and over: keep freed memory in
     // the heap, since touching fresh pages costs more here than the solve's own passes.
