@@ -48,6 +48,7 @@ std::uint64_t parse_size(const std::string& option, const std::string& text) {
         throw UsageError(option + ": '" + text + "' is not a size like 512M or 8G");
     const double bytes = value * scale;
     if (bytes < 16.0 * 1024 * 1024) throw UsageError(option + ": at least 16M is needed");
+    if (bytes >= 0x1p63) throw UsageError(option + ": '" + text + "' is more memory than any machine has");
     return static_cast<std::uint64_t>(bytes);
 }
 

@@ -16,6 +16,7 @@
 //   write     the input again, x y z (and normals) replaced -> OUT (atomic)  pass_write.cpp
 // The per-patch mathematics (rings, held rim, blend weights) is in patch.cpp, apart from
 // the files.
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 
@@ -38,12 +39,14 @@ double confidence_mean(double sum, std::uint64_t count, const std::string& name)
     return mean;
 }
 
+double confidence_weight(double c, double mean) { return std::max(c / mean, min_confidence_weight); }
+
 std::vector<double> normalised_confidence(std::vector<double> values, const std::string& name) {
     check_confidence(values.data(), values.size(), 0, name);
     double sum = 0;
     for (double c : values) sum += c;
     const double mean = confidence_mean(sum, values.size(), name);
-    for (double& c : values) c /= mean;
+    for (double& c : values) c = confidence_weight(c, mean);
     return values;
 }
 

@@ -44,7 +44,8 @@ BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std:
         for (int c = 0; c < 3; ++c) curves.positions[3 * k + c] = vertex.position[c];
         constraints.fixed[k] = (vertex.flags & fixed_flag) != 0;
         if (settings.any_feature) constraints.feature[k] = (vertex.flags & feature_flag) != 0;
-        if (settings.confidence_mean > 0) constraints.confidence[k] = vertices[k].confidence / settings.confidence_mean;
+        if (settings.confidence_mean > 0)
+            constraints.confidence[k] = confidence_weight(vertices[k].confidence, settings.confidence_mean);
     }
     return smooth_curves(curves, constraints, settings.smooth);
 }

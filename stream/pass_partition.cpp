@@ -45,7 +45,8 @@ std::uint64_t disk_estimate(const InputScan& scan, const SpatialPartition& parti
 void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition,
                     const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
     const std::uint64_t n = scan.vertices;
-    Buckets vertex_buckets(work.file("patches"), "vtx", settings.patches, budget.bucket_bytes(settings.patches));
+    const std::uint32_t files = scan.confidence ? 2 : 1;
+    Buckets vertex_buckets(work.file("patches"), "vtx", settings.patches, budget.bucket_bytes(settings.patches, files));
     SequentialValues positions(work.file("positions.bin"));
     FileWriter voxels(work.file("voxels.bin"));
     SequentialFlags flags(work.file("flags.bin"), scan.constrained);
@@ -55,7 +56,7 @@ void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPar
     if (scan.confidence) {
         confidence = std::make_unique<SequentialValues>(work.file("confidence.bin"), 1);
         confidence_buckets = std::make_unique<Buckets>(work.file("patches"), "cnf", settings.patches,
-                                                       budget.bucket_bytes(settings.patches));
+                                                       budget.bucket_bytes(settings.patches, files));
     }
     std::vector<std::uint32_t> chunk_voxels;
     for (std::uint64_t first = 0; first < n; first += chunk_records) {

@@ -2,6 +2,8 @@
 // solved and blended as in additive Schwarz (H. A. Schwarz 1870; P.-L. Lions 1988).
 #include "detail/patch.h"
 
+#include "stream.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -101,7 +103,8 @@ PatchSystem patch_system(const PatchInput& input, const VertexFaces& incidence, 
             constraints.fixed_positions[3 * k + c] = held_at[c];
         }
         if (settings.any_feature) constraints.feature[k] = (record.flags & feature_flag) != 0;
-        if (settings.confidence_mean > 0) constraints.confidence[k] = input.confidence[i] / settings.confidence_mean;
+        if (settings.confidence_mean > 0)
+            constraints.confidence[k] = confidence_weight(input.confidence[i], settings.confidence_mean);
         if (record.flags & home_flag) {
             const bool isolated = incidence.offsets[i + 1] == incidence.offsets[i];
             stats.fixed += (record.flags & fixed_flag) || isolated;

@@ -131,6 +131,11 @@ void check_confidence(const double* values, std::uint64_t count, std::uint64_t f
 /// Every confidence divided by their mean, so that lambda keeps its meaning; refuses
 /// (InputError) values that check_confidence() refuses and a mean of 0.
 std::vector<double> normalised_confidence(std::vector<double> values, const std::string& name);
+/// The data weight of a vertex of confidence `c` in a scan of mean confidence `mean`: c / mean,
+/// but at least min_confidence_weight, so that a part whose confidence is 0 throughout is still
+/// held by its data (with no data term at all it would collapse to a point).
+double confidence_weight(double c, double mean);
+constexpr double min_confidence_weight = 0.1;
 
 /// Bytes of memory an in-core smooth of `vertices` and `faces` with `options` needs (measured
 /// with the CG solver: 431 MiB for a 1M-vertex torus with Jacobi, 1074 MiB with IC(0)).

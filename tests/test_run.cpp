@@ -270,6 +270,25 @@ TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
                 rms(path("mixed.ply")), plain, weighted, rms(path("streamed.ply")));
     EXPECT_LT(weighted, 0.95 * plain);
     EXPECT_NEAR(rms(path("streamed.ply")), weighted, 1e-4);
+    // A half whose confidence is 0 throughout is still held by its data (at the floor weight):
+    // nothing collapses, in core and out of core alike.
+    gls::PlyFile zero = gls::read_ply(path("mixed.ply"));
+    for (std::uint64_t v = 0; v < n; ++v) {
+        float c;
+        std::memcpy(&c, zero.elements[0].data.data() + std::ptrdiff_t{16} * static_cast<std::ptrdiff_t>(v) + 12, 4);
+        if (c < 0.5f) {
+            c = 0;
+            std::memcpy(zero.elements[0].data.data() + std::ptrdiff_t{16} * static_cast<std::ptrdiff_t>(v) + 12, &c, 4);
+        }
+    }
+    gls::write_ply(zero, path("zero.ply"), gls::PlyFormat::binary_little_endian);
+    gls::RunOptions floor = options;
+    floor.mode = gls::RunMode::in_core;
+    gls::smooth_file(path("zero.ply"), path("zero_core.ply"), floor);
+    floor.mode = gls::RunMode::out_of_core;
+    gls::smooth_file(path("zero.ply"), path("zero_stream.ply"), floor);
+    EXPECT_LT(rms(path("zero_core.ply")), 0.5 * rms(path("mixed.ply")));
+    EXPECT_NEAR(rms(path("zero_stream.ply")), rms(path("zero_core.ply")), 1e-4);
     // A negative confidence is refused, naming the file and the vertex, in both modes.
     gls::PlyFile bad = gls::read_ply(path("mixed.ply"));
     float minus = -1;

@@ -23,10 +23,11 @@ public:
     std::uint64_t position_cache() const { return bytes_ / 8; }
     /// Block cache of vertex voxels while faces are routed: an eighth.
     std::uint64_t voxel_cache() const { return bytes_ / 8; }
-    /// Each patch's routing buffer: an eighth shared by the patches, at most 1 MiB.
-    std::size_t bucket_bytes(std::uint32_t patches) const {
-        return static_cast<std::size_t>(
-            std::min<std::uint64_t>(1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches)));
+    /// Each patch's routing buffer: an eighth shared by the patches and by the `files` spill
+    /// files written at once per patch (vertices, and their confidences), at most 1 MiB.
+    std::size_t bucket_bytes(std::uint32_t patches, std::uint32_t files = 1) const {
+        return static_cast<std::size_t>(std::min<std::uint64_t>(
+            1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches) / std::max<std::uint32_t>(1, files)));
     }
     /// Largest default core: two patches in flight, between 1000 and 200000 vertices.
     std::uint64_t default_patch_cap() const {
