@@ -34,6 +34,15 @@ protected:
     }
     void TearDown() override { fs::remove_all(dir_); }
     std::string path(const std::string& name) const { return (dir_ / name).string(); }
+    // `input` smoothed in core into a.ply and out of core (patches of `patch_vertices`) into b.ply.
+    std::pair<gls::RunReport, gls::RunReport> both_modes(const std::string& input, std::uint64_t patch_vertices) const {
+        gls::RunOptions options;
+        options.mode = gls::RunMode::in_core;
+        const gls::RunReport in_core = gls::smooth_file(path(input), path("a.ply"), options);
+        options.mode = gls::RunMode::out_of_core;
+        options.patches.patch_vertices = patch_vertices;
+        return {in_core, gls::smooth_file(path(input), path("b.ply"), options)};
+    }
     static std::string read(const std::string& file) {
         std::ifstream in(file, std::ios::binary);
         std::stringstream text;
@@ -68,12 +77,7 @@ std::set<std::string> keys(const std::string& json) {
 }
 
 TEST_F(RunLayer, OneReportSchemaInCoreAndOutOfCore) {
-    gls::RunOptions options;
-    options.mode = gls::RunMode::in_core;
-    const gls::RunReport in_core = gls::smooth_file(path("in.ply"), path("a.ply"), options);
-    options.mode = gls::RunMode::out_of_core;
-    options.patches.patch_vertices = 1000;
-    const gls::RunReport streamed = gls::smooth_file(path("in.ply"), path("b.ply"), options);
+    const auto [in_core, streamed] = both_modes("in.ply", 1000);
     EXPECT_FALSE(in_core.out_of_core);
     EXPECT_TRUE(streamed.out_of_core);
     EXPECT_EQ(in_core.vertices, streamed.vertices);
@@ -190,12 +194,7 @@ TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {
     synth.vertices = 3000;
     synth.noise = 0.3;
     gls::write_synthetic(synth, path("plate.ply"), "");
-    gls::RunOptions options;
-    options.mode = gls::RunMode::in_core;
-    const gls::RunReport in_core = gls::smooth_file(path("plate.ply"), path("a.ply"), options);
-    options.mode = gls::RunMode::out_of_core;
-    options.patches.patch_vertices = 500;
-    const gls::RunReport streamed = gls::smooth_file(path("plate.ply"), path("b.ply"), options);
+    const auto [in_core, streamed] = both_modes("plate.ply", 500);
     EXPECT_GT(in_core.thin_faces, in_core.faces / 10);
     EXPECT_EQ(in_core.thin_faces, streamed.thin_faces);
     EXPECT_GT(in_core.noise_h, 0.0);
@@ -206,8 +205,8 @@ TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {
         EXPECT_NE(gls::report_json(*report).find("\"thin_faces\":" + std::to_string(report->thin_faces)),
                   std::string::npos);
     }
-    options.mode = gls::RunMode::automatic;
-    const gls::RunReport torus = gls::smooth_file(path("in.ply"), path("c.ply"), options);
+    const gls::RunOptions automatic;
+    const gls::RunReport torus = gls::smooth_file(path("in.ply"), path("c.ply"), automatic);
     EXPECT_EQ(torus.thin_faces, 0u);
     EXPECT_TRUE(torus.warnings.empty());
 }
