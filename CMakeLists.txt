@@ -58,7 +58,7 @@ gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp 
 target_link_libraries(gls_io PUBLIC gls_core)
 
 # solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
-gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp)
+gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp solve/creases.cpp)
 target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::pcl PkgConfig::FLANN gls_deps::cholmod)
 
 # partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).

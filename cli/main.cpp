@@ -254,6 +254,16 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 [&options](const std::string& option, const std::string& value) {
                     options.max_iterations = static_cast<std::int64_t>(parse_count(option, value));
                 });
+    table.value("--creases", "on|off",
+                "find sharp creases on filtered face normals (dihedral angle above " +
+                    number_text(defaults.creases.angle_degrees) +
+                    " degrees) and smooth them as curves, so edges stay sharp and lose their noise (default " +
+                    (defaults.smooth_creases ? "on" : "off") + ")",
+                [&options](const std::string& option, const std::string& value) {
+                    if (value == "on") options.smooth_creases = true;
+                    else if (value == "off") options.smooth_creases = false;
+                    else throw UsageError(option + ": '" + value + "' is not on or off");
+                });
     table.flag("--no-boundary",
                "do not smooth open boundaries as curves first (they then move like interior vertices and are pulled "
                "inwards)",
@@ -351,10 +361,11 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
         else
             std::fprintf(stderr,
                          "gls: %llu vertices, %llu faces%s, noise %.3f h, %llu feature vertices, %llu boundary "
-                         "vertices, solver %s, %lld iterations, residual %.2e, %.2f s\n",
+                         "vertices, %llu crease sides, solver %s, %lld iterations, residual %.2e, %.2f s\n",
                          static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
                          decoded.c_str(), r.noise_h, static_cast<unsigned long long>(r.feature_vertices),
-                         static_cast<unsigned long long>(r.boundary_vertices), r.direct ? "direct" : "cg",
+                         static_cast<unsigned long long>(r.boundary_vertices),
+                         static_cast<unsigned long long>(r.crease_sides), r.direct ? "direct" : "cg",
                          static_cast<long long>(r.max_iterations), r.residual, r.seconds.total);
         if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());
     }

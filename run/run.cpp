@@ -259,6 +259,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.fixed_vertices = result.fixed_vertices;
     report.boundary_vertices = result.boundary_vertices;
     report.boundary_curves = result.boundary_curves;
+    report.crease_sides = result.crease_sides;
     report.max_iterations = result.iterations;
     report.mean_iterations = static_cast<double>(result.iterations);
     report.iteration_cap = smoothing.max_iterations;
@@ -403,6 +404,7 @@ std::string report_json(const RunReport& r) {
     json.count("thin_faces", r.thin_faces).number("noise_h", r.noise_h);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
+    applies(json, "crease_sides", !streamed, static_cast<double>(r.crease_sides));
     json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");
     json.count("patches", r.patches);
     applies(json, "patch_vertices", streamed, static_cast<double>(r.patch_vertices));

@@ -116,6 +116,11 @@ public:
         });
         double alpha[3];
         for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
+        if (op_.coupled()) {
+            // One system of 3n unknowns: one step length for all three columns.
+            const double rz = rz_rr[0] + rz_rr[1] + rz_rr[2], pq_sum = pq[0] + pq[1] + pq[2];
+            alpha[0] = alpha[1] = alpha[2] = pq_sum > 0 ? rz / pq_sum : 0.0;
+        }
         const bool jacobi = preconditioner_.is_jacobi();
         // x += alpha p, r -= alpha q; with Jacobi, z = D^-1 r and the sums in the same pass.
         Sums next = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
@@ -220,6 +225,10 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
         ++k;
         double beta[3];
         for (int c = 0; c < 3; ++c) beta[c] = rz_rr[c] > 0 ? next[c] / rz_rr[c] : 0.0;
+        if (op.coupled()) {
+            const double rz = rz_rr[0] + rz_rr[1] + rz_rr[2];
+            beta[0] = beta[1] = beta[2] = rz > 0 ? (next[0] + next[1] + next[2]) / rz : 0.0;
+        }
         rz_rr = next;
         report.residual = relative(rz_rr[3]);
         if (report.residual <= settings.tolerance) break;

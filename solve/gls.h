@@ -53,6 +53,30 @@ constexpr double min_barycenter_weight = 1e-4;
 /// return its positions. At the cap the result is returned, for the caller to warn.
 constexpr double unsolved_residual = 1e-3;
 
+/// Sharp creases: sides whose two faces' filtered normals open wider than angle_degrees, in
+/// runs of at least min_sides. Near them the GLS system gains rows that make each face's sides
+/// orthogonal to its filtered normal (the vertex update of Sun et al. 2007, solved globally
+/// with the GLS rows), and a crease vertex's umbrella runs along the crease only: the edge is
+/// denoised by both flanks' planes and not rounded by the umbrella.
+struct CreaseOptions {
+    double angle_degrees = 40;   ///< dihedral angle between filtered face normals
+    int filter_iterations = 20;  ///< bilateral normal filter iterations (Zheng et al. 2011)
+    double normal_sigma = 0.35;  ///< sigma_r of the filter, on unit normals
+    int min_sides = 5;           ///< shorter runs are dropped (the filter's false creases)
+    double normal_weight = 1.0;  ///< mu: weight of a side-orthogonal-to-normal row, against L's 1
+};
+/// How many vertex rings around a side its crease test reads: a patch whose halo is at least
+/// this plus one finds its core's creases as the whole mesh does.
+int crease_rings(const CreaseOptions& options);
+/// Face normals after options.filter_iterations of bilateral normal filtering (3 per face).
+std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options);
+struct Creases {
+    std::vector<std::uint32_t> sides;  ///< crease sides, two vertices each (a < b), ascending
+    std::vector<double> face_normals;  ///< filtered, 3 per face
+    std::uint64_t side_count() const { return sides.size() / 2; }
+};
+Creases find_creases(const Mesh& mesh, const CreaseOptions& options);
+
 struct SmoothOptions {
     double barycenter_weight = 0.05;  ///< lambda: larger keeps more detail (paper: 0.03-0.3)
     double feature_weight = 5.0;      ///< omega: 5 almost interpolates feature vertices, 1 lets them drift
@@ -63,6 +87,8 @@ struct SmoothOptions {
     std::int64_t max_iterations = 10000;  ///< CG iteration cap; reaching it is reported, not thrown
     Preconditioner preconditioner = Preconditioner::automatic;
     bool smooth_boundaries = true;  ///< smooth open boundary loops as curves first, then fix them
+    bool smooth_creases = false;    ///< keep sharp creases sharp (CreaseOptions)
+    CreaseOptions creases;
     /// Called now and then during long solves with the stage running and how far it is
     /// (0..1), one call at a time; empty = silent.
     std::function<void(const char* stage, double fraction)> progress;
@@ -81,6 +107,12 @@ void for_each_smoothing_field(Options& options, Visit&& visit) {
     visit("max_iterations", "iteration limit", options.max_iterations);
     visit("preconditioner", "preconditioner", options.preconditioner);
     visit("smooth_boundaries", "boundary handling", options.smooth_boundaries);
+    visit("creases", "crease handling", options.smooth_creases);
+    visit("crease_angle", "crease angle", options.creases.angle_degrees);
+    visit("crease_filter_iterations", "crease filter iterations", options.creases.filter_iterations);
+    visit("crease_normal_sigma", "crease filter sigma", options.creases.normal_sigma);
+    visit("crease_min_sides", "shortest crease", options.creases.min_sides);
+    visit("crease_normal_weight", "crease row weight", options.creases.normal_weight);
 }
 
 /// Per-vertex flags; an empty vector means "none".
@@ -100,6 +132,7 @@ struct SmoothResult {
     std::uint64_t fixed_vertices = 0;     ///< hard-constrained, including isolated vertices
     std::uint64_t boundary_vertices = 0;  ///< smoothed as curves, then held fixed
     std::uint64_t boundary_curves = 0;
+    std::uint64_t crease_sides = 0;      ///< sides found sharp (SmoothOptions::smooth_creases)
     std::int64_t iterations = 0;  ///< CG iterations of the surface solve (0 for direct)
     double residual = 0;          ///< final relative residual of the surface solve
     double assemble_seconds = 0;
@@ -233,6 +266,11 @@ public:
     NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                    const std::vector<std::uint8_t>& feature, double barycenter_weight, double feature_weight,
                    const std::vector<double>& confidence = {});
+    /// Adds mu^2 N^T N: rows mu n_f . (x_i - x_j) for each side (i, j) of each face f with a
+    /// corner on a crease, n_f its filtered normal. They couple x, y and z, so the system is one
+    /// of 3n unknowns (coupled() is true); `creases` must outlive the operator.
+    void add_crease_rows(const Creases& creases, double normal_weight);
+    bool coupled() const { return !crease_faces_.empty(); }
     std::uint64_t rows() const { return adjacency_.offsets.size() - 1; }
     /// y = M p for 3 interleaved columns (3n each).
     void apply(const std::vector<double>& p, std::vector<double>& y) const;
@@ -260,7 +298,17 @@ private:
     std::vector<double> confidence_, face_confidence_;  // empty: 1
     double lambda2_, omega2_;
     mutable std::vector<double> scratch_;  // L p
+    const Creases* creases_ = nullptr;
+    std::vector<std::uint8_t> crease_faces_;  // faces with crease rows
+    double mu2_ = 0;
+    // z += (mu^2 N^T N v)_a
+    void crease_term(std::uint64_t a, const double* v, double z[3]) const;
 };
+
+/// Umbrella weights (as from laplacian_weights(), empty = uniform) with each crease vertex's
+/// row moved onto its crease neighbours, so the umbrella smooths the crease as a curve and does
+/// not pull it into the solid; vertices where a crease ends keep their row.
+std::vector<double> crease_weights(const Adjacency& adjacency, const Creases& creases, std::vector<double> weights);
 
 /// The GLS normal equations over the free vertices, assembled as a matrix (for the direct
 /// solver). `rhs` is 3 * unknowns (x y z interleaved).

@@ -39,6 +39,40 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
     }
 }
 
+void NormalOperator::add_crease_rows(const Creases& creases, double normal_weight) {
+    creases_ = &creases;
+    mu2_ = normal_weight * normal_weight;
+    crease_faces_.assign(mesh_.face_count(), 0);
+    std::vector<std::uint8_t> on_crease(rows(), 0);
+    for (const std::uint32_t v : creases.sides) on_crease[v] = 1;
+    for (std::uint64_t f = 0; f < mesh_.face_count(); ++f)
+        for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
+            crease_faces_[f] |= on_crease[mesh_.face_indices[c]];
+    if (incidence_.offsets.empty()) incidence_ = vertex_faces(mesh_);
+}
+
+void NormalOperator::crease_term(std::uint64_t a, const double* v, double z[3]) const {
+    const double* pa = v + 3 * a;
+    for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
+        const std::uint32_t f = incidence_.faces[k];
+        if (!crease_faces_[f]) continue;
+        const std::uint64_t begin = mesh_.face_offsets[f], end = mesh_.face_offsets[f + 1];
+        const double* n = &creases_->face_normals[3 * std::uint64_t{f}];
+        // The two sides of f at a: to the corners before and after it.
+        for (std::uint64_t c = begin; c < end; ++c) {
+            if (mesh_.face_indices[c] != a) continue;
+            const std::uint32_t before = mesh_.face_indices[c > begin ? c - 1 : end - 1];
+            const std::uint32_t after = mesh_.face_indices[c + 1 < end ? c + 1 : begin];
+            double r = 0;
+            for (const std::uint32_t b : {before, after}) {
+                const double* pb = v + 3 * std::uint64_t{b};
+                r += n[0] * (pa[0] - pb[0]) + n[1] * (pa[1] - pb[1]) + n[2] * (pa[2] - pb[2]);
+            }
+            for (int d = 0; d < 3; ++d) z[d] += mu2_ * r * n[d];
+        }
+    }
+}
+
 double NormalOperator::weight(std::uint64_t entry, std::uint64_t row) const {
     return weights_.empty() ? 1.0 / static_cast<double>(adjacency_.offsets[row + 1] - adjacency_.offsets[row])
                             : weights_[entry];
@@ -129,6 +163,11 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
             barycenter_term(a, p.data(), z);
             const double f2 = feature_term(a);
             for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
+            if (coupled()) {
+                double nz[3] = {0, 0, 0};
+                crease_term(a, p.data(), nz);
+                for (int c = 0; c < 3; ++c) y[3 * a + c] += nz[c];
+            }
         }
     }
 }
@@ -154,6 +193,10 @@ std::vector<double> NormalOperator::diagonal() const {
             }
         }
         sum += feature_term(a);
+        // The crease rows' 3 x 3 block at a is mu^2 sum n_f n_f^T per side: trace / 3 per side.
+        if (coupled())
+            for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k)
+                sum += crease_faces_[incidence_.faces[k]] ? 2.0 * mu2_ / 3.0 : 0.0;
         d[a] = sum;
     }
     return d;

@@ -22,7 +22,7 @@ struct Stage {
 Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind, const std::vector<double>& data,
                   const std::vector<double>& fixed_values, const std::vector<std::uint8_t>& feature,
                   const std::vector<std::uint8_t>& fixed, const std::vector<double>& confidence,
-                  const SmoothOptions& options, SmoothResult& totals) {
+                  const Creases* creases, const SmoothOptions& options, SmoothResult& totals) {
     auto start = std::chrono::steady_clock::now();
     // Vertices with no neighbours in this mesh stay where they are.
     std::vector<std::uint8_t> held = fixed;
@@ -31,9 +31,11 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     if (options.barycenter_weight < min_barycenter_weight)
         detail::check_components_constrained(mesh, adjacency, feature, held, options.feature_weight,
                                              options.barycenter_weight);
-    const std::vector<double> weights = laplacian_weights(mesh, data, adjacency, kind);
+    std::vector<double> weights = laplacian_weights(mesh, data, adjacency, kind);
+    if (creases) weights = crease_weights(adjacency, *creases, std::move(weights));
     Stage stage;
     if (options.solver == SolverKind::direct) {
+        if (creases) throw InputError("keeping creases sharp needs the conjugate-gradient solver (--creases off)");
         const GlsSystem system =
             assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options, confidence);
         totals.assemble_seconds += seconds_since(start);
@@ -44,10 +46,12 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u)
             for (int c = 0; c < 3; ++c) stage.positions[3 * system.vertex_of_unknown[u] + c] = x[3 * u + c];
     } else {
-        const NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight,
-                                confidence);
+        NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight,
+                          confidence);
+        if (creases) op.add_crease_rows(*creases, options.creases.normal_weight);
         const std::vector<double> b = op.data_term(data);
-        const bool use_ic = uses_incomplete_cholesky(options);
+        // IC(0) factors the scalar system; the crease rows couple the columns.
+        const bool use_ic = uses_incomplete_cholesky(options) && !creases;
         std::unique_ptr<IncompleteCholesky> ic;
         std::vector<std::uint32_t> vertex_of_unknown;
         if (use_ic) {
@@ -126,8 +130,14 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         result.fixed_vertices += fixed[v] || isolated;
         result.feature_vertices += !constraints.feature.empty() && constraints.feature[v] && !fixed[v] && !isolated;
     }
-    const Stage surface = solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature,
-                                      fixed, constraints.confidence, options, result);
+    Creases creases;
+    if (options.smooth_creases) {
+        creases = find_creases(mesh, options.creases);
+        result.crease_sides = creases.side_count();
+    }
+    const Stage surface =
+        solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature, fixed,
+                    constraints.confidence, result.crease_sides ? &creases : nullptr, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
     result.positions = surface.positions;
@@ -185,6 +195,7 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     SmoothOptions curve_options = options;
     curve_options.weights = LaplacianWeights::uniform;
     curve_options.smooth_boundaries = false;
+    curve_options.smooth_creases = false;
     SmoothResult curve = solve_surface(curves, curve_adjacency, curve_constraints, curve_options);
     result.positions = std::move(curve.positions);
     result.iterations = curve.iterations;

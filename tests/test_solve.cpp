@@ -518,6 +518,105 @@ TEST(Features, FindsCubeEdgesAndNothingOnASphere) {
                 (unsigned long long)on_sphere);
 }
 
+// Distance of a cube vertex from the nearest edge (where two coordinates are +-1).
+double cube_edge_distance(const Mesh& clean, std::uint64_t v) {
+    double d[3];
+    for (int c = 0; c < 3; ++c) d[c] = 1 - std::fabs(clean.positions[3 * v + c]);
+    std::sort(d, d + 3);
+    return std::hypot(d[0], d[1]);
+}
+
+TEST(Creases, FollowTheCubeEdgesAndNotASphere) {
+    const auto cube = test_meshes::synthetic(gls::SynthShape::cube, 30000, 0.3);
+    const double h = cube.mean_edge_length;
+    const gls::Creases creases = gls::find_creases(cube.noisy, {});
+    std::uint64_t on_edge = 0;
+    for (std::uint64_t k = 0; k < creases.side_count(); ++k)
+        on_edge += cube_edge_distance(cube.clean, creases.sides[2 * k]) < 0.01 * h &&
+                   cube_edge_distance(cube.clean, creases.sides[2 * k + 1]) < 0.01 * h;
+    // The sides that lie along the cube's edges.
+    const gls::Adjacency adjacency = gls::build_adjacency(cube.clean);
+    std::uint64_t edge_sides = 0;
+    for (std::uint64_t v = 0; v < cube.clean.vertex_count(); ++v)
+        for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e) {
+            const std::uint32_t w = adjacency.neighbours[e];
+            if (w <= v || cube_edge_distance(cube.clean, v) > 0.01 * h || cube_edge_distance(cube.clean, w) > 0.01 * h)
+                continue;
+            // Both ends on an edge, and on the same one: the side's midpoint is on it too.
+            double mid[3], d[3];
+            for (int c = 0; c < 3; ++c) {
+                mid[c] = 0.5 * (cube.clean.positions[3 * v + c] + cube.clean.positions[3 * w + c]);
+                d[c] = 1 - std::fabs(mid[c]);
+            }
+            std::sort(d, d + 3);
+            edge_sides += std::hypot(d[0], d[1]) < 0.01 * h;
+        }
+    EXPECT_GT(on_edge, 0.8 * edge_sides) << "the creases follow the edges";
+    EXPECT_GT(on_edge, 0.7 * creases.side_count()) << "and mostly lie on them";
+    // The filter's known weakness, why creases are opt-in: at 0.3 h it flattens a curved
+    // surface into facets, and a few of their seams pass the test (measured: 0.5% of sides).
+    const auto sphere = test_meshes::synthetic(gls::SynthShape::sphere, 30000, 0.3);
+    const std::uint64_t false_creases = gls::find_creases(sphere.noisy, {}).side_count();
+    EXPECT_LT(false_creases, sphere.noisy.face_count() * 3 / 2 / 100) << "under 1% of a sphere's sides";
+    std::printf("cube: %llu edge sides, %llu creases, %llu on the edges; sphere: %llu creases\n",
+                (unsigned long long)edge_sides, (unsigned long long)creases.side_count(), (unsigned long long)on_edge,
+                (unsigned long long)false_creases);
+}
+
+TEST(Creases, CreaseRowsKeepTheOperatorSymmetricPositiveDefinite) {
+    const auto cube = test_meshes::synthetic(gls::SynthShape::cube, 8000, 0.3);
+    const Mesh& mesh = cube.noisy;
+    const std::uint64_t n = mesh.vertex_count();
+    const gls::Adjacency adjacency = gls::build_adjacency(mesh);
+    const gls::Creases creases = gls::find_creases(mesh, {});
+    ASSERT_GT(creases.side_count(), 0u);
+    const auto weights = gls::crease_weights(adjacency, creases, {});
+    gls::NormalOperator op(mesh, adjacency, weights, {}, 0.05, 5);
+    op.add_crease_rows(creases, 1.0);
+    ASSERT_TRUE(op.coupled());
+    std::vector<double> p(3 * n), q(3 * n), mp, mq;
+    for (std::uint64_t i = 0; i < 3 * n; ++i) {
+        p[i] = std::sin(1.0 + 0.7 * static_cast<double>(i));
+        q[i] = std::cos(2.0 + 1.3 * static_cast<double>(i));
+    }
+    op.apply(p, mp);
+    op.apply(q, mq);
+    double qmp = 0, pmq = 0, pmp = 0, pp = 0;
+    for (std::uint64_t i = 0; i < 3 * n; ++i) {
+        qmp += q[i] * mp[i];
+        pmq += p[i] * mq[i];
+        pmp += p[i] * mp[i];
+        pp += p[i] * p[i];
+    }
+    EXPECT_NEAR(qmp, pmq, 1e-10 * std::fabs(qmp));
+    EXPECT_GT(pmp, 1e-4 * pp);
+    // A crease vertex's umbrella row still sums to zero.
+    for (std::uint64_t v = 0; v < n; ++v) {
+        double sum = 0;
+        for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e) sum += weights[e];
+        if (adjacency.offsets[v + 1] > adjacency.offsets[v]) EXPECT_NEAR(sum, 1.0, 1e-12);
+    }
+}
+
+TEST(Creases, KeepTheCubeEdgesSharperThanPlainGls) {
+    const auto cube = test_meshes::synthetic(gls::SynthShape::cube, 30000, 0.3);
+    SmoothOptions options = with(0.05, gls::SolverKind::conjugate_gradient);
+    const auto plain = gls::smooth(cube.noisy, {}, options);
+    options.smooth_creases = true;
+    const auto sharp = gls::smooth(cube.noisy, {}, options);
+    EXPECT_GT(sharp.crease_sides, 0u);
+    EXPECT_LT(sharp.residual, 10 * options.tolerance);
+    const auto plain_error = gls::compare_meshes(positions_of(cube.noisy, plain.positions), cube.clean);
+    const auto sharp_error = gls::compare_meshes(positions_of(cube.noisy, sharp.positions), cube.clean);
+    EXPECT_LT(sharp_error.normal_angle_degrees, 0.75 * plain_error.normal_angle_degrees);
+    EXPECT_LT(std::fabs(sharp_error.mean_signed_offset_h), 0.01);
+    std::printf("cube normal error: plain %.3f deg, creases %.3f deg (%llu crease sides)\n",
+                plain_error.normal_angle_degrees, sharp_error.normal_angle_degrees,
+                (unsigned long long)sharp.crease_sides);
+    options.solver = gls::SolverKind::direct;
+    EXPECT_THROW(gls::smooth(cube.noisy, {}, options), gls::InputError) << "the direct solver has no crease rows";
+}
+
 }  // namespace
 
 namespace {

@@ -275,6 +275,23 @@ TEST(Stream, TinyBuffersGiveTheSameBytes) {
 namespace {
 
 // Confidence weights and features crossing 32+ patches: the exact solve's result.
+// The crease rows are not in the direct solver: the reference is CG in core at 1e-12.
+TEST(Patches, CreasesAgreeWithTheInCoreSolve) {
+    const auto meshes = synthetic(gls::SynthShape::cube, 20000);
+    gls::SmoothOptions in_core;
+    in_core.smooth_creases = true;
+    in_core.tolerance = 1e-12;
+    const auto reference = gls::smooth(meshes.noisy, {}, in_core);
+    ASSERT_GT(reference.crease_sides, 0u);
+    gls::PatchOptions options = patched(0.05, 2500);
+    options.smooth.smooth_creases = true;
+    gls::StreamReport report;
+    const auto result = gls::smooth_patches(meshes.noisy, {}, options, &report);
+    EXPECT_GE(report.patches, 8u);
+    EXPECT_EQ(report.halo_rings, gls::default_halo_rings(0.05) + gls::crease_rings(options.smooth.creases) + 1);
+    EXPECT_LT(max_distance_h(meshes.noisy, result.positions, reference.positions), 1e-4);
+}
+
 TEST(Patches, ConfidenceAndFeaturesAgreeWithTheExactSolve) {
     const auto meshes = synthetic(gls::SynthShape::torus, 40000);
     const std::uint64_t n = meshes.noisy.vertex_count();
