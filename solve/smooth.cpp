@@ -21,8 +21,8 @@ struct Stage {
 // Solves one GLS system over `mesh`'s faces and returns all positions (fixed ones copied).
 Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind, const std::vector<double>& data,
                   const std::vector<double>& fixed_values, const std::vector<std::uint8_t>& feature,
-                  const std::vector<std::uint8_t>& fixed, const std::vector<double>& confidence,
-                  const Creases* creases, const SmoothOptions& options, SmoothResult& totals) {
+                  const std::vector<std::uint8_t>& fixed, const std::vector<double>& confidence, const Creases* creases,
+                  const SmoothOptions& options, SmoothResult& totals) {
     auto start = std::chrono::steady_clock::now();
     // Vertices with no neighbours in this mesh stay where they are.
     std::vector<std::uint8_t> held = fixed;

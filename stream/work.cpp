@@ -148,11 +148,10 @@ Manifest plan(const StreamOptions& options) {
     Manifest manifest;
     manifest.version = GLS_VERSION;
     Settings& settings = manifest.settings;
-    settings.rings = patching.halo_rings > 0 ? patching.halo_rings
-                                             : default_halo_rings(patching.smooth.barycenter_weight) +
-                                                   (patching.smooth.smooth_creases
-                                                        ? crease_rings(patching.smooth.creases) + 1
-                                                        : 0);
+    settings.rings = patching.halo_rings > 0
+                         ? patching.halo_rings
+                         : default_halo_rings(patching.smooth.barycenter_weight) +
+                               (patching.smooth.smooth_creases ? crease_rings(patching.smooth.creases) + 1 : 0);
     settings.blend_rings = std::max(1, settings.rings / 4);
     settings.smooth = patching.smooth;
     settings.smooth.progress = nullptr;
