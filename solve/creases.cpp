@@ -1,8 +1,10 @@
-// Sharp creases, found on filtered face normals and then smoothed as curves like the open
-// boundary, so that an edge keeps its sharpness and loses its noise. Papers: Y. Zheng, H. Fu,
-// O. K.-C. Au, C.-L. Tai, "Bilateral Normal Filtering for Mesh Denoising", IEEE TVCG 2011 (the
-// normal filter, here with a local spatial scale), whose piecewise-flat normals make the
-// dihedral-angle test of a side robust to noise.
+// Sharp creases: found on filtered face normals, confirmed on the raw geometry, then kept
+// sharp by the GLS system (crease umbrella here, side-orthogonal rows in operator.cpp).
+// Papers: Y. Zheng, H. Fu, O. K.-C. Au, C.-L. Tai, "Bilateral Normal Filtering for Mesh
+// Denoising", IEEE TVCG 2011 (the normal filter, here with a local spatial scale); X. Sun,
+// P. L. Rosin, R. R. Martin, F. C. Langbein, "Fast and Effective Feature-Preserving Mesh
+// Denoising", IEEE TVCG 2007 (sides orthogonal to the filtered normals); J. Canny, "A
+// Computational Approach to Edge Detection", IEEE PAMI 1986 (hysteresis along a run).
 #include <algorithm>
 #include <cmath>
 
@@ -106,15 +108,15 @@ std::vector<Side> interior_sides(const Mesh& mesh) {
 }  // namespace
 
 int crease_rings(const CreaseOptions& options) {
-    // The filter reaches one face ring per iteration (plus the spatial scale's ring), the run
-    // test min_sides more rings along the crease.
-    return options.filter_iterations + 2 + options.min_sides;
+    // The filter reaches one face ring per iteration (plus the spatial scale's ring), the flank
+    // check flank_rings more, the run test min_sides more along the crease.
+    return options.filter_iterations + 2 + options.flank_rings + options.min_sides;
 }
 
-std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options) {
-    const std::uint64_t m = mesh.face_count();
-    const FaceGeometry geometry = face_geometry(mesh);
-    const FaceRings rings = face_rings(mesh, vertex_faces(mesh));
+namespace {
+
+std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings& rings, const CreaseOptions& options) {
+    const std::uint64_t m = geometry.areas.size();
     // Spatial weights A_g W_s(|c_f - c_g|) do not change between iterations; sigma_s is the
     // face's own mean distance to its ring's centroids (Zheng et al. use the mesh's mean, which
     // a patch cannot know; the local one gives a patch the whole mesh's bits).
@@ -156,44 +158,146 @@ std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& o
     return normals;
 }
 
+// The faces within `reach` face rings of f and g, into `faces` (f and g first).
+void faces_near(const FaceRings& rings, std::uint32_t f, std::uint32_t g, int reach,
+                std::vector<std::uint32_t>& faces) {
+    faces.assign({f, g});
+    std::size_t ring_begin = 0;
+    for (int ring = 0; ring < reach; ++ring) {
+        const auto seen_end = static_cast<std::ptrdiff_t>(faces.size());
+        for (std::size_t k = ring_begin; k < static_cast<std::size_t>(seen_end); ++k)
+            for (std::uint64_t e = rings.offsets[faces[k]]; e < rings.offsets[faces[k] + 1]; ++e)
+                faces.push_back(rings.faces[e]);
+        std::sort(faces.begin() + seen_end, faces.end());
+        faces.erase(std::unique(faces.begin() + seen_end, faces.end()), faces.end());
+        // The rings seen so far hold a few dozen faces: a linear scan.
+        faces.erase(std::remove_if(faces.begin() + seen_end, faces.end(),
+                                   [&](std::uint32_t h) {
+                                       return std::find(faces.begin(), faces.begin() + seen_end, h) !=
+                                              faces.begin() + seen_end;
+                                   }),
+                    faces.end());
+        ring_begin = static_cast<std::size_t>(seen_end);
+    }
+}
+
+struct Flanks {
+    double cosine = 1;      // between the flanks' area-weighted raw normals
+    double flat_share = 0;  // the smaller flank's share of area with filtered normals near its mean
+};
+
+// The two flanks of the side (a, b) between faces f and g, over `faces`. A face belongs to the
+// flank its centroid lies on, across the plane through the side that holds both filtered
+// normals' mean: geometry alone, so the raw normals' noise does not choose the flank. Noise
+// averages out over a flank's raw normals; a facet seam that the filter made on a curved
+// surface opens only as wide as the surface curves there, and its flanks are not flat.
+Flanks flanks(const FaceGeometry& geometry, const std::vector<double>& filtered, const double* a, const double* b,
+              std::uint32_t f, std::uint32_t g, const std::vector<std::uint32_t>& faces, double flat_degrees) {
+    const double* nf = &filtered[3 * std::uint64_t{f}];
+    const double* ng = &filtered[3 * std::uint64_t{g}];
+    const double mean[3] = {nf[0] + ng[0], nf[1] + ng[1], nf[2] + ng[2]};
+    const double along[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const double across[3] = {along[1] * mean[2] - along[2] * mean[1], along[2] * mean[0] - along[0] * mean[2],
+                              along[0] * mean[1] - along[1] * mean[0]};
+    auto offside = [&](std::uint32_t h) {
+        const double* c = &geometry.centroids[3 * std::uint64_t{h}];
+        return (c[0] - a[0]) * across[0] + (c[1] - a[1]) * across[1] + (c[2] - a[2]) * across[2] > 0;
+    };
+    const bool f_side = offside(f);
+    double raw[2][3] = {{0, 0, 0}, {0, 0, 0}}, smooth[2][3] = {{0, 0, 0}, {0, 0, 0}};
+    for (const std::uint32_t h : faces) {
+        const int k = offside(h) == f_side;
+        for (int c = 0; c < 3; ++c) {
+            raw[k][c] += geometry.areas[h] * geometry.normals[3 * std::uint64_t{h} + c];
+            smooth[k][c] += geometry.areas[h] * filtered[3 * std::uint64_t{h} + c];
+        }
+    }
+    normalize_normals(&raw[0][0], 2);
+    normalize_normals(&smooth[0][0], 2);
+    const double flat_cos = std::cos(flat_degrees * M_PI / 180.0);
+    double flat[2] = {0, 0}, area[2] = {0, 0};
+    for (const std::uint32_t h : faces) {
+        const int k = offside(h) == f_side;
+        const double* n = &filtered[3 * std::uint64_t{h}];
+        area[k] += geometry.areas[h];
+        if (n[0] * smooth[k][0] + n[1] * smooth[k][1] + n[2] * smooth[k][2] > flat_cos) flat[k] += geometry.areas[h];
+    }
+    Flanks result;
+    result.cosine = raw[0][0] * raw[1][0] + raw[0][1] * raw[1][1] + raw[0][2] * raw[1][2];
+    result.flat_share = std::min(area[0] > 0 ? flat[0] / area[0] : 0.0, area[1] > 0 ? flat[1] / area[1] : 0.0);
+    return result;
+}
+
+}  // namespace
+
+std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options) {
+    return filter_normals(face_geometry(mesh), face_rings(mesh, vertex_faces(mesh)), options);
+}
+
 Creases find_creases(const Mesh& mesh, const CreaseOptions& options) {
     Creases result;
     if (mesh.face_count() == 0) return result;
-    result.face_normals = filter_face_normals(mesh, options);
+    const FaceGeometry geometry = face_geometry(mesh);
+    const FaceRings rings = face_rings(mesh, vertex_faces(mesh));
+    result.face_normals = filter_normals(geometry, rings, options);
+
     const std::vector<double>& normals = result.face_normals;
     const double cos_limit = std::cos(options.angle_degrees * M_PI / 180.0);
+    const double flank_limit = std::cos(options.flank_angle_degrees * M_PI / 180.0);
+    // Candidates pass the filtered normals' test; strong ones the raw flanks' test too. A run of
+    // candidates is kept where enough of it is strong (hysteresis, as in edge detection:
+    // a part's edge is strong for most of its length, a facet seam rarely).
     std::vector<Side> creases;
     for (const Side& side : interior_sides(mesh)) {
         const double* nf = &normals[3 * std::uint64_t{side.f}];
         const double* ng = &normals[3 * std::uint64_t{side.g}];
         if (nf[0] * ng[0] + nf[1] * ng[1] + nf[2] * ng[2] < cos_limit) creases.push_back(side);
     }
-    // The crease graph, to drop short runs (the filter's false creases on curved organic
-    // surfaces are short and broken; a part's edges run on).
+    std::vector<std::uint8_t> strong(creases.size());
+#pragma omp parallel
+    {
+        std::vector<std::uint32_t> faces;
+#pragma omp for schedule(dynamic, 64)
+        for (std::int64_t k = 0; k < static_cast<std::int64_t>(creases.size()); ++k) {
+            const Side& side = creases[k];
+            faces_near(rings, side.f, side.g, options.flank_rings, faces);
+            const Flanks two =
+                flanks(geometry, normals, &mesh.positions[3 * std::uint64_t{side.a}],
+                       &mesh.positions[3 * std::uint64_t{side.b}], side.f, side.g, faces, options.flat_degrees);
+            strong[k] = two.cosine < flank_limit && two.flat_share >= options.flat_share;
+        }
+    }
+    // The crease graph, to walk the runs.
     const std::uint64_t n = mesh.vertex_count();
     std::vector<std::uint64_t> offsets(n + 1, 0);
     for (const Side& s : creases) ++offsets[s.a + 1], ++offsets[s.b + 1];
     for (std::uint64_t v = 0; v < n; ++v) offsets[v + 1] += offsets[v];
-    std::vector<std::uint32_t> next(offsets[n]);
+    std::vector<std::uint32_t> next(offsets[n]), next_side(offsets[n]);
     std::vector<std::uint64_t> fill(offsets.begin(), offsets.end() - 1);
-    for (const Side& s : creases) next[fill[s.a]++] = s.b, next[fill[s.b]++] = s.a;
+    for (std::uint32_t k = 0; k < creases.size(); ++k) {
+        const Side& s = creases[k];
+        next_side[fill[s.a]] = k, next[fill[s.a]++] = s.b;
+        next_side[fill[s.b]] = k, next[fill[s.b]++] = s.a;
+    }
     auto degree = [&](std::uint32_t v) { return offsets[v + 1] - offsets[v]; };
-    // Sides along the run from `from` through `to` onwards, up to `limit`, through vertices
-    // where the crease neither ends nor branches.
-    auto run = [&](std::uint32_t from, std::uint32_t to, int limit) {
-        int sides = 0;
+    // Along the run from `from` through `to` onwards, up to `limit` sides, through vertices
+    // where the crease neither ends nor branches: adds the sides walked and the strong ones.
+    auto run = [&](std::uint32_t from, std::uint32_t to, int limit, int& sides, int& strong_sides) {
         const std::uint32_t start = from;
-        while (sides < limit && degree(to) == 2 && to != start) {
-            const std::uint32_t after = next[offsets[to]] == from ? next[offsets[to] + 1] : next[offsets[to]];
+        for (int walked = 0; walked < limit && degree(to) == 2 && to != start; ++walked) {
+            const std::uint64_t e = next[offsets[to]] == from ? offsets[to] + 1 : offsets[to];
             from = to;
-            to = after;
+            to = next[e];
             ++sides;
+            strong_sides += strong[next_side[e]];
         }
-        return sides;
     };
-    for (const Side& s : creases) {
-        const int length = 1 + run(s.a, s.b, options.min_sides) + run(s.b, s.a, options.min_sides);
-        if (length < options.min_sides) continue;
+    for (std::uint32_t k = 0; k < creases.size(); ++k) {
+        const Side& s = creases[k];
+        int sides = 1, strong_sides = strong[k];
+        run(s.a, s.b, options.min_sides, sides, strong_sides);
+        run(s.b, s.a, options.min_sides, sides, strong_sides);
+        if (sides < options.min_sides || strong_sides < options.strong_share * sides) continue;
         result.sides.push_back(s.a);
         result.sides.push_back(s.b);
     }

@@ -53,17 +53,28 @@ constexpr double min_barycenter_weight = 1e-4;
 /// return its positions. At the cap the result is returned, for the caller to warn.
 constexpr double unsolved_residual = 1e-3;
 
-/// Sharp creases: sides whose two faces' filtered normals open wider than angle_degrees, in
-/// runs of at least min_sides. Near them the GLS system gains rows that make each face's sides
-/// orthogonal to its filtered normal (the vertex update of Sun et al. 2007, solved globally
-/// with the GLS rows), and a crease vertex's umbrella runs along the crease only: the edge is
-/// denoised by both flanks' planes and not rounded by the umbrella.
+/// Sharp creases. A side is a candidate where its two faces' filtered normals open wider than
+/// angle_degrees, and strong where, over flank_rings face rings, the raw geometry agrees: the
+/// two flanks' area-weighted raw normals open wider than flank_angle_degrees and each flank is
+/// flat (flat_share of its area has filtered normals within flat_degrees of the flank's mean).
+/// A run of candidates is kept where at least strong_share of the min_sides around each side
+/// are strong (hysteresis, as in edge detection). On a curved organic surface the filter makes
+/// facets whose seams are candidates, but their flanks are not flat; a part's flat flanks are.
+/// Near creases the GLS system gains rows that make each face's sides orthogonal to its
+/// filtered normal (the vertex update of Sun et al. 2007, solved globally with the GLS rows),
+/// and a crease vertex's umbrella runs along the crease only: the edge is denoised by both
+/// flanks' planes and not rounded by the umbrella.
 struct CreaseOptions {
-    double angle_degrees = 40;   ///< dihedral angle between filtered face normals
-    int filter_iterations = 20;  ///< bilateral normal filter iterations (Zheng et al. 2011)
-    double normal_sigma = 0.35;  ///< sigma_r of the filter, on unit normals
-    int min_sides = 5;           ///< shorter runs are dropped (the filter's false creases)
-    double normal_weight = 1.0;  ///< mu: weight of a side-orthogonal-to-normal row, against L's 1
+    double angle_degrees = 40;        ///< dihedral angle between filtered face normals
+    int filter_iterations = 20;       ///< bilateral normal filter iterations (Zheng et al. 2011)
+    double normal_sigma = 0.35;       ///< sigma_r of the filter, on unit normals
+    int flank_rings = 3;              ///< how far the raw-geometry checks read, in face rings
+    double flank_angle_degrees = 50;  ///< the raw flanks' normals must open wider than this
+    double flat_degrees = 8;          ///< a flank face is flat within this of the flank's normal
+    double flat_share = 0.9;          ///< area share of each flank that must be flat
+    int min_sides = 5;                ///< shorter runs are dropped
+    double strong_share = 0.5;        ///< share of a run's sides that must be strong
+    double normal_weight = 1.0;       ///< mu: weight of a side-orthogonal-to-normal row, against L's 1
 };
 /// How many vertex rings around a side its crease test reads: a patch whose halo is at least
 /// this plus one finds its core's creases as the whole mesh does.
@@ -111,7 +122,12 @@ void for_each_smoothing_field(Options& options, Visit&& visit) {
     visit("crease_angle", "crease angle", options.creases.angle_degrees);
     visit("crease_filter_iterations", "crease filter iterations", options.creases.filter_iterations);
     visit("crease_normal_sigma", "crease filter sigma", options.creases.normal_sigma);
+    visit("crease_flank_rings", "crease flank rings", options.creases.flank_rings);
+    visit("crease_flank_angle", "crease flank angle", options.creases.flank_angle_degrees);
+    visit("crease_flat_degrees", "crease flatness angle", options.creases.flat_degrees);
+    visit("crease_flat_share", "crease flatness share", options.creases.flat_share);
     visit("crease_min_sides", "shortest crease", options.creases.min_sides);
+    visit("crease_strong_share", "crease strong share", options.creases.strong_share);
     visit("crease_normal_weight", "crease row weight", options.creases.normal_weight);
 }
 

@@ -551,13 +551,14 @@ TEST(Creases, FollowTheCubeEdgesAndNotASphere) {
             std::sort(d, d + 3);
             edge_sides += std::hypot(d[0], d[1]) < 0.01 * h;
         }
-    EXPECT_GT(on_edge, 0.8 * edge_sides) << "the creases follow the edges";
-    EXPECT_GT(on_edge, 0.7 * creases.side_count()) << "and mostly lie on them";
-    // The filter's known weakness, why creases are opt-in: at 0.3 h it flattens a curved
-    // surface into facets, and a few of their seams pass the test (measured: 0.5% of sides).
+    // Measured: 77% of the edge sides found, 85% of the creases on the edges.
+    EXPECT_GT(on_edge, 0.7 * edge_sides) << "the creases follow the edges";
+    EXPECT_GT(on_edge, 0.8 * creases.side_count()) << "and mostly lie on them";
+    // At 0.3 h the filter flattens a curved surface into facets; the flank checks reject their
+    // seams (without them 0.5% of a sphere's sides were creases).
     const auto sphere = test_meshes::synthetic(gls::SynthShape::sphere, 30000, 0.3);
     const std::uint64_t false_creases = gls::find_creases(sphere.noisy, {}).side_count();
-    EXPECT_LT(false_creases, sphere.noisy.face_count() * 3 / 2 / 100) << "under 1% of a sphere's sides";
+    EXPECT_EQ(false_creases, 0u) << "a sphere has no crease";
     std::printf("cube: %llu edge sides, %llu creases, %llu on the edges; sphere: %llu creases\n",
                 (unsigned long long)edge_sides, (unsigned long long)creases.side_count(), (unsigned long long)on_edge,
                 (unsigned long long)false_creases);
