@@ -172,7 +172,8 @@ void add_process_options(OptionTable& table, ProcessSettings& settings) {
                     omp_set_num_threads(static_cast<int>(threads));
                 });
     table.value("--memory-budget", "SIZE",
-                "peak resident memory of the whole process, e.g. 512M, 8G (default: a quarter of what the machine, "
+                "peak resident memory of the whole process, e.g. 512M, 8G, 8GiB (powers of 1024) or 8GB (powers of "
+                "1000) (default: a quarter of what the machine, "
                 "its cgroup or the Slurm job allows). Scans whose in-core solve would need more are smoothed out of "
                 "core.",
                 [&settings](const std::string& option, const std::string& value) {
@@ -332,6 +333,17 @@ void validate(const gls::RunOptions& run, bool staged) {
                          "; give features as FILE or prop:NAME");
 }
 
+// "1 patch", "3 patches".
+std::string counted(long long count, const char* one, const char* many) {
+    return std::to_string(count) + " " + (count == 1 ? one : many);
+}
+
+std::string fixed_text(double value, int digits) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%.*f", digits, value);
+    return text;
+}
+
 void refuse_report_on_stdout(const std::string& out, const std::string& report_file) {
     if (!report_file.empty() && gls::descriptor_of_path(out) == 1 && gls::descriptor_of_path(report_file) == 1)
         throw UsageError("--report - and OUT - would both write standard output; give the report a file");
@@ -351,22 +363,20 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
     if (!quiet) {
         const std::string decoded =
             r.faces_from == "face" || r.faces_from == "none" ? "" : " (triangles from " + r.faces_from + ")";
+        std::string line = "gls: " + counted(r.vertices, "vertex", "vertices") + ", " +
+                           counted(r.faces, "face", "faces") + decoded + ", noise " + fixed_text(r.noise_h, 3) + " h, ";
         if (r.out_of_core)
-            std::fprintf(stderr,
-                         "gls: %llu vertices, %llu faces%s, noise %.3f h, out of core in %llu patches (halo %d rings, "
-                         "%d passes), up to %lld iterations, residual %.2e, %.2f s\n",
-                         static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
-                         decoded.c_str(), r.noise_h, static_cast<unsigned long long>(r.patches), r.halo_rings, r.passes,
-                         static_cast<long long>(r.max_iterations), r.residual, r.seconds.total);
+            line += "out of core in " + counted(r.patches, "patch", "patches") + " (halo " +
+                    counted(r.halo_rings, "ring", "rings") + ", " + counted(r.passes, "pass", "passes") + "), up to " +
+                    counted(r.max_iterations, "iteration", "iterations");
         else
-            std::fprintf(stderr,
-                         "gls: %llu vertices, %llu faces%s, noise %.3f h, %llu feature vertices, %llu boundary "
-                         "vertices, %llu crease sides, solver %s, %lld iterations, residual %.2e, %.2f s\n",
-                         static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.faces),
-                         decoded.c_str(), r.noise_h, static_cast<unsigned long long>(r.feature_vertices),
-                         static_cast<unsigned long long>(r.boundary_vertices),
-                         static_cast<unsigned long long>(r.crease_sides), r.direct ? "direct" : "cg",
-                         static_cast<long long>(r.max_iterations), r.residual, r.seconds.total);
+            line += counted(r.feature_vertices, "feature vertex", "feature vertices") + ", " +
+                    counted(r.boundary_vertices, "boundary vertex", "boundary vertices") + ", " +
+                    counted(r.crease_sides, "crease side", "crease sides") + ", solver " +
+                    (r.direct ? "direct" : "cg") + ", " + counted(r.max_iterations, "iteration", "iterations");
+        char tail[64];
+        std::snprintf(tail, sizeof tail, ", residual %.2e, %.2f s", r.residual, r.seconds.total);
+        std::fprintf(stderr, "%s%s\n", line.c_str(), tail);
         if (!r.work_directory.empty()) std::fprintf(stderr, "gls: work files kept in %s\n", r.work_directory.c_str());
     }
     for (const std::string& warning : r.warnings) std::fprintf(stderr, "gls: warning: %s\n", warning.c_str());
@@ -380,12 +390,17 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     table.heading("Options (defaults are the paper's):");
     add_smoothing_options(table, run, false);
     add_process_options(table, process);
+    auto set_mode = [&run](gls::RunMode mode) {
+        if (run.mode != gls::RunMode::automatic && run.mode != mode)
+            throw UsageError("--in-core and --out-of-core exclude each other");
+        run.mode = mode;
+    };
     table.flag("--in-core", "solve the whole mesh as one system, whatever its size",
-               [&run] { run.mode = gls::RunMode::in_core; });
+               [set_mode] { set_mode(gls::RunMode::in_core); });
     table.flag("--out-of-core",
                "stream the scan through spill files: overlapping patches with held rims, solved in parallel and "
                "blended back (partition of unity); memory stays within --memory-budget for any input size",
-               [&run] { run.mode = gls::RunMode::out_of_core; });
+               [set_mode] { set_mode(gls::RunMode::out_of_core); });
     table.value("--tmp", "DIR",
                 "where temporaries and out-of-core spill files go (default $TMPDIR or /tmp); a fresh directory "
                 "inside it is removed at the end",
@@ -395,7 +410,7 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     add_report_option(table, report_file);
     std::vector<std::string> files;
     if (!table.parse(args, "smooth", smooth_usage, files)) return 0;
-    if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply (see gls smooth --help)");
+    if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply");
     refuse_report_on_stdout(files[1], report_file);
     run.memory_budget = process.memory_budget;
     const bool group = mpi.size() > 1;
@@ -554,7 +569,8 @@ int run_status(Arguments& args) {
     if (!table.parse(args, "status", status_usage, plain)) return 0;
     if (work.empty()) throw UsageError("--work DIR is needed");
     const gls::StreamStatus status = gls::stream_status(work);
-    std::printf("%s: %u patches, %d passes\n", work.c_str(), status.patches, status.passes);
+    std::printf("%s: %s, %s\n", work.c_str(), counted(status.patches, "patch", "patches").c_str(),
+                counted(status.passes, "pass", "passes").c_str());
     for (int pass = 1; pass <= status.passes; ++pass)
         std::printf("pass %d: %u/%u patches solved, %s\n", pass, status.finished[pass - 1], status.patches,
                     status.blended[pass - 1] ? "blended" : "not blended");
@@ -620,7 +636,11 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
         return 0;
     }
     if (command == "--version") {
-        std::printf("gls %s\n", GLS_VERSION);
+#ifdef GLS_MPI
+        std::printf("gls %s (with MPI)\n", GLS_VERSION);
+#else
+        std::printf("gls %s (without MPI)\n", GLS_VERSION);
+#endif
         return 0;
     }
     const std::map<std::string, std::function<int()>> commands = {
@@ -632,8 +652,18 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
         {"blend", [&] { return run_blend(args); }},
         {"status", [&] { return run_status(args); }}};
     const auto found = commands.find(command);
-    if (found == commands.end()) throw UsageError("unknown command '" + command + "'");
-    return found->second();
+    if (found == commands.end()) {
+        std::vector<std::string> names;
+        for (const auto& entry : commands) names.push_back(entry.first);
+        const std::string near = closest(command, names);
+        throw UsageError("unknown command '" + command + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
+    }
+    try {
+        return found->second();
+    } catch (UsageError& e) {
+        e.command = command;
+        throw;
+    }
 }
 
 }  // namespace
@@ -651,7 +681,8 @@ int main(int argc, char** argv) {
         gls::finish_signal_cleanup();  // a signal's cleanup under way ends the process, not us
         return status;
     } catch (const UsageError& e) {
-        std::fprintf(stderr, "gls: %s\n(see gls --help)\n", e.what());
+        std::fprintf(stderr, "gls: %s\n(see gls %s%s--help)\n", e.what(), e.command.c_str(),
+                     e.command.empty() ? "" : " ");
         return 2;
     } catch (const std::bad_alloc&) {
         gls::finish_signal_cleanup();

@@ -1,6 +1,8 @@
 // gls command line: the option table (see options.h).
 #include "options.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -29,7 +31,7 @@ std::uint64_t parse_count(const std::string& option, const std::string& text) {
     char* end = nullptr;
     errno = 0;
     const unsigned long long value = std::strtoull(text.c_str(), &end, 10);
-    if (text.empty() || text[0] == '-' || *end != '\0' || errno != 0)
+    if (text.empty() || !std::isdigit(static_cast<unsigned char>(text[0])) || *end != '\0' || errno != 0)
         throw UsageError(option + ": '" + text + "' is not a whole number");
     return value;
 }
@@ -39,12 +41,15 @@ std::uint64_t parse_size(const std::string& option, const std::string& text) {
     const double value = std::strtod(text.c_str(), &end);
     double scale = 1;
     const std::string unit = end ? std::string(end) : "";
-    if (unit == "K" || unit == "k" || unit == "KiB") scale = 1024.0;
-    else if (unit == "M" || unit == "m" || unit == "MiB") scale = 1024.0 * 1024;
-    else if (unit == "G" || unit == "g" || unit == "GiB") scale = 1024.0 * 1024 * 1024;
-    else if (unit == "T" || unit == "t" || unit == "TiB") scale = 1024.0 * 1024 * 1024 * 1024;
-    else if (!unit.empty()) throw UsageError(option + ": '" + text + "' is not a size like 512M or 8G");
-    if (text.empty() || end == text.c_str() || !(value > 0) || !std::isfinite(value))
+    const char* const prefixes = "kmgt";
+    const std::size_t power =
+        unit.empty() ? std::string::npos
+                     : std::string(prefixes).find(static_cast<char>(std::tolower(static_cast<unsigned char>(unit[0]))));
+    const std::string suffix = unit.size() > 1 ? unit.substr(1) : "";
+    if (power != std::string::npos && (suffix.empty() || suffix == "iB" || suffix == "B"))
+        scale = std::pow(suffix == "B" ? 1000.0 : 1024.0, static_cast<double>(power + 1));
+    else if (!unit.empty()) throw UsageError(option + ": '" + text + "' is not a size like 512M, 8G or 2GB");
+    if (text.empty() || !std::isdigit(static_cast<unsigned char>(text[0])) || !(value > 0) || !std::isfinite(value))
         throw UsageError(option + ": '" + text + "' is not a size like 512M or 8G");
     const double bytes = value * scale;
     if (bytes < 16.0 * 1024 * 1024) throw UsageError(option + ": at least 16M is needed");
@@ -71,20 +76,66 @@ OptionTable& OptionTable::heading(const char* text) {
     return *this;
 }
 
+std::string closest(const std::string& given, const std::vector<std::string>& candidates) {
+    std::string best;
+    std::size_t best_distance = std::min<std::size_t>(3, given.size() / 3) + 1;
+    for (const std::string& candidate : candidates) {
+        // Levenshtein distance, one row at a time.
+        std::vector<std::size_t> row(candidate.size() + 1);
+        for (std::size_t j = 0; j <= candidate.size(); ++j) row[j] = j;
+        for (std::size_t i = 1; i <= given.size(); ++i) {
+            std::size_t diagonal = row[0];
+            row[0] = i;
+            for (std::size_t j = 1; j <= candidate.size(); ++j) {
+                const std::size_t above = row[j];
+                row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (given[i - 1] != candidate[j - 1])});
+                diagonal = above;
+            }
+        }
+        if (row[candidate.size()] < best_distance) {
+            best_distance = row[candidate.size()];
+            best = candidate;
+        }
+    }
+    return best;
+}
+
 bool OptionTable::parse(Arguments& args, const char* command, const char* usage,
                         std::vector<std::string>& plain) const {
+    bool options_end = false;
     while (!args.empty()) {
-        const std::string a = args.next();
-        if (a == "--help" || a == "-h") {
+        const std::string argument = args.next();
+        if (options_end || argument.size() < 2 || argument[0] != '-') {
+            plain.push_back(argument);
+            continue;
+        }
+        if (argument == "--") {
+            options_end = true;
+            continue;
+        }
+        if (argument == "--help" || argument == "-h") {
             std::fputs(help(usage).c_str(), stdout);
             return false;
         }
+        const std::size_t equals = argument.find('=');
+        const std::string name = argument.substr(0, equals);
         const Option* found = nullptr;
+        std::vector<std::string> names;
         for (const Option& option : options_)
-            if (!option.is_heading && option.name == a) found = &option;
-        if (found) found->set(a, found->value_name.empty() ? std::string() : args.value(a));
-        else if (a.size() > 1 && a[0] == '-') throw UsageError(std::string(command) + ": unknown option '" + a + "'");
-        else plain.push_back(a);
+            if (!option.is_heading) {
+                names.push_back(option.name);
+                if (option.name == name) found = &option;
+            }
+        if (!found) {
+            const std::string near = closest(name, names);
+            throw UsageError(std::string(command) + ": unknown option '" + name + "'" +
+                             (near.empty() ? "" : " (did you mean " + near + "?)"));
+        }
+        if (found->value_name.empty() && equals != std::string::npos)
+            throw UsageError(std::string(command) + ": " + name + " takes no value");
+        found->set(name, found->value_name.empty()     ? std::string()
+                         : equals != std::string::npos ? argument.substr(equals + 1)
+                                                       : args.value(name));
     }
     return true;
 }

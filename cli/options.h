@@ -10,10 +10,16 @@
 
 namespace gls::cli {
 
-/// Bad usage (exit status 2): an unknown option, a missing or malformed value.
+/// Bad usage (exit status 2): an unknown option, a missing or malformed value. `command` is
+/// the subcommand whose --help the message points to (empty: gls --help).
 struct UsageError : std::runtime_error {
     using std::runtime_error::runtime_error;
+    std::string command;
 };
+
+/// Of `candidates`, the one closest to `given` by edit distance, if it is close enough to be a
+/// typo (at most a third of its length, and at most 3 edits); empty otherwise.
+std::string closest(const std::string& given, const std::vector<std::string>& candidates);
 
 /// The arguments after the command name, consumed in order.
 class Arguments {
@@ -30,9 +36,10 @@ private:
 };
 
 double parse_double(const std::string& option, const std::string& text);
-/// A whole number >= 0.
+/// A whole number >= 0, digits only.
 std::uint64_t parse_count(const std::string& option, const std::string& text);
-/// "512M", "8G", "1.5G", "100000000": bytes, at least 16 MiB.
+/// "512M", "8G", "1.5GiB", "2GB", "100000000": bytes, at least 16 MiB. K, M, G, T and KiB ..
+/// TiB are powers of 1024 (as Slurm's --mem), kB, MB, GB and TB powers of 1000.
 std::uint64_t parse_size(const std::string& option, const std::string& text);
 
 class OptionTable {
@@ -46,9 +53,10 @@ public:
     /// A heading line in the help, before the options that follow it.
     OptionTable& heading(const char* text);
 
-    /// Consumes every argument: options through their setters, the rest returned in order.
+    /// Consumes every argument: options through their setters (`--name VALUE` or
+    /// `--name=VALUE`), the rest returned in order; after `--` every argument is plain.
     /// Returns false, after printing `usage` and the option list, if --help or -h is given.
-    /// Throws UsageError naming `command` for an unknown option.
+    /// Throws UsageError naming `command` for an unknown option, with the closest name.
     bool parse(Arguments& args, const char* command, const char* usage, std::vector<std::string>& plain) const;
     /// `usage`, then every option with its help, as --help prints them.
     std::string help(const char* usage) const;

@@ -36,6 +36,36 @@ TEST_F(Cli, HelpVersionAndUsageErrors) {
     EXPECT_EQ(cli("synth donut --out x.ply").code, 2);
 }
 
+// What users of other command-line tools expect: --opt=value, --, suggestions for typos, one
+// pointer to the subcommand's help, sizes as 1GB or 1GiB, singular counts.
+TEST_F(Cli, ConventionsOfOtherTools) {
+    ASSERT_EQ(cli("synth torus --vertices=2000 --noise=0.2 --out=" + path("noisy.ply")).code, 0);
+    Outcome run = cli("smooth " + path("noisy.ply") + " " + path("a.ply") + " --lambda=0.07 --memory-budget=1GB");
+    ASSERT_EQ(run.code, 0) << run.err;
+    ASSERT_EQ(cli("smooth --lambda 0.07 -- " + path("noisy.ply") + " " + path("b.ply")).code, 0);
+    EXPECT_EQ(read(path("a.ply")), read(path("b.ply"))) << "--lambda=0.07 is --lambda 0.07";
+    run = cli("smooth " + path("noisy.ply") + " " + path("c.ply") + " --out-of-core --patch-vertices 5000");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.err.find("in 1 patch (halo"), std::string::npos) << run.err;
+    EXPECT_NE(run.err.find(", 1 pass)"), std::string::npos) << run.err;
+
+    run = cli("smooth a.ply b.ply --lamda 0.1");
+    EXPECT_EQ(run.code, 2);
+    EXPECT_NE(run.err.find("unknown option '--lamda' (did you mean --lambda?)"), std::string::npos) << run.err;
+    EXPECT_NE(run.err.find("(see gls smooth --help)"), std::string::npos) << run.err;
+    run = cli("smoth a.ply b.ply");
+    EXPECT_EQ(run.code, 2);
+    EXPECT_NE(run.err.find("did you mean smooth?"), std::string::npos) << run.err;
+    run = cli("smooth only_one.ply");
+    EXPECT_EQ(run.err.find("--help"), run.err.rfind("--help")) << "one pointer to the help: " << run.err;
+    EXPECT_EQ(cli("smooth a.ply b.ply --in-core --out-of-core").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --in-core=yes").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --patch-vertices ' 5'").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --memory-budget ' 1G'").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --memory-budget 1XB").code, 2);
+    EXPECT_NE(cli("--version").out.find("MPI"), std::string::npos);
+}
+
 TEST_F(Cli, BadInputExitsOneNamesTheFileAndLeavesNoOutput) {
     for (const auto& c : bad_inputs::cases()) {
         write(c.name, c.bytes);
