@@ -49,7 +49,7 @@ double radius_error(gls::SynthShape shape, const gls::Mesh& clean, const gls::Me
 void row(const char* shape, const char* variant, const gls::SynthMeshes& meshes, gls::SynthShape kind,
          const gls::Mesh& result, double seconds) {
     const gls::Comparison c = gls::compare_meshes(result, meshes.clean);
-    std::printf("%-9s %-10s %9.4f %+10.4f %+9.2f %8.3f\n", shape, variant, c.surface_rms_h, c.mean_signed_offset_h,
+    std::printf("%-9s %-18s %9.4f %+10.4f %+9.2f %8.3f\n", shape, variant, c.surface_rms_h, c.mean_signed_offset_h,
                 100 * radius_error(kind, meshes.clean, result), seconds);
 }
 
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
     std::printf("gls_irregular: %llu vertices, noise %.2f h along the normals, seed %llu\n",
                 static_cast<unsigned long long>(synth.vertices), synth.noise,
                 static_cast<unsigned long long>(synth.seed));
-    std::printf("%-9s %-10s %9s %10s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%", "seconds");
+    std::printf("%-9s %-18s %9s %10s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%", "seconds");
     for (const auto& [name, kind] :
          {std::pair{"plate", gls::SynthShape::plate}, {"cylinder", gls::SynthShape::cylinder}}) {
         synth.shape = kind;
@@ -84,16 +84,21 @@ int main(int argc, char** argv) {
             100.0 * static_cast<double>(gls::thin_faces(meshes.clean)) /
                 static_cast<double>(meshes.clean.face_count()));
         row(name, "input", meshes, kind, meshes.noisy, 0);
-        for (const auto& [label, weights] : {std::pair{"uniform", gls::LaplacianWeights::uniform},
-                                             {"cotangent", gls::LaplacianWeights::cotangent},
-                                             {"edge", gls::LaplacianWeights::edge_length}}) {
-            gls::SmoothOptions options;
-            options.weights = weights;
-            const auto start = std::chrono::steady_clock::now();
-            gls::Mesh result = meshes.noisy;
-            result.positions = gls::smooth(meshes.noisy, {}, options).positions;
-            row(name, label, meshes, kind, result, gls::seconds_since(start));
-        }
+        for (const bool creases : {false, true})
+            for (const auto& [label, weights] : {std::pair{"uniform", gls::LaplacianWeights::uniform},
+                                                 {"cotangent", gls::LaplacianWeights::cotangent},
+                                                 {"edge", gls::LaplacianWeights::edge_length}}) {
+                gls::SmoothOptions options;
+                options.weights = weights;
+                options.smooth_creases = creases;
+                const auto start = std::chrono::steady_clock::now();
+                gls::Mesh result = meshes.noisy;
+                const gls::SmoothResult solved = gls::smooth(meshes.noisy, {}, options);
+                result.positions = solved.positions;
+                const std::string variant = std::string(label) + (creases ? "+creases" : "");
+                row(name, variant.c_str(), meshes, kind, result, gls::seconds_since(start));
+                if (creases) std::printf("%-9s %llu crease sides\n", "", (unsigned long long)solved.crease_sides);
+            }
     }
     return 0;
 }

@@ -14,24 +14,46 @@
 namespace gls {
 namespace {
 
-// Faces sharing a vertex with each face (the face itself included), in ascending order.
+// Faces sharing a vertex with each face (the face itself included), in ascending order. At a
+// vertex of more than max_ring_degree faces (the apex of a CAD fan of slivers) only the faces
+// across f's sides there count, which keeps every ring small.
 struct FaceRings {
     std::vector<std::uint64_t> offsets;
     std::vector<std::uint32_t> faces;
 };
+
+constexpr std::uint64_t max_ring_degree = 16;
 
 FaceRings face_rings(const Mesh& mesh, const VertexFaces& incidence) {
     FaceRings rings;
     const std::uint64_t m = mesh.face_count();
     rings.offsets.assign(m + 1, 0);
     std::vector<std::vector<std::uint32_t>> lists(m);
+    auto degree = [&](std::uint32_t v) { return incidence.offsets[v + 1] - incidence.offsets[v]; };
+    auto has_corner = [&](std::uint32_t g, std::uint32_t v) {
+        for (std::uint64_t d = mesh.face_offsets[g]; d < mesh.face_offsets[g + 1]; ++d)
+            if (mesh.face_indices[d] == v) return true;
+        return false;
+    };
 #pragma omp parallel for schedule(dynamic, 1024)
     for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
         std::vector<std::uint32_t>& list = lists[f];
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c) {
+        const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
+        list.push_back(static_cast<std::uint32_t>(f));
+        for (std::uint64_t c = begin; c < end; ++c) {
             const std::uint32_t v = mesh.face_indices[c];
-            list.insert(list.end(), incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v]),
-                        incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v + 1]));
+            if (degree(v) <= max_ring_degree) {
+                list.insert(list.end(), incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v]),
+                            incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v + 1]));
+                continue;
+            }
+            // The faces across the sides at v: those at v's neighbours in f that also hold v.
+            for (const std::uint32_t w :
+                 {mesh.face_indices[c > begin ? c - 1 : end - 1], mesh.face_indices[c + 1 < end ? c + 1 : begin]}) {
+                if (degree(w) > max_ring_degree) continue;  // a side between two apexes: rare
+                for (std::uint64_t k = incidence.offsets[w]; k < incidence.offsets[w + 1]; ++k)
+                    if (has_corner(incidence.faces[k], v)) list.push_back(incidence.faces[k]);
+            }
         }
         std::sort(list.begin(), list.end());
         list.erase(std::unique(list.begin(), list.end()), list.end());
@@ -158,26 +180,23 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
     return normals;
 }
 
-// The faces within `reach` face rings of f and g, into `faces` (f and g first).
-void faces_near(const FaceRings& rings, std::uint32_t f, std::uint32_t g, int reach,
-                std::vector<std::uint32_t>& faces) {
+// The faces within `reach` face rings of f and g, into `faces` (f and g first). `stamps`
+// (one per face, kept between calls) marks the faces seen with the call's `mark`.
+void faces_near(const FaceRings& rings, std::uint32_t f, std::uint32_t g, int reach, std::vector<std::uint32_t>& faces,
+                std::vector<std::uint32_t>& stamps, std::uint32_t mark) {
     faces.assign({f, g});
+    stamps[f] = stamps[g] = mark;
     std::size_t ring_begin = 0;
     for (int ring = 0; ring < reach; ++ring) {
-        const auto seen_end = static_cast<std::ptrdiff_t>(faces.size());
-        for (std::size_t k = ring_begin; k < static_cast<std::size_t>(seen_end); ++k)
-            for (std::uint64_t e = rings.offsets[faces[k]]; e < rings.offsets[faces[k] + 1]; ++e)
-                faces.push_back(rings.faces[e]);
-        std::sort(faces.begin() + seen_end, faces.end());
-        faces.erase(std::unique(faces.begin() + seen_end, faces.end()), faces.end());
-        // The rings seen so far hold a few dozen faces: a linear scan.
-        faces.erase(std::remove_if(faces.begin() + seen_end, faces.end(),
-                                   [&](std::uint32_t h) {
-                                       return std::find(faces.begin(), faces.begin() + seen_end, h) !=
-                                              faces.begin() + seen_end;
-                                   }),
-                    faces.end());
-        ring_begin = static_cast<std::size_t>(seen_end);
+        const std::size_t ring_end = faces.size();
+        for (std::size_t k = ring_begin; k < ring_end; ++k)
+            for (std::uint64_t e = rings.offsets[faces[k]]; e < rings.offsets[faces[k] + 1]; ++e) {
+                const std::uint32_t h = rings.faces[e];
+                if (stamps[h] == mark) continue;
+                stamps[h] = mark;
+                faces.push_back(h);
+            }
+        ring_begin = ring_end;
     }
 }
 
@@ -256,11 +275,11 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options) {
     std::vector<std::uint8_t> strong(creases.size());
 #pragma omp parallel
     {
-        std::vector<std::uint32_t> faces;
+        std::vector<std::uint32_t> faces, stamps(mesh.face_count(), 0);
 #pragma omp for schedule(dynamic, 64)
         for (std::int64_t k = 0; k < static_cast<std::int64_t>(creases.size()); ++k) {
             const Side& side = creases[k];
-            faces_near(rings, side.f, side.g, options.flank_rings, faces);
+            faces_near(rings, side.f, side.g, options.flank_rings, faces, stamps, static_cast<std::uint32_t>(k + 1));
             const Flanks two =
                 flanks(geometry, normals, &mesh.positions[3 * std::uint64_t{side.a}],
                        &mesh.positions[3 * std::uint64_t{side.b}], side.f, side.g, faces, options.flat_degrees);
