@@ -17,6 +17,7 @@
 #include "io/ply.h"
 #include "mpi.h"
 #include "options.h"
+#include "run/json.h"
 #include "run/run.h"
 #include "tools/compare.h"
 #include "tools/synth.h"
@@ -86,9 +87,11 @@ OUT (atomically, in the input's vertex order with every property kept). Refuses 
 pass, naming the patches missing, and an input that changed since it was partitioned.
 )";
 
-const char* const status_usage = R"(gls status --work DIR
+const char* const status_usage = R"(gls status --work DIR [--json]
 
-Prints the patch count, and per pass the patches solved and whether it is blended.
+Prints the patch count, and per pass the patches solved and whether it is blended; with
+--json one JSON line: {"work":..., "patches":N, "passes":[{"pass":1, "solved":K,
+"blended":false}, ...]}.
 )";
 
 const char* const synth_usage = R"(gls synth SHAPE --vertices N --noise SIGMA --out NOISY.ply [options]
@@ -116,27 +119,44 @@ bounding-box diagonals (_diagonal):
 Figures that do not apply are null.
 )";
 
+// Progress on stderr: on a terminal one line redrawn in place; in a batch log (--progress, or
+// by default under Slurm or PBS) plain lines, one per phase and one at most every
+// log_interval seconds during a long phase; otherwise nothing.
 class Progress {
 public:
-    explicit Progress(bool quiet) : enabled_(!quiet && ::isatty(2)) {}
+    static constexpr double log_interval = 5;
+    enum class Mode { off, terminal, log };
+    static Mode mode_for(bool quiet, bool progress) {
+        if (quiet) return Mode::off;
+        if (::isatty(2)) return Mode::terminal;
+        const bool batch = std::getenv("SLURM_JOB_ID") != nullptr || std::getenv("PBS_JOBID") != nullptr;
+        return progress || batch ? Mode::log : Mode::off;
+    }
+    explicit Progress(Mode mode) : mode_(mode) {}
     void phase(const std::string& what) const {
-        if (!enabled_) return;
+        if (mode_ == Mode::off) return;
         if (in_line_) std::fputc('\n', stderr);
         in_line_ = false;
         phase_start_ = seconds();
+        last_draw_ = phase_start_;
         std::fprintf(stderr, "gls: %7.2f s  %s\n", phase_start_, what.c_str());
+        std::fflush(stderr);
     }
-    /// A line redrawn in place with the share done, the rate and the time left; at most 5 a second.
+    /// The share done, the rate and the time left: redrawn at most 5 times a second on a
+    /// terminal, a line at most every log_interval seconds in a log.
     void fraction(const char* stage, double done) const {
-        if (!enabled_) return;
+        if (mode_ == Mode::off) return;
         const double now = seconds();
-        if (now - last_draw_ < 0.2 && done < 1) return;
+        if (now - last_draw_ < (mode_ == Mode::terminal ? 0.2 : log_interval) && done < 1) return;
+        if (mode_ == Mode::log && done >= 1) return;  // the next phase line says so
         last_draw_ = now;
         const double spent = now - phase_start_;
         const double left = done > 0 ? spent * (1 - done) / done : 0;
-        std::fprintf(stderr, "\rgls: %7.2f s  %s %5.1f%%, %.1f%%/s, about %.0f s left   ", now, stage, 100 * done,
-                     spent > 0 ? 100 * done / spent : 0.0, left);
-        in_line_ = true;
+        std::fprintf(stderr, "%sgls: %7.2f s  %s %5.1f%%, %.1f%%/s, about %.0f s left%s",
+                     mode_ == Mode::terminal ? "\r" : "", now, stage, 100 * done, spent > 0 ? 100 * done / spent : 0.0,
+                     left, mode_ == Mode::terminal ? "   " : "\n");
+        std::fflush(stderr);
+        in_line_ = mode_ == Mode::terminal;
     }
     double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
     /// The run layer's callbacks, drawing on this.
@@ -146,7 +166,7 @@ public:
     }
 
 private:
-    bool enabled_;
+    Mode mode_;
     mutable bool in_line_ = false;
     mutable double phase_start_ = 0, last_draw_ = -1;
     std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
@@ -162,6 +182,8 @@ std::string number_text(double value) {
 struct ProcessSettings {
     std::uint64_t memory_budget = 0;
     bool quiet = false;
+    bool progress = false;
+    Progress::Mode progress_mode() const { return Progress::mode_for(quiet, progress); }
 };
 
 void add_process_options(OptionTable& table, ProcessSettings& settings) {
@@ -181,6 +203,11 @@ void add_process_options(OptionTable& table, ProcessSettings& settings) {
                 });
     table.flag("--quiet", "no progress and no summary line on stderr", [&settings] { settings.quiet = true; });
     table.flag("-q", "the same as --quiet", [&settings] { settings.quiet = true; });
+    table.flag("--progress",
+               "progress as plain lines for batch logs when stderr is no terminal: one per phase and one at most "
+               "every 5 s with the share done and the time left (default under Slurm or PBS, i.e. when SLURM_JOB_ID "
+               "or PBS_JOBID is set)",
+               [&settings] { settings.progress = true; });
 }
 
 // The paper's options, in the terms of gls smooth.
@@ -417,7 +444,7 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     validate(run, group);
     if (group && run.patches.smooth.solver == gls::SolverKind::direct)
         throw UsageError("--solver direct runs in core only (an MPI run is out of core)");
-    const Progress progress(process.quiet || mpi.rank() != 0);
+    const Progress progress(mpi.rank() != 0 ? Progress::Mode::off : process.progress_mode());
     progress.attach(run);
     const gls::RunReport report =
         group ? gls::smooth_file_in_group(mpi, files[0], files[1], run) : gls::smooth_file(files[0], files[1], run);
@@ -447,7 +474,7 @@ int run_partition(Arguments& args) {
     if (plain.size() != 1) throw UsageError("partition needs one input file IN.ply");
     validate(run, true);
     run.memory_budget = process.memory_budget;
-    const Progress progress(process.quiet);
+    const Progress progress(process.progress_mode());
     progress.attach(run);
     const std::uint32_t patches = gls::partition_file(plain[0], work, run);
     progress.phase("done");
@@ -521,7 +548,7 @@ int run_solve_patches(Arguments& args) {
     if (pass < 1 || pass > 1000) throw UsageError("--pass must be between 1 and 1000");
     gls::RunOptions run;
     run.memory_budget = process.memory_budget;
-    const Progress progress(process.quiet);
+    const Progress progress(process.progress_mode());
     progress.attach(run);
     gls::solve_shard(work, static_cast<int>(pass), shard, shards, run);
     progress.phase("done");
@@ -553,7 +580,7 @@ int run_blend(Arguments& args) {
         throw UsageError("blend of the last pass needs OUT.ply");
     gls::RunOptions run;
     run.memory_budget = process.memory_budget;
-    const Progress progress(process.quiet);
+    const Progress progress(process.progress_mode());
     progress.attach(run);
     const gls::RunReport report = gls::blend_file(work, static_cast<int>(pass), plain.empty() ? "" : plain[0], run);
     if (!plain.empty()) finish_run(report, report_file, process.quiet, progress);
@@ -562,13 +589,31 @@ int run_blend(Arguments& args) {
 
 int run_status(Arguments& args) {
     std::string work;
+    bool json = false;
     OptionTable table;
     table.heading("Options:");
     add_work_option(table, work);
+    table.flag("--json", "one JSON line instead of text (for scripts and job monitors)", [&json] { json = true; });
     std::vector<std::string> plain;
     if (!table.parse(args, "status", status_usage, plain)) return 0;
     if (work.empty()) throw UsageError("--work DIR is needed");
+    if (!plain.empty()) throw UsageError("status: unexpected argument '" + plain[0] + "'");
     const gls::StreamStatus status = gls::stream_status(work);
+    if (json) {
+        gls::JsonArray passes;
+        for (int pass = 1; pass <= status.passes; ++pass)
+            passes.object(gls::JsonObject()
+                              .integer("pass", pass)
+                              .count("solved", status.finished[pass - 1])
+                              .boolean("blended", status.blended[pass - 1]));
+        std::printf("%s\n", gls::JsonObject()
+                                .text("work", work)
+                                .count("patches", status.patches)
+                                .array("passes", passes)
+                                .str()
+                                .c_str());
+        return 0;
+    }
     std::printf("%s: %s, %s\n", work.c_str(), counted(status.patches, "patch", "patches").c_str(),
                 counted(status.passes, "pass", "passes").c_str());
     for (int pass = 1; pass <= status.passes; ++pass)

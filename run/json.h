@@ -24,6 +24,7 @@ public:
     JsonObject& object(const char* key, const JsonObject& value) { return raw(key, value.str()); }
     JsonObject& array(const char* key, const JsonArray& value);
     JsonObject& null(const char* key) { return raw(key, "null"); }
+    JsonObject& boolean(const char* key, bool value) { return raw(key, value ? "true" : "false"); }
     std::string str() const { return "{" + body_ + "}"; }
 
     static std::string quoted(const std::string& value) {
@@ -57,6 +58,11 @@ public:
     JsonArray& text(const std::string& value) {
         if (!body_.empty()) body_ += ',';
         body_ += JsonObject::quoted(value);
+        return *this;
+    }
+    JsonArray& object(const JsonObject& value) {
+        if (!body_.empty()) body_ += ',';
+        body_ += value.str();
         return *this;
     }
     std::string str() const { return "[" + body_ + "]"; }

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -64,6 +65,34 @@ TEST_F(Cli, ConventionsOfOtherTools) {
     EXPECT_EQ(cli("smooth a.ply b.ply --memory-budget ' 1G'").code, 2);
     EXPECT_EQ(cli("smooth a.ply b.ply --memory-budget 1XB").code, 2);
     EXPECT_NE(cli("--version").out.find("MPI"), std::string::npos);
+}
+
+// Off a terminal (as here) nothing but the summary, unless --progress or a batch scheduler
+// asks for plain progress lines; status as JSON for job monitors.
+TEST_F(Cli, BatchLogsShowProgressAndStatusAsJson) {
+    ASSERT_EQ(cli("synth torus --vertices 3000 --noise 0.2 --out " + path("noisy.ply")).code, 0);
+    const std::string smooth = " smooth " + path("noisy.ply") + " " + path("out.ply") + " --out-of-core ";
+    auto stderr_of = [&](const std::string& environment, const std::string& options) {
+        const std::string command =
+            environment + " " + std::string(GLS_BINARY) + smooth + options + " 2>" + path("err.txt");
+        EXPECT_EQ(std::system(command.c_str()), 0);
+        return read(path("err.txt"));
+    };
+    const std::string plain = stderr_of("env -u SLURM_JOB_ID -u PBS_JOBID", "");
+    EXPECT_EQ(std::count(plain.begin(), plain.end(), '\n'), 1) << "the summary only: " << plain;
+    for (const std::string& logged : {stderr_of("env -u SLURM_JOB_ID -u PBS_JOBID", "--progress"),
+                                      stderr_of("SLURM_JOB_ID=7", ""), stderr_of("PBS_JOBID=7.server", "")}) {
+        EXPECT_NE(logged.find(" s  read\n"), std::string::npos) << logged;
+        EXPECT_NE(logged.find(" s  solve\n"), std::string::npos) << logged;
+        EXPECT_EQ(logged.find('\r'), std::string::npos) << "plain lines, no redrawing";
+    }
+    EXPECT_EQ(stderr_of("SLURM_JOB_ID=7", "--quiet"), "");
+
+    ASSERT_EQ(cli("partition " + path("noisy.ply") + " --work " + path("work") + " --patch-vertices 1000 -q").code, 0);
+    const Outcome status = cli("status --work " + path("work") + " --json");
+    ASSERT_EQ(status.code, 0) << status.err;
+    EXPECT_NE(status.out.find("\"passes\":[{\"pass\":1,\"solved\":0,\"blended\":false}]"), std::string::npos)
+        << status.out;
 }
 
 TEST_F(Cli, BadInputExitsOneNamesTheFileAndLeavesNoOutput) {
