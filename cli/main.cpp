@@ -232,10 +232,13 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                     options.feature_weight = parse_double(option, value);
                 });
     table.value("--features", "SPEC",
-                std::string(staged ? "none (default) | FILE | prop:NAME" : "none (default) | auto | FILE | prop:NAME") +
+                std::string(staged ? "none (default) | auto | FILE | prop:NAME"
+                                   : "none (default) | auto | pinned-auto | FILE | prop:NAME") +
+                    "\nauto: find sharp creases on filtered face normals, confirmed on the raw geometry, and keep "
+                    "them sharp while their noise is removed (about 3x the time of plain GLS);" +
                     (staged ? ""
-                            : "\nauto: detect sharp edges and corners (normal cone and multi-scale surface "
-                              "variation at 4 and 8 mean edge lengths, above the noise); in core only;") +
+                            : "\npinned-auto: the paper's feature vertices (normal cone and multi-scale surface "
+                              "variation), held at their noisy positions; in core only;") +
                     "\nFILE: one 0-based vertex index per line ('#' comments allowed);\nprop:NAME: vertices whose "
                     "PLY property NAME is non-zero",
                 [&run](const std::string&, const std::string& value) { run.features = value; });
@@ -281,16 +284,6 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
     table.value("--max-iterations", "N", "CG iteration cap (default " + std::to_string(defaults.max_iterations) + ")",
                 [&options](const std::string& option, const std::string& value) {
                     options.max_iterations = static_cast<std::int64_t>(parse_count(option, value));
-                });
-    table.value("--creases", "on|off",
-                "find sharp creases on filtered face normals (dihedral angle above " +
-                    number_text(defaults.creases.angle_degrees) +
-                    " degrees) and smooth them as curves, so edges stay sharp and lose their noise (default " +
-                    (defaults.smooth_creases ? "on" : "off") + ")",
-                [&options](const std::string& option, const std::string& value) {
-                    if (value == "on") options.smooth_creases = true;
-                    else if (value == "off") options.smooth_creases = false;
-                    else throw UsageError(option + ": '" + value + "' is not on or off");
                 });
     table.flag("--no-boundary",
                "do not smooth open boundaries as curves first (they then move like interior vertices and are pulled "
@@ -353,11 +346,11 @@ void validate(const gls::RunOptions& run, bool staged) {
     if (!(options.feature_weight >= 0)) throw UsageError("--omega must be >= 0");
     if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
     if (run.features.empty() || run.features == "prop:")
-        throw UsageError("--features: expected none, auto, FILE or prop:NAME");
-    if (run.features == "auto" && (staged || run.mode == gls::RunMode::out_of_core))
-        throw UsageError(std::string("--features auto needs the whole mesh in memory") +
+        throw UsageError("--features: expected none, auto, pinned-auto, FILE or prop:NAME");
+    if (run.features == "pinned-auto" && (staged || run.mode == gls::RunMode::out_of_core))
+        throw UsageError(std::string("--features pinned-auto needs the whole mesh in memory") +
                          (staged ? ", which a staged or MPI run never holds" : " (--in-core)") +
-                         "; give features as FILE or prop:NAME");
+                         "; --features auto (creases) works everywhere, or give features as FILE or prop:NAME");
 }
 
 // "1 patch", "3 patches".

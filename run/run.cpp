@@ -79,13 +79,23 @@ std::function<void(const char*, double)> stage_progress(const RunOptions& option
     };
 }
 
+// `--features auto` is the crease mode: no feature vertices, creases in the smoothing options.
+RunOptions resolved(const RunOptions& given) {
+    RunOptions options = given;
+    if (options.features == "auto") {
+        options.features = "none";
+        options.patches.smooth.smooth_creases = true;
+    }
+    return options;
+}
+
 // Out-of-core options; index files are checked against `vertex_count`.
 StreamOptions stream_options(const RunOptions& options, std::uint64_t vertex_count, std::uint64_t budget, bool staged) {
     // Detection looks at the whole mesh at once, which out of core is never in memory.
-    if (options.features == "auto")
-        throw InputError(std::string("--features auto needs the whole mesh in memory") +
+    if (options.features == "pinned-auto")
+        throw InputError(std::string("--features pinned-auto needs the whole mesh in memory") +
                          (staged ? ", which a staged or MPI run never holds" : " (--in-core)") +
-                         "; give features as FILE or prop:NAME");
+                         "; --features auto (creases) works everywhere, or give features as FILE or prop:NAME");
     StreamOptions stream;
     stream.patches = options.patches;
     stream.memory_budget = budget;
@@ -194,7 +204,7 @@ Constraints constraints_in_core(const RunOptions& options, const PlyFile& ply, c
         for (std::uint64_t v : indices) mask[v] = 1;
         return mask;
     };
-    if (options.features == "auto") {
+    if (options.features == "pinned-auto") {
         phase(options, "detecting features");
         constraints.feature = detect_features(mesh);
     } else if (options.features.rfind("prop:", 0) == 0) {
@@ -282,7 +292,8 @@ bool in_core_only(const SmoothOptions& smoothing, FaceSource::Kind faces_from) {
 
 }  // namespace
 
-RunReport smooth_file(const std::string& input, const std::string& output, const RunOptions& options) {
+RunReport smooth_file(const std::string& input, const std::string& output, const RunOptions& given) {
+    const RunOptions options = resolved(given);
     const auto start = std::chrono::steady_clock::now();
     const std::string in_name = display_name(input, "<stdin>");
     const std::uint64_t budget = resolve_memory_budget(options.memory_budget);
@@ -317,7 +328,8 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
 }
 
 RunReport smooth_file_in_group(const ProcessGroup& group, const std::string& input, const std::string& output,
-                               const RunOptions& options) {
+                               const RunOptions& given) {
+    const RunOptions options = resolved(given);
     const auto start = std::chrono::steady_clock::now();
     const bool root = group.rank() == 0;
     std::string error, work;
@@ -365,7 +377,8 @@ RunReport smooth_file_in_group(const ProcessGroup& group, const std::string& inp
     return report;
 }
 
-std::uint32_t partition_file(const std::string& input, const std::string& work_directory, const RunOptions& options) {
+std::uint32_t partition_file(const std::string& input, const std::string& work_directory, const RunOptions& given) {
+    const RunOptions options = resolved(given);
     const std::uint64_t vertices = input_counts(input, input).vertices;
     const std::uint64_t budget = resolve_memory_budget(options.memory_budget);
     return stream_partition(input, work_directory, stream_options(options, vertices, budget, true));

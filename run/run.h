@@ -23,8 +23,11 @@ struct RunOptions {
     /// The paper's smoothing options and the patch decomposition (used out of core).
     PatchOptions patches;
     RunMode mode = RunMode::automatic;
-    /// Feature vertices: "none", "auto" (detect_features(); in core only), a FILE of
-    /// 0-based indices, or "prop:NAME" (vertices whose PLY property NAME is non-zero).
+    /// Features: "none"; "auto" (sharp creases found and kept sharp, denoised:
+    /// SmoothOptions::smooth_creases, in every mode); "pinned-auto" (the paper's point-type
+    /// features from detect_features(), held at their noisy positions; in core only); a FILE of
+    /// 0-based feature vertex indices; or "prop:NAME" (vertices whose PLY property NAME is
+    /// non-zero).
     std::string features = "none";
     std::string fixed_file;  ///< vertices held exactly where they are ("" = none)
     /// PLY vertex property (scanner confidence, quality, intensity) weighting each vertex's data

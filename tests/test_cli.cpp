@@ -235,7 +235,7 @@ TEST_F(Cli, OutOfCoreWhenTheInCoreSolveExceedsTheBudget) {
     EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --memory-budget 12Q").code, 2);
     EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --memory-budget 1M").code, 2);
     EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --memory-budget 1e20").code, 2);
-    EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --out-of-core --features auto").code, 2);
+    EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --out-of-core --features pinned-auto").code, 2);
     EXPECT_EQ(cli("smooth " + path("noisy.ply") + " x.ply --out-of-core --solver direct").code, 2);
 }
 

@@ -308,18 +308,42 @@ TEST_F(Safety, VerticesInNoFaceKeepTheirInputNormals) {
     }
 }
 
-TEST_F(Safety, AutoFeaturesRefusalAdvisesWhatTheCommandAccepts) {
-    const Outcome partition = cli("partition " + path("in.ply") + " --work " + path("w") + " --features auto");
+TEST_F(Safety, PinnedFeaturesRefusalAdvisesWhatTheCommandAccepts) {
+    const Outcome partition = cli("partition " + path("in.ply") + " --work " + path("w") + " --features pinned-auto");
     EXPECT_EQ(partition.code, 2);
     EXPECT_EQ(partition.err.find("--in-core"), std::string::npos) << "partition refuses --in-core: " << partition.err;
     EXPECT_NE(partition.err.find("FILE or prop:NAME"), std::string::npos) << partition.err;
-    const Outcome streamed = cli("smooth " + path("in.ply") + " " + path("o.ply") + " --features auto --out-of-core");
+    EXPECT_NE(partition.err.find("--features auto"), std::string::npos) << partition.err;
+    const Outcome streamed =
+        cli("smooth " + path("in.ply") + " " + path("o.ply") + " --features pinned-auto --out-of-core");
     EXPECT_EQ(streamed.code, 2);
     EXPECT_NE(streamed.err.find("--in-core"), std::string::npos) << streamed.err;
-    const Outcome in_core =
-        cli("smooth " + path("in.ply") + " " + path("o.ply") + " --features auto --quiet --report " + path("r.json"));
+    const Outcome in_core = cli("smooth " + path("in.ply") + " " + path("o.ply") +
+                                " --features pinned-auto --quiet --report " + path("r.json"));
     ASSERT_EQ(in_core.code, 0) << in_core.err;
     EXPECT_NE(read(path("r.json")).find("\"features\":"), std::string::npos) << "detection timed on its own";
+}
+
+// --features auto is the crease mode, which every mode runs: in core, out of core and staged.
+TEST_F(Safety, AutoFeaturesRunInEveryMode) {
+    ASSERT_EQ(cli("synth cube --vertices 6000 --noise 0.1 --out " + path("cube.ply")).code, 0);
+    const Outcome in_core = cli("smooth " + path("cube.ply") + " " + path("a.ply") + " --features auto --in-core");
+    ASSERT_EQ(in_core.code, 0) << in_core.err;
+    EXPECT_EQ(in_core.err.find(" 0 crease sides"), std::string::npos) << "the cube's edges are found: " << in_core.err;
+    const Outcome streamed = cli("smooth " + path("cube.ply") + " " + path("b.ply") +
+                                 " --features auto --out-of-core --patch-vertices 2000");
+    ASSERT_EQ(streamed.code, 0) << streamed.err;
+    ASSERT_EQ(
+        cli("partition " + path("cube.ply") + " --work " + path("w") + " --features auto --patch-vertices 2000 -q")
+            .code,
+        0);
+    ASSERT_EQ(cli("solve-patches --work " + path("w") + " -q").code, 0);
+    ASSERT_EQ(cli("blend --work " + path("w") + " " + path("c.ply") + " -q").code, 0);
+    EXPECT_EQ(read(path("b.ply")), read(path("c.ply"))) << "staged = one process";
+    const Outcome compared = cli("compare " + path("b.ply") + " " + path("a.ply"));
+    ASSERT_EQ(compared.code, 0) << compared.err;
+    const double max_h = std::stod(compared.out.substr(compared.out.find("\"max_h\":") + 8));
+    EXPECT_LT(max_h, 1e-4) << "out of core = in core with creases: " << compared.out;
 }
 
 TEST_F(Safety, DefaultBudgetFollowsTheCgroupAndTheSlurmJob) {
