@@ -84,6 +84,12 @@ public:
         inverse_diagonal_ = op.diagonal();
         for (std::int64_t i = 0; i < n_; ++i)
             inverse_diagonal_[i] = is_free(i) && inverse_diagonal_[i] > 0 ? 1.0 / inverse_diagonal_[i] : 0.0;
+        // Coupled: the inverse of each vertex's 3 x 3 diagonal block (block Jacobi), where the
+        // crease rows put most of their weight.
+        if (op.coupled() && preconditioner.is_jacobi()) {
+            inverse_blocks_ = op.diagonal_blocks();
+            for (std::int64_t i = 0; i < n_; ++i) invert_block(&inverse_blocks_[9 * i], inverse_diagonal_[i]);
+        }
     }
 
     // |b_U - M_UK x_K|: the norm of the right-hand side with the fixed vertices eliminated.
@@ -121,7 +127,7 @@ public:
             const double rz = rz_rr[0] + rz_rr[1] + rz_rr[2], pq_sum = pq[0] + pq[1] + pq[2];
             alpha[0] = alpha[1] = alpha[2] = pq_sum > 0 ? rz / pq_sum : 0.0;
         }
-        const bool jacobi = preconditioner_.is_jacobi();
+        const bool jacobi = preconditioner_.is_jacobi() && inverse_blocks_.empty();
         // x += alpha p, r -= alpha q; with Jacobi, z = D^-1 r and the sums in the same pass.
         Sums next = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
@@ -161,8 +167,18 @@ public:
 private:
     // z = P r; returns r.z per column and |r|^2.
     Sums precondition() {
-        const bool jacobi = preconditioner_.is_jacobi();
-        if (!jacobi) preconditioner_.apply(r_, z_, compact_);
+        const bool jacobi = preconditioner_.is_jacobi() && inverse_blocks_.empty();
+        if (!inverse_blocks_.empty()) {
+#pragma omp parallel for schedule(dynamic, 2048)
+            for (std::int64_t i = 0; i < n_; ++i) {
+                const double* b = &inverse_blocks_[9 * i];
+                const double* ri = &r_[3 * i];
+                for (int c = 0; c < 3; ++c)
+                    z_[3 * i + c] = b[3 * c] * ri[0] + b[3 * c + 1] * ri[1] + b[3 * c + 2] * ri[2];
+            }
+        } else if (!jacobi) {
+            preconditioner_.apply(r_, z_, compact_);
+        }
         return blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i)
@@ -192,7 +208,22 @@ private:
     const std::vector<std::uint8_t>& fixed_;
     const CgPreconditioner& preconditioner_;
     std::int64_t n_;
-    std::vector<double> inverse_diagonal_, r_, p_, q_, z_, compact_;
+    std::vector<double> inverse_diagonal_, inverse_blocks_, r_, p_, q_, z_, compact_;
+
+    // b (3 x 3, symmetric) := b^-1, or the scalar Jacobi's `fallback` times I where b is not
+    // positive definite (or the vertex is held: then fallback is 0).
+    static void invert_block(double* b, double fallback) {
+        const double c00 = b[4] * b[8] - b[5] * b[7], c01 = b[5] * b[6] - b[3] * b[8], c02 = b[3] * b[7] - b[4] * b[6];
+        const double det = b[0] * c00 + b[1] * c01 + b[2] * c02;
+        if (!(fallback > 0) || !(det > 1e-300) || !(b[0] > 0)) {
+            for (int k = 0; k < 9; ++k) b[k] = k % 4 == 0 ? fallback : 0.0;
+            return;
+        }
+        const double inverse[9] = {c00 / det, (b[2] * b[7] - b[1] * b[8]) / det, (b[1] * b[5] - b[2] * b[4]) / det,
+                                   c01 / det, (b[0] * b[8] - b[2] * b[6]) / det, (b[2] * b[3] - b[0] * b[5]) / det,
+                                   c02 / det, (b[1] * b[6] - b[0] * b[7]) / det, (b[0] * b[4] - b[1] * b[3]) / det};
+        std::copy(inverse, inverse + 9, b);
+    }
 };
 
 // The residual falls about geometrically: the share of its decades done.

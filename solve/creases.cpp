@@ -24,45 +24,59 @@ struct FaceRings {
 
 constexpr std::uint64_t max_ring_degree = 16;
 
-FaceRings face_rings(const Mesh& mesh, const VertexFaces& incidence) {
-    FaceRings rings;
-    const std::uint64_t m = mesh.face_count();
-    rings.offsets.assign(m + 1, 0);
-    std::vector<std::vector<std::uint32_t>> lists(m);
+// Face f's ring into `list`, sorted and without repeats.
+void face_ring(const Mesh& mesh, const VertexFaces& incidence, std::uint32_t f, std::vector<std::uint32_t>& list) {
     auto degree = [&](std::uint32_t v) { return incidence.offsets[v + 1] - incidence.offsets[v]; };
     auto has_corner = [&](std::uint32_t g, std::uint32_t v) {
         for (std::uint64_t d = mesh.face_offsets[g]; d < mesh.face_offsets[g + 1]; ++d)
             if (mesh.face_indices[d] == v) return true;
         return false;
     };
-#pragma omp parallel for schedule(dynamic, 1024)
-    for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
-        std::vector<std::uint32_t>& list = lists[f];
-        const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
-        list.push_back(static_cast<std::uint32_t>(f));
-        for (std::uint64_t c = begin; c < end; ++c) {
-            const std::uint32_t v = mesh.face_indices[c];
-            if (degree(v) <= max_ring_degree) {
-                list.insert(list.end(), incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v]),
-                            incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v + 1]));
-                continue;
-            }
-            // The faces across the sides at v: those at v's neighbours in f that also hold v.
-            for (const std::uint32_t w :
-                 {mesh.face_indices[c > begin ? c - 1 : end - 1], mesh.face_indices[c + 1 < end ? c + 1 : begin]}) {
-                if (degree(w) > max_ring_degree) continue;  // a side between two apexes: rare
-                for (std::uint64_t k = incidence.offsets[w]; k < incidence.offsets[w + 1]; ++k)
-                    if (has_corner(incidence.faces[k], v)) list.push_back(incidence.faces[k]);
-            }
+    list.assign(1, f);
+    const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
+    for (std::uint64_t c = begin; c < end; ++c) {
+        const std::uint32_t v = mesh.face_indices[c];
+        if (degree(v) <= max_ring_degree) {
+            list.insert(list.end(), incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v]),
+                        incidence.faces.begin() + static_cast<std::ptrdiff_t>(incidence.offsets[v + 1]));
+            continue;
         }
-        std::sort(list.begin(), list.end());
-        list.erase(std::unique(list.begin(), list.end()), list.end());
+        // The faces across the sides at v: those at v's neighbours in f that also hold v.
+        for (const std::uint32_t w :
+             {mesh.face_indices[c > begin ? c - 1 : end - 1], mesh.face_indices[c + 1 < end ? c + 1 : begin]}) {
+            if (degree(w) > max_ring_degree) continue;  // a side between two apexes: rare
+            for (std::uint64_t k = incidence.offsets[w]; k < incidence.offsets[w + 1]; ++k)
+                if (has_corner(incidence.faces[k], v)) list.push_back(incidence.faces[k]);
+        }
     }
-    for (std::uint64_t f = 0; f < m; ++f) rings.offsets[f + 1] = rings.offsets[f] + lists[f].size();
-    rings.faces.reserve(rings.offsets[m]);
-    for (auto& list : lists) {
-        rings.faces.insert(rings.faces.end(), list.begin(), list.end());
-        std::vector<std::uint32_t>().swap(list);
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+}
+
+// Two passes (count, then fill) over the faces, each thread with one reused list.
+FaceRings face_rings(const Mesh& mesh, const VertexFaces& incidence) {
+    FaceRings rings;
+    const auto m = static_cast<std::int64_t>(mesh.face_count());
+    rings.offsets.assign(static_cast<std::uint64_t>(m) + 1, 0);
+#pragma omp parallel
+    {
+        std::vector<std::uint32_t> list;
+#pragma omp for schedule(dynamic, 4096)
+        for (std::int64_t f = 0; f < m; ++f) {
+            face_ring(mesh, incidence, static_cast<std::uint32_t>(f), list);
+            rings.offsets[f + 1] = list.size();
+        }
+    }
+    for (std::int64_t f = 0; f < m; ++f) rings.offsets[f + 1] += rings.offsets[f];
+    rings.faces.resize(rings.offsets[m]);
+#pragma omp parallel
+    {
+        std::vector<std::uint32_t> list;
+#pragma omp for schedule(dynamic, 4096)
+        for (std::int64_t f = 0; f < m; ++f) {
+            face_ring(mesh, incidence, static_cast<std::uint32_t>(f), list);
+            std::copy(list.begin(), list.end(), rings.faces.begin() + static_cast<std::ptrdiff_t>(rings.offsets[f]));
+        }
     }
     return rings;
 }
@@ -160,8 +174,19 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
             spatial[k] = geometry.areas[g] * (sigma > 0 ? std::exp(-d2 / (2 * sigma * sigma)) : 1.0);
         }
     }
-    std::vector<double> normals = geometry.normals, next(3 * m);
+    // The range weight W_r(|n_f - n_g|^2), |n_f - n_g|^2 in [0, 4], from a table with linear
+    // interpolation: the exponential was most of the filter's time.
+    constexpr int steps_per_unit = 1024;
+    std::vector<double> range_weight(4 * steps_per_unit + 2);
     const double range = 2 * options.normal_sigma * options.normal_sigma;
+    for (std::size_t i = 0; i < range_weight.size(); ++i)
+        range_weight[i] = std::exp(-static_cast<double>(i) / steps_per_unit / range);
+    auto weight_of = [&](double d2) {
+        const double x = std::min(d2, 4.0) * steps_per_unit;
+        const auto i = static_cast<std::size_t>(x);
+        return range_weight[i] + (x - static_cast<double>(i)) * (range_weight[i + 1] - range_weight[i]);
+    };
+    std::vector<double> normals = geometry.normals, next(3 * m);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
 #pragma omp parallel for schedule(dynamic, 1024)
         for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
@@ -169,12 +194,12 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
             double sum[3] = {0, 0, 0};
             for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
                 const double* ng = &normals[3 * std::uint64_t{rings.faces[k]}];
-                const double w = spatial[k] * std::exp(-distance2(nf, ng) / range);
+                const double w = spatial[k] * weight_of(distance2(nf, ng));
                 for (int c = 0; c < 3; ++c) sum[c] += w * ng[c];
             }
+            normalize_normals(sum, 1);
             for (int c = 0; c < 3; ++c) next[3 * f + c] = sum[c];
         }
-        normalize_normals(next.data(), m);
         normals.swap(next);
     }
     return normals;

@@ -290,8 +290,10 @@ public:
     std::uint64_t rows() const { return adjacency_.offsets.size() - 1; }
     /// y = M p for 3 interleaved columns (3n each).
     void apply(const std::vector<double>& p, std::vector<double>& y) const;
-    /// The diagonal of M (n).
+    /// The diagonal of M (n); coupled, each vertex's mean over x, y and z.
     std::vector<double> diagonal() const;
+    /// Coupled only: each vertex's 3 x 3 diagonal block of M, row-major (9n).
+    std::vector<double> diagonal_blocks() const;
     /// omega^2 C^T C x + lambda^2 Z^T Z x: the right-hand side before fixed vertices are
     /// eliminated (3n).
     std::vector<double> data_term(const std::vector<double>& data) const;

@@ -202,6 +202,28 @@ std::vector<double> NormalOperator::diagonal() const {
     return d;
 }
 
+std::vector<double> NormalOperator::diagonal_blocks() const {
+    const auto n = static_cast<std::int64_t>(rows());
+    const std::vector<double> d = diagonal();
+    std::vector<double> blocks(9 * n, 0.0);
+#pragma omp parallel for schedule(dynamic, 2048)
+    for (std::int64_t a = 0; a < n; ++a) {
+        double* block = &blocks[9 * a];
+        double crease_trace = 0;
+        for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
+            const std::uint32_t f = incidence_.faces[k];
+            if (!crease_faces_[f]) continue;
+            const double* nf = &creases_->face_normals[3 * std::uint64_t{f}];
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c) block[3 * r + c] += 2.0 * mu2_ * nf[r] * nf[c];
+            crease_trace += 2.0 * mu2_;
+        }
+        // diagonal() holds the scalar part plus the crease blocks' trace / 3.
+        for (int c = 0; c < 3; ++c) block[4 * c] += d[a] - crease_trace / 3.0;
+    }
+    return blocks;
+}
+
 std::vector<double> NormalOperator::data_term(const std::vector<double>& data) const {
     const auto n = static_cast<std::int64_t>(rows());
     std::vector<double> b(3 * n);
