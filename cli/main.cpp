@@ -309,7 +309,9 @@ void add_patch_options(OptionTable& table, gls::RunOptions& run) {
         "--halo-rings", "R",
         "halo width in rings (default ceil(4.8 / sqrt(lambda)): " + std::to_string(gls::default_halo_rings(0.05)) +
             " at lambda 0.05, " + std::to_string(gls::default_halo_rings(0.01)) +
-            " at 0.01, for about 1e-4 mean edge lengths in one pass)",
+            " at 0.01, for about 1e-4 mean edge lengths in one pass; --features auto adds the " +
+            std::to_string(gls::crease_rings(gls::CreaseOptions{}) + 1) +
+            " rings its crease test reads, and a halo given here should too)",
         [&patches](const std::string& option, const std::string& value) {
             const std::uint64_t rings = parse_count(option, value);
             if (rings < 1 || rings > 100000) throw UsageError("--halo-rings must be between 1 and 100000");
@@ -344,6 +346,12 @@ void validate(const gls::RunOptions& run, bool staged) {
         throw UsageError("--solver direct runs in core only (out of core, patches are solved by CG)");
     if (!(options.barycenter_weight >= 0)) throw UsageError("--lambda must be >= 0");
     if (!(options.feature_weight >= 0)) throw UsageError("--omega must be >= 0");
+    if (run.features == "auto" && options.solver == gls::SolverKind::direct)
+        throw UsageError("--features auto and --solver direct exclude each other (the crease rows are solved by CG)");
+    if (run.features == "auto" && options.preconditioner == gls::Preconditioner::incomplete_cholesky)
+        throw UsageError(
+            "--features auto and --preconditioner ic exclude each other (the crease rows couple x, y and z; "
+            "CG uses 3 x 3 block Jacobi)");
     if (!(options.tolerance > 0)) throw UsageError("--tolerance must be > 0");
     if (run.features.empty() || run.features == "prop:")
         throw UsageError("--features: expected none, auto, pinned-auto, FILE or prop:NAME");

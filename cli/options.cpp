@@ -50,7 +50,7 @@ std::uint64_t parse_size(const std::string& option, const std::string& text) {
         scale = std::pow(suffix == "B" ? 1000.0 : 1024.0, static_cast<double>(power + 1));
     else if (!unit.empty()) throw UsageError(option + ": '" + text + "' is not a size like 512M, 8G or 2GB");
     if (text.empty() || !std::isdigit(static_cast<unsigned char>(text[0])) || !(value > 0) || !std::isfinite(value))
-        throw UsageError(option + ": '" + text + "' is not a size like 512M or 8G");
+        throw UsageError(option + ": '" + text + "' is not a size like 512M, 8G or 2GB");
     const double bytes = value * scale;
     if (bytes < 16.0 * 1024 * 1024) throw UsageError(option + ": at least 16M is needed");
     if (bytes >= 0x1p63) throw UsageError(option + ": '" + text + "' is more memory than any machine has");

@@ -270,6 +270,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.boundary_vertices = result.boundary_vertices;
     report.boundary_curves = result.boundary_curves;
     report.crease_sides = result.crease_sides;
+    report.seconds.features += result.crease_seconds;
     report.max_iterations = result.iterations;
     report.mean_iterations = static_cast<double>(result.iterations);
     report.iteration_cap = smoothing.max_iterations;

@@ -57,7 +57,7 @@ struct RunReport {
     /// side length with the noise's lengthening taken out.
     double noise_h = 0;
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
-    /// Sides found sharp (--creases on); in core only: patches count their halos' too.
+    /// Sides found sharp (--features auto); in core only: patches count their halos' too.
     std::uint64_t crease_sides = 0;
     std::uint64_t patches = 1, patch_vertices = 0, max_region_vertices = 0, truncated_vertices = 0;
     int halo_rings = 0, passes = 1;

@@ -326,6 +326,7 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options) {
     auto degree = [&](std::uint32_t v) { return offsets[v + 1] - offsets[v]; };
     // Along the run from `from` through `to` onwards, up to `limit` sides, through vertices
     // where the crease neither ends nor branches: adds the sides walked and the strong ones.
+    // Returns whether the walk came round a closed loop back to `from`.
     auto run = [&](std::uint32_t from, std::uint32_t to, int limit, int& sides, int& strong_sides) {
         const std::uint32_t start = from;
         for (int walked = 0; walked < limit && degree(to) == 2 && to != start; ++walked) {
@@ -335,12 +336,14 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options) {
             ++sides;
             strong_sides += strong[next_side[e]];
         }
+        return to == start;
     };
     for (std::uint32_t k = 0; k < creases.size(); ++k) {
         const Side& s = creases[k];
         int sides = 1, strong_sides = strong[k];
-        run(s.a, s.b, options.min_sides, sides, strong_sides);
-        run(s.b, s.a, options.min_sides, sides, strong_sides);
+        // A closed loop walked round once is not walked again the other way.
+        if (!run(s.a, s.b, options.min_sides, sides, strong_sides))
+            run(s.b, s.a, options.min_sides, sides, strong_sides);
         if (sides < options.min_sides || strong_sides < options.strong_share * sides) continue;
         result.sides.push_back(s.a);
         result.sides.push_back(s.b);
@@ -365,7 +368,7 @@ std::vector<double> crease_weights(const Adjacency& adjacency, const Creases& cr
         ++degree[b];
     }
     for (std::uint64_t v = 0; v < n; ++v) {
-        if (degree[v] < 2) continue;
+        if (degree[v] != 2) continue;
         for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e)
             weights[e] = on_crease[e] ? 1.0 / degree[v] : 0.0;
     }

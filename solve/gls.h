@@ -149,6 +149,7 @@ struct SmoothResult {
     std::uint64_t boundary_vertices = 0;  ///< smoothed as curves, then held fixed
     std::uint64_t boundary_curves = 0;
     std::uint64_t crease_sides = 0;  ///< sides found sharp (SmoothOptions::smooth_creases)
+    double crease_seconds = 0;       ///< finding the creases
     std::int64_t iterations = 0;     ///< CG iterations of the surface solve (0 for direct)
     double residual = 0;             ///< final relative residual of the surface solve
     double assemble_seconds = 0;
@@ -323,9 +324,10 @@ private:
     void crease_term(std::uint64_t a, const double* v, double z[3]) const;
 };
 
-/// Umbrella weights (as from laplacian_weights(), empty = uniform) with each crease vertex's
-/// row moved onto its crease neighbours, so the umbrella smooths the crease as a curve and does
-/// not pull it into the solid; vertices where a crease ends keep their row.
+/// Umbrella weights (as from laplacian_weights(), empty = uniform) with the row of each vertex
+/// on exactly two crease sides moved onto those two neighbours, so the umbrella smooths the
+/// crease as a curve and does not pull it into the solid; corners, branches and crease ends
+/// keep their rows.
 std::vector<double> crease_weights(const Adjacency& adjacency, const Creases& creases, std::vector<double> weights);
 
 /// The GLS normal equations over the free vertices, assembled as a matrix (for the direct

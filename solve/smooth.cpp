@@ -35,7 +35,10 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     if (creases) weights = crease_weights(adjacency, *creases, std::move(weights));
     Stage stage;
     if (options.solver == SolverKind::direct) {
-        if (creases) throw InputError("keeping creases sharp needs the conjugate-gradient solver (--creases off)");
+        if (creases)
+            throw InputError(
+                "keeping creases sharp (SmoothOptions::smooth_creases, --features auto) needs the conjugate-gradient "
+                "solver");
         const GlsSystem system =
             assemble_system(mesh, adjacency, weights, data, fixed_values, feature, held, options, confidence);
         totals.assemble_seconds += seconds_since(start);
@@ -132,8 +135,10 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
     }
     Creases creases;
     if (options.smooth_creases) {
+        const auto start = std::chrono::steady_clock::now();
         creases = find_creases(mesh, options.creases);
         result.crease_sides = creases.side_count();
+        result.crease_seconds = seconds_since(start);
     }
     const Stage surface =
         solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature, fixed,
@@ -166,6 +171,15 @@ void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOpti
         throw InputError("fixed positions size != 3 * vertex count");
     if (!constraints.confidence.empty() && constraints.confidence.size() != n)
         throw InputError("confidence size != vertex count");
+    const CreaseOptions& c = options.creases;
+    if (options.smooth_creases &&
+        !(c.normal_sigma > 0 && c.filter_iterations >= 0 && c.flank_rings >= 0 && c.min_sides >= 1 &&
+          c.normal_weight >= 0 && std::isfinite(c.normal_weight) && std::isfinite(c.angle_degrees) &&
+          std::isfinite(c.flank_angle_degrees) && std::isfinite(c.flat_degrees) && c.flat_share >= 0 &&
+          c.flat_share <= 1 && c.strong_share >= 0 && c.strong_share <= 1))
+        throw InputError(
+            "crease options out of range: normal_sigma > 0, filter_iterations and flank_rings >= 0, min_sides >= 1, "
+            "normal_weight >= 0, shares in [0, 1], finite angles");
     for (std::uint64_t v = 0; v < constraints.confidence.size(); ++v)
         if (!(constraints.confidence[v] >= 0) || !std::isfinite(constraints.confidence[v]))
             throw InputError("confidence of vertex " + std::to_string(v) + " is not a finite number >= 0");

@@ -34,6 +34,8 @@ TEST_F(Cli, HelpVersionAndUsageErrors) {
     EXPECT_EQ(cli("smooth a.ply b.ply --lambda abc").code, 2);
     EXPECT_EQ(cli("smooth a.ply b.ply --weights fancy").code, 2);
     EXPECT_EQ(cli("smooth a.ply b.ply --bogus").code, 2);
+    EXPECT_EQ(cli("smooth a.ply b.ply --features auto --solver direct").code, 2) << "crease rows are CG's";
+    EXPECT_EQ(cli("smooth a.ply b.ply --features auto --preconditioner ic").code, 2);
     EXPECT_EQ(cli("synth donut --out x.ply").code, 2);
 }
 
