@@ -173,7 +173,7 @@ private:
             for (std::int64_t i = 0; i < n_; ++i) {
                 const double* b = &inverse_blocks_[9 * i];
                 const double* ri = &r_[3 * i];
-                for (int c = 0; c < 3; ++c)
+                for (std::ptrdiff_t c = 0; c < 3; ++c)
                     z_[3 * i + c] = b[3 * c] * ri[0] + b[3 * c + 1] * ri[1] + b[3 * c + 2] * ri[2];
             }
         } else if (!jacobi) {

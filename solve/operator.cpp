@@ -214,12 +214,12 @@ std::vector<double> NormalOperator::diagonal_blocks() const {
             const std::uint32_t f = incidence_.faces[k];
             if (!crease_faces_[f]) continue;
             const double* nf = &creases_->face_normals[3 * std::uint64_t{f}];
-            for (int r = 0; r < 3; ++r)
-                for (int c = 0; c < 3; ++c) block[3 * r + c] += 2.0 * mu2_ * nf[r] * nf[c];
+            for (std::size_t r = 0; r < 3; ++r)
+                for (std::size_t c = 0; c < 3; ++c) block[3 * r + c] += 2.0 * mu2_ * nf[r] * nf[c];
             crease_trace += 2.0 * mu2_;
         }
         // diagonal() holds the scalar part plus the crease blocks' trace / 3.
-        for (int c = 0; c < 3; ++c) block[4 * c] += d[a] - crease_trace / 3.0;
+        for (std::size_t c = 0; c < 3; ++c) block[4 * c] += d[a] - crease_trace / 3.0;
     }
     return blocks;
 }
