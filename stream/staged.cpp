@@ -77,7 +77,8 @@ void stream_solve(const std::string& work_directory, int pass, std::uint32_t sha
     }
     StreamReport report;
     solve_pass(manifest, work, pass, shard_patches(sizes, shard, shards),
-               WorkBudget(resolve_memory_budget(runtime.memory_budget)), runtime, report);
+               WorkBudget(resolve_memory_budget(runtime.memory_budget), manifest.settings.smooth.smooth_creases),
+               runtime, report);
 }
 
 StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output,

@@ -12,11 +12,16 @@ namespace gls::stream_detail {
 class WorkBudget {
 public:
     /// Resident bytes per core vertex of a patch being solved (its halo, mesh, solver and
-    /// IC(0) factor included), measured.
-    static constexpr std::uint64_t patch_bytes_per_vertex = 3000;
+    /// IC(0) factor included), measured; with creases 4x (their 53-ring halo, face rings and
+    /// filtered normals): the 1M cube peaked at 409 MiB under 256M with the plain figure, at
+    /// 239 MiB with this one (273 MiB under 512M).
+    static constexpr std::uint64_t patch_bytes_per_vertex = 3000, crease_patch_bytes_per_vertex = 12000;
 
-    /// From the whole process's budget (working_budget(): less the fixed overhead).
-    explicit WorkBudget(std::uint64_t process_budget) : bytes_(working_budget(process_budget)) {}
+    /// From the whole process's budget (working_budget(): less the fixed overhead); `creases`
+    /// as SmoothOptions::smooth_creases.
+    explicit WorkBudget(std::uint64_t process_budget, bool creases = false)
+        : bytes_(working_budget(process_budget)),
+          patch_bytes_(creases ? crease_patch_bytes_per_vertex : patch_bytes_per_vertex) {}
     std::uint64_t bytes() const { return bytes_; }
 
     /// Block cache of positions (read pass edge lengths, normals pass corners): an eighth.
@@ -31,12 +36,12 @@ public:
     }
     /// Largest default core: two patches in flight, between 1000 and 200000 vertices.
     std::uint64_t default_patch_cap() const {
-        return std::clamp<std::uint64_t>(bytes_ / (2 * patch_bytes_per_vertex), 1000, 200000);
+        return std::clamp<std::uint64_t>(bytes_ / (2 * patch_bytes_), 1000, 200000);
     }
     /// Patches solved at once: as many as the budget holds, at most `threads`.
     int patches_in_flight(std::uint64_t patch_vertices, int threads) const {
         return static_cast<int>(
-            std::clamp<std::uint64_t>(bytes_ / (patch_bytes_per_vertex * std::max<std::uint64_t>(1, patch_vertices)), 1,
+            std::clamp<std::uint64_t>(bytes_ / (patch_bytes_ * std::max<std::uint64_t>(1, patch_vertices)), 1,
                                       static_cast<std::uint64_t>(threads)));
     }
     /// Each solving thread's block cache of the previous pass's positions: a sixteenth shared.
@@ -48,6 +53,7 @@ public:
 
 private:
     std::uint64_t bytes_;
+    std::uint64_t patch_bytes_;
 };
 
 }  // namespace gls::stream_detail
