@@ -50,20 +50,42 @@ function(gls_library name)
   gls_warnings(gls_${name})
 endfunction()
 
-# core: the mesh arrays and errors every stage exchanges, small geometry.
-gls_library(core core/geometry.cpp)
+# Modules: the code behind heavy libraries, loaded on first use (core/module.h), so that
+# programs do not pay those libraries' start-up. Built into modules/ of the build tree, where
+# the programs built here look for them; installed into lib/gls.
+set(GLS_MODULE_DIR ${PROJECT_BINARY_DIR}/modules)
+set(CMAKE_BUILD_RPATH ${GLS_MODULE_DIR})
+function(gls_module name)
+  add_library(gls_module_${name} MODULE ${ARGN})
+  set_target_properties(gls_module_${name} PROPERTIES OUTPUT_NAME gls-${name} LIBRARY_OUTPUT_DIRECTORY ${GLS_MODULE_DIR})
+  target_include_directories(gls_module_${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_features(gls_module_${name} PRIVATE cxx_std_17)
+  gls_warnings(gls_module_${name})
+endfunction()
+# pcl: the paper's point features. vdb: spatial partitioning and the "8" test shape.
+gls_module(pcl solve/features_pcl.cpp)
+target_link_libraries(gls_module_pcl PRIVATE gls_deps::pcl PkgConfig::FLANN Eigen3::Eigen OpenMP::OpenMP_CXX)
+gls_module(vdb partition/partition_vdb.cpp tools/synth_eight_vdb.cpp)
+target_link_libraries(gls_module_vdb PRIVATE OpenVDB::openvdb)
+
+# core: the mesh arrays and errors every stage exchanges, small geometry, module loading.
+gls_library(core core/geometry.cpp core/module.cpp)
+target_link_libraries(gls_core PUBLIC ${CMAKE_DL_LIBS})
+# A program built against the installed package finds the modules through its run path.
+target_link_options(gls_core INTERFACE $<INSTALL_INTERFACE:-Wl,-rpath,$<INSTALL_PREFIX>/${CMAKE_INSTALL_LIBDIR}/gls>)
+add_dependencies(gls_core gls_module_pcl gls_module_vdb)
 
 # io: PLY reading and writing, output files and temporaries.
 gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp)
 target_link_libraries(gls_io PUBLIC gls_core)
 
-# solve: the GLS system and its solvers. PCL stays inside solve/features.cpp.
+# solve: the GLS system and its solvers (the point features' PCL part in module pcl).
 gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp solve/creases.cpp)
-target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::pcl PkgConfig::FLANN gls_deps::cholmod)
+target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::cholmod)
 
-# partition: sparse-grid spatial patches (OpenVDB stays inside partition/partition.cpp).
+# partition: sparse-grid spatial patches (the OpenVDB grid in module vdb).
 gls_library(partition partition/partition.cpp)
-target_link_libraries(gls_partition PUBLIC gls_core PRIVATE OpenVDB::openvdb)
+target_link_libraries(gls_partition PUBLIC gls_core)
 
 # stream: the patch driver over partition and solve.
 gls_library(stream stream/memory.cpp stream/spill.cpp stream/work.cpp stream/patch.cpp stream/pass_read.cpp
@@ -77,9 +99,9 @@ target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 gls_library(run run/run.cpp)
 target_link_libraries(gls_run PUBLIC gls_stream gls_io gls_solve)
 
-# tools: synthetic scans (OpenVDB stays inside tools/synth_eight.cpp) and result comparison.
+# tools: synthetic scans (the "8" in module vdb) and result comparison.
 gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/synth_cad.cpp tools/compare.cpp)
-target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenVDB::openvdb OpenMP::OpenMP_CXX)
+target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenMP::OpenMP_CXX)
 
 # gls::gls: every stage.
 add_library(gls_all INTERFACE)
@@ -98,7 +120,8 @@ if(GLS_MPI)
   target_compile_definitions(gls PRIVATE GLS_MPI=1)
 endif()
 target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}")
-set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}/gls")
 
 gls_warnings(gls)
 
@@ -127,6 +150,7 @@ endif()
 # package (find_package(gls CONFIG) and target_link_libraries(app gls::gls)).
 if(GLS_INSTALL)
   install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS gls_module_pcl gls_module_vdb LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/gls)
   install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_run gls_tools gls_all EXPORT glsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY core io solve partition stream run tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls

@@ -1,15 +1,9 @@
-// Automatic feature detection. Papers: M. Pauly, R. Keiser, M. Gross, "Multi-scale Feature
-// Extraction on Point-Sampled Surfaces", Eurographics 2003 (surface variation at several
-// scales); L. Kobbelt, M. Botsch, U. Schwanecke, H.-P. Seidel, "Feature Sensitive Surface
-// Extraction from Volume Data", SIGGRAPH 2001 (normal-cone opening angle at sharp edges).
-// PCL's headers stay in this file.
+// Automatic feature detection, the paper's point-type step: the neighbourhood tests run in
+// module libgls-pcl.so (features_pcl.cpp, which cites the papers), loaded on first use.
+#include <algorithm>
 #include <cmath>
 
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/kdtree/kdtree_flann.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-
+#include "core/module.h"
 #include "gls.h"
 
 namespace gls {
@@ -50,64 +44,27 @@ std::vector<std::uint8_t> detect_features(const Mesh& mesh, const FeatureOptions
             ++count;
         }
     for (double& c : center) c /= static_cast<double>(count);
-    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    std::vector<float> cloud;
     std::vector<std::uint32_t> vertex_of_point;
-    cloud->reserve(count);
+    cloud.reserve(3 * count);
     for (std::uint64_t v = 0; v < n; ++v)
         if (used[v]) {
-            cloud->push_back(pcl::PointXYZ(static_cast<float>(mesh.positions[3 * v] - center[0]),
-                                           static_cast<float>(mesh.positions[3 * v + 1] - center[1]),
-                                           static_cast<float>(mesh.positions[3 * v + 2] - center[2])));
+            for (int c = 0; c < 3; ++c) cloud.push_back(static_cast<float>(mesh.positions[3 * v + c] - center[c]));
             vertex_of_point.push_back(static_cast<std::uint32_t>(v));
         }
-    pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-    tree->setInputCloud(cloud);
-
-    // Multi-scale surface variation: a feature keeps a high variation as the scale grows,
-    // noise does not.
-    std::vector<std::uint8_t> varied(cloud->size(), 1);
-    pcl::PointCloud<pcl::Normal> finest;
-    for (int s = 0; s < std::max(1, options.scales); ++s) {
-        pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimate;
-        estimate.setInputCloud(cloud);
-        estimate.setSearchMethod(tree);
-        estimate.setRadiusSearch(options.radius * h * std::ldexp(1.0, s));
-        pcl::PointCloud<pcl::Normal> normals;
-        estimate.compute(normals);
-        for (std::size_t p = 0; p < normals.size(); ++p)
-            if (!(normals[p].curvature > options.surface_variation)) varied[p] = 0;
-        if (s == 0) finest = std::move(normals);
-    }
-
-    // Normal cone at the finest scale: the widest angle between unoriented neighbour normals.
-    const double cos_limit = std::cos(options.normal_cone_degrees * M_PI / 180.0);
-    const double radius = options.radius * h;
-    std::vector<std::uint8_t> sharp(cloud->size(), 0);
-#pragma omp parallel
-    {
-        std::vector<int> indices;
-        std::vector<float> distances;
-#pragma omp for schedule(dynamic, 256)
-        for (std::int64_t p = 0; p < static_cast<std::int64_t>(cloud->size()); ++p) {
-            const auto& np = finest[p];
-            if (!std::isfinite(np.normal_x)) continue;
-            tree->radiusSearch((*cloud)[p], radius, indices, distances);
-            for (int q : indices) {
-                const auto& nq = finest[q];
-                if (!std::isfinite(nq.normal_x)) continue;
-                const double dot = np.normal_x * nq.normal_x + np.normal_y * nq.normal_y + np.normal_z * nq.normal_z;
-                if (std::fabs(dot) < cos_limit) {
-                    sharp[p] = 1;
-                    break;
-                }
-            }
-        }
-    }
+    using PointFeatures =
+        void (*)(const float*, std::uint64_t, double, int, double, double, std::uint8_t*, std::uint8_t*, float*);
+    static const auto point_features = reinterpret_cast<PointFeatures>(
+        module_function("pcl", "gls_point_features", "the paper's point features (PCL), --features pinned-auto"));
+    std::vector<std::uint8_t> varied(count), sharp(count);
+    std::vector<float> variation(count);
+    point_features(cloud.data(), count, options.radius * h, options.scales, options.surface_variation,
+                   std::cos(options.normal_cone_degrees * M_PI / 180.0), varied.data(), sharp.data(), variation.data());
     // The tests mark a band as wide as their radius; keep its crest: candidates whose finest
     // surface variation is the largest in their 1-ring.
     std::vector<double> score(n, -1.0);
-    for (std::size_t p = 0; p < cloud->size(); ++p)
-        if (varied[p] || sharp[p]) score[vertex_of_point[p]] = std::max(0.0f, finest[p].curvature);
+    for (std::size_t p = 0; p < count; ++p)
+        if (varied[p] || sharp[p]) score[vertex_of_point[p]] = std::max(0.0f, variation[p]);
     const Adjacency adjacency = build_adjacency(mesh);
     for (std::uint64_t v = 0; v < n; ++v) {
         if (score[v] < 0) continue;

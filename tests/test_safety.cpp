@@ -324,6 +324,25 @@ TEST_F(Safety, PinnedFeaturesRefusalAdvisesWhatTheCommandAccepts) {
     EXPECT_NE(read(path("r.json")).find("\"features\":"), std::string::npos) << "detection timed on its own";
 }
 
+// PCL and OpenVDB live in modules loaded on first use: a run that does not need them starts
+// without them, and one that does, when they are missing, says which file and how to point at it.
+TEST_F(Safety, HeavyLibrariesLoadOnlyWhenARunNeedsThem) {
+    ASSERT_EQ(::setenv("GLS_MODULE_DIR", path("no-modules").c_str(), 1), 0);
+    const Outcome in_core = cli("smooth " + path("in.ply") + " " + path("a.ply") + " --quiet");
+    const Outcome streamed = cli("smooth " + path("in.ply") + " " + path("b.ply") + " --out-of-core");
+    const Outcome pinned = cli("smooth " + path("in.ply") + " " + path("c.ply") + " --features pinned-auto");
+    ::unsetenv("GLS_MODULE_DIR");
+    ASSERT_EQ(in_core.code, 0) << in_core.err;
+    EXPECT_EQ(read(path("a.ply")), expected_);
+    EXPECT_EQ(streamed.code, 1);
+    EXPECT_NE(streamed.err.find("libgls-vdb.so"), std::string::npos) << streamed.err;
+    EXPECT_NE(streamed.err.find("GLS_MODULE_DIR"), std::string::npos) << streamed.err;
+    EXPECT_FALSE(fs::exists(path("b.ply")));
+    EXPECT_EQ(pinned.code, 1);
+    EXPECT_NE(pinned.err.find("libgls-pcl.so"), std::string::npos) << pinned.err;
+    EXPECT_FALSE(fs::exists(path("c.ply")));
+}
+
 // --features auto is the crease mode, which every mode runs: in core, out of core and staged.
 TEST_F(Safety, AutoFeaturesRunInEveryMode) {
     ASSERT_EQ(cli("synth cube --vertices 6000 --noise 0.1 --out " + path("cube.ply")).code, 0);
