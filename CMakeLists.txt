@@ -76,7 +76,7 @@ target_link_options(gls_core INTERFACE $<INSTALL_INTERFACE:-Wl,-rpath,$<INSTALL_
 add_dependencies(gls_core gls_module_pcl gls_module_vdb)
 
 # io: PLY reading and writing, output files and temporaries.
-gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp)
+gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp io/mesh_formats.cpp)
 target_link_libraries(gls_io PUBLIC gls_core)
 
 # solve: the GLS system and its solvers (the point features' PCL part in module pcl).

@@ -14,6 +14,7 @@
 
 #include "huge_pages.h"
 #include "io/files.h"
+#include "io/mesh_formats.h"
 #include "io/ply.h"
 #include "mpi.h"
 #include "options.h"
@@ -54,6 +55,12 @@ triangle strips (element tristrips) or a range scanner's grid (element range_gri
 OUT is written under a temporary name and renamed at the end, so it never exists
 half-written; a device, FIFO or /dev/stdout is written directly, and a symbolic link keeps
 pointing at its target, which is replaced.
+
+IN and OUT are PLY unless their extension is .obj, .off or .stl. Those are smoothed in core
+and written in the input's format keeping what it carries (an OBJ's texture coordinates,
+groups and materials, an OFF's colours, an STL's header and encoding; normals recomputed), or
+converted by OUT's extension. An STL's corners are welded by position so that its facets
+connect (the summary counts them). PLY is the format for scans larger than memory.
 )";
 
 const char* const partition_usage = R"(gls partition IN.ply --work DIR [options]
@@ -106,7 +113,9 @@ faces' normals), SIGMA in mean edge lengths. Grid shapes are written in a stream
 hundreds of millions of vertices need no more memory than a few million.
 )";
 
-const char* const compare_help = R"(gls compare RESULT.ply REFERENCE.ply
+const char* const compare_help = R"(gls compare RESULT REFERENCE [--per-vertex OUT.ply]
+
+RESULT and REFERENCE are PLY, OBJ, OFF or STL files.
 
 Prints one JSON line. Lengths are in mean edge lengths of REFERENCE (_h) or in its
 bounding-box diagonals (_diagonal):
@@ -391,8 +400,10 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
     if (!quiet) {
         const std::string decoded =
             r.faces_from == "face" || r.faces_from == "none" ? "" : " (triangles from " + r.faces_from + ")";
-        std::string line = "gls: " + counted(r.vertices, "vertex", "vertices") + ", " +
-                           counted(r.faces, "face", "faces") + decoded + ", noise " + fixed_text(r.noise_h, 3) + " h, ";
+        std::string line =
+            "gls: " + counted(r.vertices, "vertex", "vertices") + ", " + counted(r.faces, "face", "faces") + decoded +
+            (r.welded_corners ? " (" + counted(r.welded_corners, "STL corner", "STL corners") + " welded)" : "") +
+            ", noise " + fixed_text(r.noise_h, 3) + " h, ";
         if (r.out_of_core)
             line += "out of core in " + counted(r.patches, "patch", "patches") + " (halo " +
                     counted(r.halo_rings, "ring", "rings") + ", " + counted(r.passes, "pass", "passes") + "), up to " +
@@ -438,7 +449,7 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     add_report_option(table, report_file);
     std::vector<std::string> files;
     if (!table.parse(args, "smooth", smooth_usage, files)) return 0;
-    if (files.size() != 2) throw UsageError("smooth needs IN.ply and OUT.ply");
+    if (files.size() != 2) throw UsageError("smooth needs IN and OUT (PLY, OBJ, OFF or STL)");
     refuse_report_on_stdout(files[1], report_file);
     run.memory_budget = process.memory_budget;
     const bool group = mpi.size() > 1;
@@ -665,11 +676,27 @@ int run_synth(Arguments& args) {
 
 int run_compare(Arguments& args) {
     std::vector<std::string> files;
-    if (!OptionTable().parse(args, "compare", compare_help, files)) return 0;
-    if (files.size() != 2) throw UsageError("compare needs RESULT.ply and REFERENCE.ply");
-    const gls::Mesh result = gls::extract_mesh(gls::read_ply(files[0]), files[0]);
-    const gls::Mesh reference = gls::extract_mesh(gls::read_ply(files[1]), files[1]);
-    std::printf("%s\n", gls::to_json(gls::compare_meshes(result, reference)).c_str());
+    std::string per_vertex;
+    OptionTable table;
+    table.value("--per-vertex", "OUT.ply",
+                "RESULT with each vertex's signed distance to REFERENCE's surface (model units, negative inside) "
+                "as vertex property 'quality', which MeshLab and CloudCompare colour-map",
+                [&](const std::string&, const std::string& value) { per_vertex = value; });
+    if (!table.parse(args, "compare", compare_help, files)) return 0;
+    if (files.size() != 2) throw UsageError("compare needs RESULT and REFERENCE");
+    const gls::Mesh result = gls::read_mesh_file(files[0]);
+    const gls::Mesh reference = gls::read_mesh_file(files[1]);
+    std::vector<double> distances;
+    const gls::Comparison comparison =
+        gls::compare_meshes(result, reference, per_vertex.empty() ? nullptr : &distances);
+    if (!per_vertex.empty()) {
+        gls::PlyFile ply = gls::mesh_format_of(files[0]) == gls::MeshFormat::ply
+                               ? gls::read_ply(files[0])
+                               : gls::ply_of_mesh(result, result.positions);
+        gls::set_vertex_property(ply, "quality", distances, files[0]);
+        gls::write_ply(ply, per_vertex, ply.format);
+    }
+    std::printf("%s\n", gls::to_json(comparison).c_str());
     return 0;
 }
 

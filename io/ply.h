@@ -143,6 +143,10 @@ Mesh extract_mesh(const PlyFile& ply, const std::string& name);
 /// only in degenerate ones) keeps its input normal.
 void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& positions);
 
+/// Appends a float vertex property `property_name` with one value per vertex (a vertex element
+/// without lists, and without that property yet; else gls::InputError naming `name`).
+void set_vertex_property(PlyFile& ply, const std::string& property_name, const std::vector<double>& values,
+                         const std::string& name);
 /// Reads a per-vertex property as doubles (e.g. a feature mask or confidence).
 std::vector<double> vertex_property(const PlyFile& ply, const std::string& property_name, const std::string& name);
 

@@ -424,4 +424,25 @@ std::vector<double> vertex_property(const PlyFile& ply, const std::string& prope
     return element_property(vertex_element(ply, name), property_name, name);
 }
 
+void set_vertex_property(PlyFile& ply, const std::string& property_name, const std::vector<double>& values,
+                         const std::string& name) {
+    const auto index = ply.find("vertex");
+    if (index < 0) throw InputError(name + ": no 'vertex' element");
+    PlyElement& vertices = ply.elements[static_cast<std::size_t>(index)];
+    if (values.size() != vertices.count) throw InputError(name + ": one value per vertex is needed");
+    if (vertices.has_lists())
+        throw InputError(name + ": the vertex element has lists; cannot add '" + property_name + "'");
+    if (vertices.find(property_name) >= 0)
+        throw InputError(name + ": the vertices already have a property '" + property_name + "'");
+    const std::size_t old_size = vertices.record_size(), new_size = old_size + sizeof(float);
+    std::vector<std::uint8_t> data(new_size * values.size());
+    for (std::size_t v = 0; v < values.size(); ++v) {
+        std::memcpy(&data[v * new_size], &vertices.data[v * old_size], old_size);
+        const auto value = static_cast<float>(values[v]);
+        std::memcpy(&data[v * new_size + old_size], &value, sizeof value);
+    }
+    vertices.data = std::move(data);
+    vertices.properties.push_back({property_name, PlyType::float32, false, PlyType::uint8, "", ""});
+}
+
 }  // namespace gls

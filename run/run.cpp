@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "../core/geometry.h"
+#include "../io/mesh_formats.h"
 #include "../io/ply.h"
 #include "json.h"
 
@@ -235,11 +236,26 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     RunReport report;
     report.memory_budget = budget;
     phase(options, "reading " + in_name);
-    PlyFile ply = read_ply(input);
-    const Mesh mesh = extract_mesh(ply, in_name);
+    const MeshFormat in_format = mesh_format_of(input), out_format = mesh_format_of(output);
+    PlyFile ply;
+    MeshDocument document;
+    Mesh ply_mesh;
+    if (in_format == MeshFormat::ply) {
+        ply = read_ply(input);
+        ply_mesh = extract_mesh(ply, in_name);
+        report.faces_from = face_source_name(face_source(ply).kind);
+        report.input_format = format_name(ply.format);
+    } else {
+        if (options.features.rfind("prop:", 0) == 0 || !options.confidence.empty())
+            throw InputError(in_name + ": prop:NAME and --confidence read PLY vertex properties, which " +
+                             mesh_format_name(in_format) + " files do not have");
+        document = read_mesh_document(input, in_name);
+        report.input_format = std::string(mesh_format_name(in_format)) +
+                              (in_format == MeshFormat::stl ? (document.stl_binary ? " binary" : " ascii") : "");
+        report.welded_corners = document.welded_corners;
+    }
+    const Mesh& mesh = in_format == MeshFormat::ply ? ply_mesh : document.mesh;
     if (mesh.face_count() == 0 && mesh.vertex_count() > 0) throw InputError(in_name + ": no faces: nothing to smooth");
-    report.faces_from = face_source_name(face_source(ply).kind);
-    report.input_format = format_name(ply.format);
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();
     report.thin_faces = thin_faces(mesh);
@@ -258,10 +274,24 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     phase(options, "solved: " + std::to_string(result.iterations) + " iterations");
 
     clock = std::chrono::steady_clock::now();
-    store_positions(ply, mesh, result.positions);
-    const PlyFormat out_format = options.output_format < 0 ? ply.format : static_cast<PlyFormat>(options.output_format);
     phase(options, "writing " + display_name(output, "<stdout>"));
-    write_ply(ply, output, out_format);
+    if (out_format == MeshFormat::ply) {
+        const PlyFormat ply_format = options.output_format >= 0     ? static_cast<PlyFormat>(options.output_format)
+                                     : in_format == MeshFormat::ply ? ply.format
+                                                                    : PlyFormat::binary_little_endian;
+        if (in_format == MeshFormat::ply) {
+            store_positions(ply, mesh, result.positions);
+            write_ply(ply, output, ply_format);
+        } else {
+            write_ply(ply_of_mesh(mesh, result.positions), output, ply_format);
+        }
+    } else if (out_format == in_format) {
+        if (const std::uint64_t kept = write_mesh_document(document, result.positions, output))
+            report.warnings.push_back(std::to_string(kept) +
+                                      " OBJ normals (vn) shared by several vertices were kept as they were");
+    } else {
+        write_mesh(mesh, result.positions, out_format, output);
+    }
     report.seconds.write = seconds_since(clock);
 
     report.direct = smoothing.solver == SolverKind::direct;
@@ -309,6 +339,21 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
         file = spool->path();
     }
     RunReport report;
+    const MeshFormat in_format = mesh_format_of(input), out_format = mesh_format_of(output);
+    if (in_format != MeshFormat::ply || out_format != MeshFormat::ply) {
+        const MeshFormat other = in_format != MeshFormat::ply ? in_format : out_format;
+        if (options.mode == RunMode::out_of_core)
+            throw InputError(std::string(mesh_format_name(other)) +
+                             " files are smoothed in core; convert to PLY to smooth out of core");
+        report = smooth_in_core(file, in_name, output, options, budget);
+        const std::uint64_t needed = in_core_bytes(report.vertices, report.faces, options.patches.smooth);
+        if (needed > working_budget(budget))
+            report.warnings.push_back("the run needed about " + std::to_string(needed >> 20) + " MiB, over the " +
+                                      std::to_string(budget >> 20) + " MiB budget: " + mesh_format_name(other) +
+                                      " files are smoothed in core; as PLY it would have run out of core");
+        report.seconds.total = seconds_since(start);
+        return report;
+    }
     bool out_of_core = options.mode == RunMode::out_of_core;
     std::uint64_t vertex_count = std::numeric_limits<std::uint64_t>::max();
     if (options.mode != RunMode::in_core) {
@@ -416,6 +461,7 @@ std::string report_json(const RunReport& r) {
     iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
     json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
     json.count("thin_faces", r.thin_faces).number("noise_h", r.noise_h);
+    json.count("welded_corners", r.welded_corners);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
     applies(json, "crease_sides", !streamed, static_cast<double>(r.crease_sides));

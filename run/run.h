@@ -49,7 +49,9 @@ struct RunReport {
     bool direct = false;                    ///< the in-core direct solve
     std::uint64_t vertices = 0, faces = 0;  ///< faces: polygons, or the triangles decoded from strips or a grid
     std::string faces_from = "face";        ///< face_source_name() of the input's faces
-    std::string input_format;               ///< the input's PLY encoding, when it was read in core
+    std::string input_format;               ///< the input's PLY encoding or format, when it was read in core
+    /// STL input: corners merged into shared vertices (same position), so the facets connect.
+    std::uint64_t welded_corners = 0;
     /// Faces with face_aspect() above thin_face_aspect (long thin triangles, as CAD exports
     /// have); above irregular_thin_share of the faces the run warns.
     std::uint64_t thin_faces = 0;
@@ -73,10 +75,12 @@ struct RunReport {
     std::vector<std::string> warnings;
 };
 
-/// Smooths the PLY file `input` into `output` ("-" for standard input or output; an input
+/// Smooths the mesh file `input` into `output` ("-" for standard input or output; an input
 /// that cannot be read twice is spooled when the mode depends on its size or it is
 /// streamed). The output keeps the input's vertex order, faces, comments and every other
-/// property; x y z change and nx ny nz are recomputed. It appears only when complete.
+/// property; x y z change and nx ny nz are recomputed. It appears only when complete. Both
+/// are PLY unless their extension names OBJ, OFF or STL (mesh_formats.h): those run in core,
+/// in the input's format keeping what it carries, or converted to the output's.
 /// Throws InputError (bad file, index file or options), IoError, SolverError.
 RunReport smooth_file(const std::string& input, const std::string& output, const RunOptions& options);
 

@@ -300,7 +300,7 @@ double signed_volume(const Mesh& mesh) {
     return volume / 6.0;
 }
 
-Comparison compare_meshes(const Mesh& result, const Mesh& reference) {
+Comparison compare_meshes(const Mesh& result, const Mesh& reference, std::vector<double>* signed_distances) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     Comparison c;
     c.vertices = result.vertex_count();
@@ -347,6 +347,7 @@ Comparison compare_meshes(const Mesh& result, const Mesh& reference) {
     }
 
     c.surface_rms_h = c.surface_max_h = c.mean_signed_offset_h = nan;
+    if (signed_distances) signed_distances->assign(result.vertex_count(), nan);
     if (reference.face_count() > 0 && result.face_count() > 0) {
         const TriangleTree tree(reference);
         // Only the result's surface counts: vertices in none of its faces are skipped.
@@ -366,6 +367,8 @@ Comparison compare_meshes(const Mesh& result, const Mesh& reference) {
             sum += distance * distance;
             worst = std::max(worst, distance);
             signed_sum += dot(d, normal);
+            if (signed_distances)
+                (*signed_distances)[static_cast<std::size_t>(v)] = dot(d, normal) >= 0 ? distance : -distance;
             ++counted;
         }
         if (counted) {

@@ -27,7 +27,10 @@ struct Comparison {
 /// closest point on the reference's triangles (polygons fanned): O(m log m) for m reference
 /// triangles, then typically O(log m) a vertex, near the reference or far from it (more only for
 /// points nearly equidistant from much of the reference, such as a sphere's centre).
-Comparison compare_meshes(const Mesh& result, const Mesh& reference);
+/// If `signed_distances` is given it receives, per result vertex, the signed distance (model
+/// units, along the closest reference triangle's normal) to the reference surface; NaN for a
+/// vertex in no face.
+Comparison compare_meshes(const Mesh& result, const Mesh& reference, std::vector<double>* signed_distances = nullptr);
 
 /// One JSON line with every figure of `c`.
 std::string to_json(const Comparison& c);
