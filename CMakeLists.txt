@@ -24,6 +24,26 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
+# Python: the module gls (pybind11 and NumPy from Debian), on when pybind11 is found. Debian's
+# interpreter is the one with python3-numpy, whatever else is first on PATH.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+find_package(pybind11 CONFIG QUIET)
+set(gls_python_default OFF)
+if(Python3_FOUND AND pybind11_FOUND)
+  set(gls_python_default ON)
+endif()
+option(GLS_PYTHON "Build the Python module gls (on when pybind11 and Python are found)" ${gls_python_default})
+if(GLS_PYTHON)
+  # The static libraries go into the module, a shared object. Without semantic interposition
+  # the compiler still inlines across functions as in position-dependent code (the 1M solve
+  # took 25% longer without it).
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options(-fno-semantic-interposition)
+endif()
+
 include(cmake/glsDependencies.cmake)
 if(NOT GLS_DEPENDENCIES_FOUND)
   message(FATAL_ERROR "gls needs: ${GLS_DEPENDENCIES_MISSING} (scripts/install-deps.sh installs them on Debian)")
@@ -113,13 +133,17 @@ target_link_libraries(gls_all INTERFACE gls_core gls_io gls_solve gls_partition 
 find_package(MPI COMPONENTS CXX QUIET)
 option(GLS_MPI "Build gls with MPI (on when MPI is found)" ${MPI_CXX_FOUND})
 
-add_executable(gls cli/main.cpp cli/options.cpp cli/mpi.cpp)
+# The commit `gls --version` names, looked up at every build.
+add_custom_target(gls_commit BYPRODUCTS ${PROJECT_BINARY_DIR}/commit.cpp
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DOUT=${PROJECT_BINARY_DIR}/commit.cpp -P ${PROJECT_SOURCE_DIR}/cmake/commit.cmake)
+add_executable(gls cli/main.cpp cli/options.cpp cli/mpi.cpp ${PROJECT_BINARY_DIR}/commit.cpp)
+add_dependencies(gls gls_commit)
 target_link_libraries(gls PRIVATE gls_run gls_tools)
 if(GLS_MPI)
   target_link_libraries(gls PRIVATE MPI::MPI_CXX)
   target_compile_definitions(gls PRIVATE GLS_MPI=1)
 endif()
-target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}" $<$<BOOL:${GLS_PYTHON}>:GLS_PYTHON=1>)
 set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}/gls")
 
@@ -137,6 +161,20 @@ if(GLS_BUILD_BENCH)
   gls_warnings(gls_lambda)
 endif()
 
+# gls for Python: python/gls (the API) over gls._gls (module.cpp), usable from the build tree
+# with PYTHONPATH=build/python, installed into the interpreter's dist-packages under the prefix.
+if(GLS_PYTHON)
+  pybind11_add_module(gls_python MODULE NO_EXTRAS python/module.cpp)
+  set_target_properties(gls_python PROPERTIES OUTPUT_NAME _gls LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/gls
+    INSTALL_RPATH "$ORIGIN/../../../gls")
+  target_link_libraries(gls_python PRIVATE gls_run gls_tools)
+  target_compile_definitions(gls_python PRIVATE GLS_VERSION="${PROJECT_VERSION}")
+  gls_warnings(gls_python)
+  configure_file(python/gls/__init__.py ${PROJECT_BINARY_DIR}/python/gls/__init__.py COPYONLY)
+  set(GLS_PYTHON_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+    CACHE STRING "Where the Python package gls is installed, under the prefix")
+endif()
+
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.
 if(GLS_FUZZ)
   add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp core/geometry.cpp io/ply.cpp io/ply_header.cpp io/ply_decode.cpp
@@ -151,6 +189,10 @@ endif()
 if(GLS_INSTALL)
   install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(TARGETS gls_module_pcl gls_module_vdb LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/gls)
+  if(GLS_PYTHON)
+    install(TARGETS gls_python LIBRARY DESTINATION ${GLS_PYTHON_INSTALL_DIR}/gls)
+    install(FILES python/gls/__init__.py DESTINATION ${GLS_PYTHON_INSTALL_DIR}/gls)
+  endif()
   install(TARGETS gls_core gls_io gls_solve gls_partition gls_stream gls_run gls_tools gls_all EXPORT glsTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY core io solve partition stream run tools DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gls

@@ -23,6 +23,8 @@
 #include "tools/compare.h"
 #include "tools/synth.h"
 
+const char* gls_commit();  // commit.cpp, generated at each build
+
 namespace {
 
 using namespace gls::cli;
@@ -710,10 +712,16 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
     }
     if (command == "--version") {
 #ifdef GLS_MPI
-        std::printf("gls %s (with MPI)\n", GLS_VERSION);
+        const char* mpi_part = "with MPI";
 #else
-        std::printf("gls %s (without MPI)\n", GLS_VERSION);
+        const char* mpi_part = "without MPI";
 #endif
+#ifdef GLS_PYTHON
+        const char* python_part = "with the Python module";
+#else
+        const char* python_part = "without the Python module";
+#endif
+        std::printf("gls %s (commit %s, %s, %s)\n", GLS_VERSION, gls_commit(), mpi_part, python_part);
         return 0;
     }
     const std::map<std::string, std::function<int()>> commands = {

@@ -141,10 +141,12 @@ void read_obj(const std::string& text, const std::string& name, MeshDocument& do
             for (std::size_t c = 1; c < t.words.size(); ++c) {
                 const std::string& corner = t.words[c];
                 const std::size_t slash = corner.find('/');
-                const std::int64_t v = obj_index(integer(corner.substr(0, slash), where(name, l)), document.vertex_line.size());
+                const std::int64_t v =
+                    obj_index(integer(corner.substr(0, slash), where(name, l)), document.vertex_line.size());
                 if (v < 0)
-                    throw InputError(where(name, l) + ": vertex index " + corner.substr(0, slash) + " is out of range (" +
-                                     std::to_string(document.vertex_line.size()) + " vertices so far)");
+                    throw InputError(where(name, l) + ": vertex index " + corner.substr(0, slash) +
+                                     " is out of range (" + std::to_string(document.vertex_line.size()) +
+                                     " vertices so far)");
                 if (static_cast<std::uint64_t>(v) > UINT32_MAX) throw InputError(where(name, l) + ": index too large");
                 corners.push_back(static_cast<std::uint32_t>(v));
                 const std::size_t second = slash == std::string::npos ? slash : corner.find('/', slash + 1);
@@ -166,8 +168,9 @@ void read_obj(const std::string& text, const std::string& name, MeshDocument& do
     for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
         for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
             if (mesh.face_indices[c] >= n)
-                throw InputError(where(name, face_line[f]) + ": vertex index " + std::to_string(mesh.face_indices[c] + 1) +
-                                 " is out of range (" + std::to_string(n) + " vertices)");
+                throw InputError(where(name, face_line[f]) + ": vertex index " +
+                                 std::to_string(mesh.face_indices[c] + 1) + " is out of range (" + std::to_string(n) +
+                                 " vertices)");
 }
 
 // The line with its three numbers from token `first` on replaced by `values`, the rest kept.
@@ -210,14 +213,16 @@ void read_off(const std::string& text, const std::string& name, MeshDocument& do
         ++l;
     }
     if (counts.size() < 2) throw InputError(where(name, l - 1) + ": expected the vertex and face counts");
-    const std::int64_t vertices = integer(counts[0], where(name, l - 1)), faces = integer(counts[1], where(name, l - 1));
+    const std::int64_t vertices = integer(counts[0], where(name, l - 1)),
+                       faces = integer(counts[1], where(name, l - 1));
     if (vertices < 0 || faces < 0 || vertices > UINT32_MAX)
         throw InputError(where(name, l - 1) + ": counts out of range");
     const std::size_t needed = document.off_normals ? 6 : 3;
     for (std::int64_t v = 0; v < vertices; ++v, ++l) {
         t = next_tokens("all its vertices are listed");
         if (t.words.size() < needed)
-            throw InputError(where(name, l) + ": a vertex needs " + (document.off_normals ? "x y z nx ny nz" : "x y z"));
+            throw InputError(where(name, l) + ": a vertex needs " +
+                             (document.off_normals ? "x y z nx ny nz" : "x y z"));
         for (int c = 0; c < 3; ++c) mesh.positions.push_back(number(t.words[c], where(name, l)));
         document.vertex_line.push_back(l);
     }
@@ -263,13 +268,13 @@ public:
     explicit Welder(Mesh& mesh) : mesh_(mesh) { mesh_.face_offsets.assign(1, 0); }
     void facet(const double corners[9]) {
         std::vector<std::uint32_t> indices(3);
-        for (int c = 0; c < 3; ++c) {
+        for (std::size_t c = 0; c < 3; ++c) {
             // -0 and 0 are one position.
             const PositionKey key{corners[3 * c] + 0.0, corners[3 * c + 1] + 0.0, corners[3 * c + 2] + 0.0};
             const auto [it, added] = index_.try_emplace(key, static_cast<std::uint32_t>(mesh_.vertex_count()));
             if (added) mesh_.positions.insert(mesh_.positions.end(), {key.x, key.y, key.z});
             else ++welded_;
-            indices[static_cast<std::size_t>(c)] = it->second;
+            indices[c] = it->second;
         }
         add_face(mesh_, indices);
     }
@@ -321,7 +326,8 @@ void read_stl(const std::string& bytes, const std::string& name, MeshDocument& d
             if (t.words.empty()) continue;
             const std::string& key = t.words[0];
             if (key == "solid" && !named) {
-                document.stl_header = t.words.size() > 1 ? lines[l].substr(t.starts[1], t.ends.back() - t.starts[1]) : "";
+                document.stl_header =
+                    t.words.size() > 1 ? lines[l].substr(t.starts[1], t.ends.back() - t.starts[1]) : "";
                 named = true;
             } else if (key == "facet") {
                 corner = 0;
@@ -381,8 +387,8 @@ void write_stl(const Mesh& mesh, const std::vector<double>& positions, bool bina
                 text.append(reinterpret_cast<const char*>(values), 48);
                 text.append(reinterpret_cast<const char*>(&attribute), 2);
             } else {
-                text += "  facet normal " + shortest(normal[0]) + " " + shortest(normal[1]) + " " + shortest(normal[2]) +
-                        "\n    outer loop\n";
+                text += "  facet normal " + shortest(normal[0]) + " " + shortest(normal[1]) + " " +
+                        shortest(normal[2]) + "\n    outer loop\n";
                 for (const double* q : p)
                     text += "      vertex " + shortest(q[0]) + " " + shortest(q[1]) + " " + shortest(q[2]) + "\n";
                 text += "    endloop\n  endfacet\n";
@@ -426,7 +432,8 @@ PlyFile ply_of_mesh(const Mesh& mesh, const std::vector<double>& positions) {
     PlyElement vertex;
     vertex.name = "vertex";
     vertex.count = mesh.vertex_count();
-    for (const char* axis : {"x", "y", "z"}) vertex.properties.push_back({axis, PlyType::float64, false, PlyType::uint8, "", ""});
+    for (const char* axis : {"x", "y", "z"})
+        vertex.properties.push_back({axis, PlyType::float64, false, PlyType::uint8, "", ""});
     vertex.data.resize(positions.size() * sizeof(double));
     std::memcpy(vertex.data.data(), positions.data(), vertex.data.size());
     PlyElement face;

@@ -30,14 +30,14 @@ struct MeshDocument {
     std::uint64_t welded_corners = 0;
 
     // What the writer gives back, by format.
-    std::vector<std::string> lines;            ///< OBJ, OFF: the input's lines
-    std::vector<std::uint64_t> vertex_line;    ///< OBJ, OFF: the line of each vertex
-    std::vector<std::uint64_t> normal_line;    ///< OBJ: the line of each "vn"
-    std::vector<std::int64_t> normal_vertex;   ///< OBJ: the one vertex each "vn" goes with, -1 if several
-    bool off_normals = false;                  ///< OFF: NOFF (vertex normals after x y z)
+    std::vector<std::string> lines;           ///< OBJ, OFF: the input's lines
+    std::vector<std::uint64_t> vertex_line;   ///< OBJ, OFF: the line of each vertex
+    std::vector<std::uint64_t> normal_line;   ///< OBJ: the line of each "vn"
+    std::vector<std::int64_t> normal_vertex;  ///< OBJ: the one vertex each "vn" goes with, -1 if several
+    bool off_normals = false;                 ///< OFF: NOFF (vertex normals after x y z)
     bool stl_binary = false;
-    std::string stl_header;                    ///< STL: binary 80-byte header, or the ASCII solid's name
-    std::vector<std::uint16_t> stl_attributes; ///< STL binary: each facet's attribute bytes
+    std::string stl_header;                     ///< STL: binary 80-byte header, or the ASCII solid's name
+    std::vector<std::uint16_t> stl_attributes;  ///< STL binary: each facet's attribute bytes
 };
 
 /// Reads an OBJ, OFF or STL file (by mesh_format_of(path)). OBJ: "v x y z [w | r g b]", faces

@@ -10,6 +10,13 @@ gls_warnings(gls_tests)
 include(GoogleTest)
 gtest_discover_tests(gls_tests DISCOVERY_TIMEOUT 60)
 
+# The Python module with pytest (not in sanitized builds: the interpreter is not sanitized).
+if(GLS_PYTHON AND NOT GLS_SANITIZE)
+  add_test(NAME Python.Pytest COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(Python.Pytest PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;GLS_BINARY=$<TARGET_FILE:gls>"
+    TIMEOUT 600)
+endif()
+
 # The package as a consumer sees it: installed into a temporary prefix, found with
 # find_package(gls CONFIG REQUIRED), linked as gls::gls, smoothing a mesh. Not for sanitized
 # builds: a consumer of sanitized static libraries would need the sanitizers too.

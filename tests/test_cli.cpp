@@ -66,7 +66,10 @@ TEST_F(Cli, ConventionsOfOtherTools) {
     EXPECT_EQ(cli("smooth a.ply b.ply --patch-vertices ' 5'").code, 2);
     EXPECT_EQ(cli("smooth a.ply b.ply --memory-budget ' 1G'").code, 2);
     EXPECT_EQ(cli("smooth a.ply b.ply --memory-budget 1XB").code, 2);
-    EXPECT_NE(cli("--version").out.find("MPI"), std::string::npos);
+    const std::string version = cli("--version").out;
+    EXPECT_NE(version.find("MPI"), std::string::npos) << version;
+    EXPECT_NE(version.find("Python module"), std::string::npos) << version;
+    EXPECT_NE(version.find("commit "), std::string::npos) << version;
 }
 
 // Off a terminal (as here) nothing but the summary, unless --progress or a batch scheduler

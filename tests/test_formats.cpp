@@ -99,7 +99,8 @@ TEST_F(Formats, StlIsWeldedAndWrittenBackInItsEncoding) {
         float record[12] = {0, 0, 0};
         ascii += "facet normal 0 0 0\nouter loop\n";
         for (int c = 0; c < 3; ++c) {
-            const double* p = &floats.positions[3 * std::size_t{floats.face_indices[3 * f + static_cast<std::uint64_t>(c)]}];
+            const double* p =
+                &floats.positions[3 * std::size_t{floats.face_indices[3 * f + static_cast<std::uint64_t>(c)]}];
             ascii += "vertex " + number(p[0]) + " " + number(p[1]) + " " + number(p[2]) + "\n";
             for (int d = 0; d < 3; ++d) record[3 + 3 * c + d] = static_cast<float>(p[d]);
         }
@@ -129,7 +130,8 @@ TEST_F(Formats, StlIsWeldedAndWrittenBackInItsEncoding) {
                 const std::uint32_t a = m.face_indices[3 * f + static_cast<std::uint64_t>(c)];
                 const std::uint32_t b = floats.face_indices[3 * f + static_cast<std::uint64_t>(c)];
                 for (int d = 0; d < 3; ++d)
-                    worst = std::max(worst, std::abs(m.positions[3 * std::size_t{a} + d] - expected_[3 * std::size_t{b} + d]));
+                    worst = std::max(worst,
+                                     std::abs(m.positions[3 * std::size_t{a} + d] - expected_[3 * std::size_t{b} + d]));
             }
         EXPECT_LT(worst, 1e-6);
     }
@@ -137,7 +139,8 @@ TEST_F(Formats, StlIsWeldedAndWrittenBackInItsEncoding) {
     ASSERT_EQ(out.size(), binary.size());
     EXPECT_EQ(out.substr(0, 80), binary.substr(0, 80)) << "header kept";
     std::uint16_t attribute = 0;
-    std::memcpy(&attribute, out.data() + 84 + 50 * 5 + 48, 2);
+    const std::size_t sixth_facet = 84 + 50 * std::size_t{5};
+    std::memcpy(&attribute, out.data() + sixth_facet + 48, 2);
     EXPECT_EQ(attribute, 5) << "facet attributes kept";
     float normal[3];
     std::memcpy(normal, out.data() + 84, 12);
@@ -154,8 +157,9 @@ TEST_F(Formats, OffKeepsColoursAndEveryFormatConvertsToTheOthers) {
         off += number(sphere_.positions[3 * v]) + " " + number(sphere_.positions[3 * v + 1]) + " " +
                number(sphere_.positions[3 * v + 2]) + " 255 128 0 255\n";
     for (std::uint64_t f = 0; f < sphere_.face_count(); ++f)
-        off += "3 " + std::to_string(sphere_.face_indices[3 * f]) + " " + std::to_string(sphere_.face_indices[3 * f + 1]) +
-               " " + std::to_string(sphere_.face_indices[3 * f + 2]) + "\n";
+        off += "3 " + std::to_string(sphere_.face_indices[3 * f]) + " " +
+               std::to_string(sphere_.face_indices[3 * f + 1]) + " " + std::to_string(sphere_.face_indices[3 * f + 2]) +
+               "\n";
     write("in.off", off);
     ASSERT_EQ(cli("smooth " + path("in.off") + " " + path("out.off") + " -q").code, 0);
     expect_smoothed(read_back("out.off"));
@@ -173,7 +177,8 @@ TEST_F(Formats, BadFilesNameTheLineAndLeaveNoOutput) {
     write("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n");
     Outcome run = cli("smooth " + path("bad.obj") + " " + path("out.obj"));
     EXPECT_EQ(run.code, 1);
-    EXPECT_NE(run.err.find("bad.obj: line 4: vertex index 4 is out of range (3 vertices)"), std::string::npos) << run.err;
+    EXPECT_NE(run.err.find("bad.obj: line 4: vertex index 4 is out of range (3 vertices)"), std::string::npos)
+        << run.err;
     expect_no_output("out.obj");
     write("bad.off", "OFF\n3 1 0\n0 0 0\n1 0 x\n0 1 0\n3 0 1 2\n");
     run = cli("smooth " + path("bad.off") + " " + path("out.off"));
