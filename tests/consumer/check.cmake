@@ -34,4 +34,16 @@ file(SHA256 ${WORK}/cli.ply cli)
 if(NOT app STREQUAL cli)
   message(FATAL_ERROR "the consumer's result differs from gls smooth's")
 endif()
+# The installed Python package, where it was built, finds the installed modules. (The script
+# is a file: run()'s arguments are a list, which would split its lines at semicolons.)
+file(GLOB python_packages "${WORK}/prefix/lib/python3*/dist-packages")
+if(python_packages AND EXISTS /usr/bin/python3)
+  file(WRITE ${WORK}/check.py "import gls\n"
+       "r = gls.smooth_file('${WORK}/in.ply', '${WORK}/py.ply', mode='out-of-core', patch_vertices=500)\n"
+       "assert r['patches'] > 1, r\n")
+  run(${CMAKE_COMMAND} -E env PYTHONPATH=${python_packages} /usr/bin/python3 ${WORK}/check.py)
+  if(NOT EXISTS ${WORK}/py.ply)
+    message(FATAL_ERROR "the installed Python package wrote no output")
+  endif()
+endif()
 message(STATUS "installed, consumed, same bytes as gls smooth")
