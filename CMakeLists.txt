@@ -119,8 +119,8 @@ target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 gls_library(run run/run.cpp)
 target_link_libraries(gls_run PUBLIC gls_stream gls_io gls_solve)
 
-# tools: synthetic scans (the "8" in module vdb) and result comparison.
-gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/synth_cad.cpp tools/compare.cpp)
+# tools: synthetic scans (the "8" in module vdb), result comparison and pictures.
+gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/synth_cad.cpp tools/compare.cpp tools/render.cpp)
 target_link_libraries(gls_tools PUBLIC gls_io gls_solve PRIVATE OpenMP::OpenMP_CXX)
 
 # gls::gls: every stage.

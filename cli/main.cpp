@@ -21,6 +21,7 @@
 #include "run/json.h"
 #include "run/run.h"
 #include "tools/compare.h"
+#include "tools/render.h"
 #include "tools/synth.h"
 
 const char* gls_commit();  // commit.cpp, generated at each build
@@ -35,7 +36,8 @@ Usage:
   gls smooth IN.ply OUT.ply [options]   remove scanner noise without shrinking the scan
   gls synth SHAPE --vertices N --noise SIGMA --out NOISY.ply [--clean CLEAN.ply]
                                         make a synthetic noisy scan with ground truth
-  gls compare RESULT.ply REFERENCE.ply  print figures of RESULT against REFERENCE (JSON)
+  gls compare RESULT REFERENCE          print figures of RESULT against REFERENCE (JSON)
+  gls render IN [MORE...] --out PNG     draw meshes side by side (no display needed)
   gls partition IN.ply --work DIR [options]      staged runs for clusters and batch
   gls solve-patches --work DIR --shard I/N       schedulers: partition once, solve shards
   gls blend --work DIR OUT.ply                   anywhere in any order, blend once
@@ -676,6 +678,67 @@ int run_synth(Arguments& args) {
     return 0;
 }
 
+const char* const render_help = R"(gls render IN [MORE...] --out PICTURE.png [options]
+
+Draws each mesh (PLY, OBJ, OFF or STL) into one PNG, side by side under the same camera (an
+orthographic view that frames them all), flat-shaded and lit from the camera, so that noise and
+its removal show: `gls render noisy.ply smooth.ply --out before_after.png`. A PLY is streamed:
+its positions are kept as floats and its faces drawn as they are read, so a scan of any size
+is drawn. No display or GPU is needed.
+)";
+
+int run_render(Arguments& args) {
+    std::vector<std::string> files;
+    std::string out;
+    gls::RenderOptions options;
+    OptionTable table;
+    table.value("--out", "PNG", "the picture to write",
+                [&](const std::string&, const std::string& value) { out = value; });
+    table.value("--view", "V", "front, back, left, right, top, bottom, iso (default) or AZIMUTH,ELEVATION in degrees",
+                [&](const std::string&, const std::string& value) {
+                    try {
+                        gls::parse_view(value, options);
+                    } catch (const gls::Error& e) {
+                        throw UsageError(std::string("--view: ") + e.what());
+                    }
+                });
+    table.value("--up", "AXIS", "x, y (default, as scans) or z (terrain, CAD): the axis drawn upwards",
+                [&](const std::string&, const std::string& value) {
+                    if (value != "x" && value != "y" && value != "z") throw UsageError("--up: x, y or z");
+                    options.up_axis = value[0] - 'x';
+                });
+    table.value(
+        "--size", "WxH", "pixels of each panel (default 640x640)", [&](const std::string&, const std::string& value) {
+            int w = 0, h = 0;
+            char end = 0;
+            if (std::sscanf(value.c_str(), "%dx%d%c", &w, &h, &end) != 2 || w < 16 || h < 16 || w > 16384 || h > 16384)
+                throw UsageError("--size: WIDTHxHEIGHT, 16 to 16384 each (e.g. 800x600)");
+            options.width = w;
+            options.height = h;
+        });
+    table.value("--colour", "C",
+                "shade (default, grey); displacement (each panel after the first coloured by how far its vertices "
+                "moved from the first's, with a colour bar in model units); quality (the vertex property 'quality', "
+                "e.g. from gls compare --per-vertex: signed, blue below 0, red above)",
+                [&](const std::string&, const std::string& value) {
+                    if (value == "shade") options.colour = gls::RenderColour::shade;
+                    else if (value == "displacement") options.colour = gls::RenderColour::displacement;
+                    else if (value == "quality") options.colour = gls::RenderColour::quality;
+                    else throw UsageError("--colour: shade, displacement or quality");
+                });
+    if (!table.parse(args, "render", render_help, files)) return 0;
+    if (files.empty()) throw UsageError("render needs at least one mesh");
+    if (out.empty()) throw UsageError("render needs --out PICTURE.png");
+    const gls::RenderReport report = gls::render_meshes(files, out, options);
+    std::fprintf(stderr, "gls: %s: %s, %llu triangles drawn%s\n", out.c_str(),
+                 counted(static_cast<long long>(files.size()), "panel", "panels").c_str(),
+                 static_cast<unsigned long long>(report.triangles),
+                 options.colour == gls::RenderColour::shade
+                     ? ""
+                     : (", colour bar to " + fixed_text(report.colour_max, 4)).c_str());
+    return 0;
+}
+
 int run_compare(Arguments& args) {
     std::vector<std::string> files;
     std::string per_vertex;
@@ -725,13 +788,10 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
         return 0;
     }
     const std::map<std::string, std::function<int()>> commands = {
-        {"smooth", [&] { return run_smooth(args, mpi); }},
-        {"synth", [&] { return run_synth(args); }},
-        {"compare", [&] { return run_compare(args); }},
-        {"partition", [&] { return run_partition(args); }},
-        {"solve-patches", [&] { return run_solve_patches(args); }},
-        {"blend", [&] { return run_blend(args); }},
-        {"status", [&] { return run_status(args); }}};
+        {"smooth", [&] { return run_smooth(args, mpi); }},  {"synth", [&] { return run_synth(args); }},
+        {"compare", [&] { return run_compare(args); }},     {"render", [&] { return run_render(args); }},
+        {"partition", [&] { return run_partition(args); }}, {"solve-patches", [&] { return run_solve_patches(args); }},
+        {"blend", [&] { return run_blend(args); }},         {"status", [&] { return run_status(args); }}};
     const auto found = commands.find(command);
     if (found == commands.end()) {
         std::vector<std::string> names;

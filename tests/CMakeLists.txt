@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 set(GLS_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
   "Real scans for the tests (shared/data beside the checkout); tests that need them skip when absent")
-add_executable(gls_tests test_ply.cpp test_solve.cpp test_stream.cpp test_patch.cpp test_run.cpp test_cli.cpp test_safety.cpp test_compare.cpp test_formats.cpp)
+add_executable(gls_tests test_ply.cpp test_solve.cpp test_stream.cpp test_patch.cpp test_run.cpp test_cli.cpp test_safety.cpp test_compare.cpp test_formats.cpp test_render.cpp)
 target_link_libraries(gls_tests PRIVATE gls_run gls_stream gls_solve gls_tools GTest::gtest GTest::gtest_main Eigen3::Eigen)
 target_compile_definitions(gls_tests PRIVATE GLS_BINARY="$<TARGET_FILE:gls>" GLS_SHARED_DATA="${GLS_TEST_DATA_DIR}"
   GLS_FUZZ_CORPUS="${PROJECT_BINARY_DIR}/fuzz-corpus" GLS_MPIRUN="$<IF:$<BOOL:${GLS_MPI}>,${MPIEXEC_EXECUTABLE},>")

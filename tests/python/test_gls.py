@@ -115,3 +115,15 @@ def test_open3d_meshes_in_and_out(noisy):
     assert np.array_equal(np.asarray(smoothed.triangles), mesh["faces"])
     assert smoothed.has_vertex_normals()
     assert np.array_equal(np.asarray(o3d_mesh.vertices), mesh["vertices"]), "the input is left as it was"
+
+
+def test_render_writes_a_png_other_decoders_read(noisy, tmp_path):
+    o3d = pytest.importorskip("open3d")
+    smoothed = tmp_path / "smooth.ply"
+    gls.smooth_file(noisy, smoothed)
+    picture = tmp_path / "before_after.png"
+    subprocess.run([GLS, "render", str(noisy), str(smoothed), "--size", "120x90", "--colour", "displacement",
+                    "--out", str(picture)], check=True, capture_output=True)
+    pixels = np.asarray(o3d.io.read_image(str(picture)))
+    assert pixels.shape == (90, 240, 3)
+    assert (pixels != 255).any() and (pixels[0, 0] == 255).all()
