@@ -97,7 +97,7 @@ add_dependencies(gls_core gls_module_pcl gls_module_vdb)
 
 # io: PLY reading and writing, output files and temporaries.
 gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp io/mesh_formats.cpp)
-target_link_libraries(gls_io PUBLIC gls_core)
+target_link_libraries(gls_io PUBLIC gls_core PRIVATE ZLIB::ZLIB)
 
 # solve: the GLS system and its solvers (the point features' PCL part in module pcl).
 gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp solve/creases.cpp)

@@ -64,7 +64,8 @@ IN and OUT are PLY unless their extension is .obj, .off or .stl. Those are smoot
 and written in the input's format keeping what it carries (an OBJ's texture coordinates,
 groups and materials, an OFF's colours, an STL's header and encoding; normals recomputed), or
 converted by OUT's extension. An STL's corners are welded by position so that its facets
-connect (the summary counts them). PLY is the format for scans larger than memory.
+connect (the summary counts them). PLY is the format for scans larger than memory; a
+gzip-compressed PLY is read as it is (scan.ply.gz), and an OUT ending in .gz is compressed.
 )";
 
 const char* const partition_usage = R"(gls partition IN.ply --work DIR [options]

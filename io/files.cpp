@@ -18,6 +18,8 @@
 #include <system_error>
 #include <vector>
 
+#include <zlib.h>
+
 namespace gls {
 namespace {
 
@@ -214,11 +216,62 @@ void remove_temporaries_on_signals() {
     });
 }
 
+std::FILE* gzip_file(int descriptor, const char* mode, const std::string& name) {
+    gzFile gz = ::gzdopen(descriptor, mode);
+    if (!gz) {
+        ::close(descriptor);
+        throw IoError(name + ": cannot start gzip: " + std::strerror(errno));
+    }
+    ::gzbuffer(gz, 1 << 20);
+    cookie_io_functions_t functions{};
+    functions.read = [](void* cookie, char* buffer, std::size_t size) -> ssize_t {
+        const int got =
+            ::gzread(static_cast<gzFile>(cookie), buffer, static_cast<unsigned>(std::min<std::size_t>(size, 1u << 30)));
+        int code = Z_OK;
+        if (got < 0 && (::gzerror(static_cast<gzFile>(cookie), &code), code != Z_ERRNO)) errno = EBADMSG;  // corrupt
+        return got;
+    };
+    functions.write = [](void* cookie, const char* buffer, std::size_t size) -> ssize_t {
+        const int written = ::gzwrite(static_cast<gzFile>(cookie), buffer,
+                                      static_cast<unsigned>(std::min<std::size_t>(size, 1u << 30)));
+        return written > 0 ? written : -1;
+    };
+    functions.close = [](void* cookie) { return ::gzclose(static_cast<gzFile>(cookie)) == Z_OK ? 0 : -1; };
+    std::FILE* file = ::fopencookie(gz, mode[0] == 'r' ? "rb" : "wb", functions);
+    if (!file) {
+        ::gzclose(gz);
+        throw IoError(name + ": cannot start gzip: " + std::strerror(errno));
+    }
+    return file;
+}
+
+bool gzip_name(const std::string& path) {
+    return path.size() > 3 &&
+           (path.compare(path.size() - 3, 3, ".gz") == 0 || path.compare(path.size() - 3, 3, ".GZ") == 0);
+}
+
 void finish_signal_cleanup() {
     if (removing) wait_for_the_handler();
 }
 
 OutputFile::OutputFile(const std::string& path) : path_(path) {
+    open();
+    if (!gzip_name(path) || !file_) return;
+    const int copy = ::dup(::fileno(file_));
+    std::fclose(file_);
+    file_ = nullptr;
+    if (copy < 0) throw IoError(path + ": cannot open for writing: " + std::strerror(errno));
+    try {
+        file_ = gzip_file(copy, "wb1", path);
+    } catch (...) {
+        if (!temporary_.empty()) ::unlink(temporary_.c_str());
+        unregister_temporary(slot_);
+        throw;
+    }
+}
+
+void OutputFile::open() {
+    const std::string& path = path_;
     if (path == "-") {
         file_ = stdout;
         return;

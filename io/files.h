@@ -12,6 +12,13 @@
 
 namespace gls {
 
+/// A FILE* over the gzip stream of `descriptor` (which it takes over and closes): "rb" reads
+/// and decompresses, "wb1" (or another level) compresses what is written. Throws IoError
+/// naming `name` if zlib cannot start.
+std::FILE* gzip_file(int descriptor, const char* mode, const std::string& name);
+/// Whether `path` names a gzip-compressed file by its extension (".gz", any case).
+bool gzip_name(const std::string& path);
+
 /// An output file that appears only when complete. Where the bytes go depends on `path`:
 /// - "-": standard output, directly;
 /// - /dev/stdout, /dev/stderr, /dev/fd/N, /proc/self/fd/N (bash's >(cmd)): a copy of that
@@ -23,6 +30,7 @@ namespace gls {
 ///   kernel's fs.protected_symlinks refuses to follow it;
 /// - otherwise: a temporary beside the file (exclusive, unpredictable name), renamed over it
 ///   by commit(), with the mode of the file it replaces.
+/// A path ending in ".gz" is written gzip-compressed (level 1: fast, for scans of gigabytes).
 /// Destroyed without commit() (an error, an exception), it removes the temporary.
 class OutputFile {
 public:
@@ -35,6 +43,7 @@ public:
     const std::string& path() const { return path_; }
 
 private:
+    void open();
     std::string path_;    // as given
     std::string target_;  // the file renamed over at commit(); empty when written directly
     std::string temporary_;

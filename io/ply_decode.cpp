@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "detail/ply_detail.h"
+#include "files.h"
 
 namespace gls {
 
@@ -210,7 +211,23 @@ std::FILE* open_input(const std::string& path, const std::string& name, std::uin
     if (!file) throw IoError(name + ": cannot open: " + std::strerror(errno));
     struct stat info {};
     if (::fstat(::fileno(file), &info) == 0 && S_ISREG(info.st_mode)) size = static_cast<std::uint64_t>(info.st_size);
-    return file;
+    // gzip (by its magic bytes, whatever the name): decompressed as it is read, size unknown.
+    unsigned char magic[2] = {0, 0};
+    const bool gzip =
+        S_ISREG(info.st_mode) && std::fread(magic, 1, 2, file) == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
+    if (!gzip) {
+        if (S_ISREG(info.st_mode)) std::rewind(file);
+        return file;
+    }
+    const int copy = ::dup(::fileno(file));
+    std::fclose(file);
+    // The descriptor's offset is where stdio's buffer stopped: back to the start for zlib.
+    if (copy < 0 || ::lseek(copy, 0, SEEK_SET) != 0) {
+        if (copy >= 0) ::close(copy);
+        throw IoError(name + ": cannot open: " + std::strerror(errno));
+    }
+    size = std::numeric_limits<std::uint64_t>::max();
+    return gzip_file(copy, "rb", name);
 }
 
 std::string input_name(const std::string& path) { return path == "-" ? std::string("<stdin>") : path; }

@@ -228,3 +228,33 @@ TEST_F(Formats, ComparePerVertexWritesSignedDistances) {
 }
 
 }  // namespace
+
+namespace {
+
+// Big PLYs travel gzipped: read by their magic bytes (in core and streamed out of core), and an
+// OUT ending in .gz is written compressed; the bytes inside are the plain run's.
+TEST_F(Formats, GzipPlyInAndOutInEveryMode) {
+    ASSERT_EQ(cli("synth torus --vertices 4000 --noise 0.3 --out " + path("t.ply")).code, 0);
+    ASSERT_EQ(cli("smooth " + path("t.ply") + " " + path("plain.ply") + " -q").code, 0);
+    ASSERT_EQ(cli("smooth " + path("t.ply") + " " + path("out.ply.gz") + " -q").code, 0);
+    const std::string compressed = read(path("out.ply.gz"));
+    ASSERT_GT(compressed.size(), 2u);
+    EXPECT_EQ(compressed.substr(0, 2), "\x1f\x8b");
+    ASSERT_EQ(std::system(("gzip -dc " + path("out.ply.gz") + " > " + path("inside.ply")).c_str()), 0);
+    EXPECT_EQ(read(path("inside.ply")), read(path("plain.ply")));
+    ASSERT_EQ(std::system(("gzip -c " + path("t.ply") + " > " + path("t.ply.gz")).c_str()), 0);
+    ASSERT_EQ(cli("smooth " + path("t.ply.gz") + " " + path("from_gz.ply") + " -q").code, 0);
+    EXPECT_EQ(read(path("from_gz.ply")), read(path("plain.ply")));
+    const std::string streamed = " -q --out-of-core --patch-vertices 1000";
+    ASSERT_EQ(cli("smooth " + path("t.ply") + " " + path("s_plain.ply") + streamed).code, 0);
+    ASSERT_EQ(cli("smooth " + path("t.ply.gz") + " " + path("s_gz.ply.gz") + streamed).code, 0);
+    ASSERT_EQ(std::system(("gzip -dc " + path("s_gz.ply.gz") + " > " + path("s_inside.ply")).c_str()), 0);
+    EXPECT_EQ(read(path("s_inside.ply")), read(path("s_plain.ply")));
+    write("bad.ply.gz", std::string("\x1f\x8b", 2) + "not gzip at all");
+    const Outcome bad = cli("smooth " + path("bad.ply.gz") + " " + path("o.ply"));
+    EXPECT_EQ(bad.code, 1);
+    EXPECT_NE(bad.err.find("bad.ply.gz"), std::string::npos) << bad.err;
+    expect_no_output("o.ply");
+}
+
+}  // namespace

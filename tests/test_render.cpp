@@ -73,8 +73,8 @@ class Render : public Cli {};
 TEST_F(Render, EveryPanelHasTheSameCameraAndNoiseShows) {
     ASSERT_EQ(cli("synth torus --vertices 20000 --noise 0.3 --out " + path("noisy.ply")).code, 0);
     ASSERT_EQ(cli("smooth " + path("noisy.ply") + " " + path("smooth.ply") + " -q").code, 0);
-    const Outcome same = cli("render " + path("noisy.ply") + " " + path("noisy.ply") + " --size 160x120 --out " +
-                             path("same.png"));
+    const Outcome same =
+        cli("render " + path("noisy.ply") + " " + path("noisy.ply") + " --size 160x120 --out " + path("same.png"));
     ASSERT_EQ(same.code, 0) << same.err;
     EXPECT_NE(same.err.find("2 panels"), std::string::npos) << same.err;
     const Picture twins = decode(read(path("same.png")));
@@ -101,7 +101,8 @@ TEST_F(Render, EveryPanelHasTheSameCameraAndNoiseShows) {
 TEST_F(Render, ColoursNeedWhatTheyColourBy) {
     ASSERT_EQ(cli("synth sphere --vertices 2000 --noise 0.2 --out " + path("a.ply")).code, 0);
     ASSERT_EQ(cli("synth sphere --vertices 3000 --noise 0.2 --out " + path("b.ply")).code, 0);
-    Outcome run = cli("render " + path("a.ply") + " " + path("b.ply") + " --colour displacement --out " + path("d.png"));
+    Outcome run =
+        cli("render " + path("a.ply") + " " + path("b.ply") + " --colour displacement --out " + path("d.png"));
     EXPECT_EQ(run.code, 1);
     EXPECT_NE(run.err.find("needs the vertices of"), std::string::npos) << run.err;
     EXPECT_FALSE(fs::exists(path("d.png")));

@@ -59,8 +59,11 @@ struct Image {
     int width, height;
     std::vector<std::uint8_t> rgb;
     std::vector<float> depth;
-    Image(int w, int h) : width(w), height(h), rgb(3 * std::size_t(w) * std::size_t(h), 255),
-                          depth(std::size_t(w) * std::size_t(h), -std::numeric_limits<float>::infinity()) {}
+    Image(int w, int h)
+        : width(w),
+          height(h),
+          rgb(3 * std::size_t(w) * std::size_t(h), 255),
+          depth(std::size_t(w) * std::size_t(h), -std::numeric_limits<float>::infinity()) {}
     void set(int x, int y, const std::array<double, 3>& colour) {
         std::uint8_t* p = &rgb[3 * (std::size_t(y) * std::size_t(width) + std::size_t(x))];
         for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(std::clamp(colour[k], 0.0, 1.0) * 255 + 0.5);
@@ -69,8 +72,11 @@ struct Image {
 
 // Viridis at a few stops (matplotlib's), interpolated: dark blue (0) to yellow (1).
 std::array<double, 3> viridis(double t) {
-    static const double stops[5][3] = {
-        {0.267, 0.005, 0.329}, {0.231, 0.322, 0.545}, {0.129, 0.569, 0.549}, {0.369, 0.788, 0.384}, {0.993, 0.906, 0.144}};
+    static const double stops[5][3] = {{0.267, 0.005, 0.329},
+                                       {0.231, 0.322, 0.545},
+                                       {0.129, 0.569, 0.549},
+                                       {0.369, 0.788, 0.384},
+                                       {0.993, 0.906, 0.144}};
     t = std::clamp(t, 0.0, 1.0) * 4;
     const int i = std::min(3, static_cast<int>(t));
     const double w = t - i;
@@ -81,7 +87,8 @@ std::array<double, 3> viridis(double t) {
 // Signed: blue (-1) through white (0) to red (+1).
 std::array<double, 3> diverging(double t) {
     t = std::clamp(t, -1.0, 1.0);
-    return t < 0 ? std::array<double, 3>{1 + 0.8 * t, 1 + 0.6 * t, 1.0} : std::array<double, 3>{1.0, 1 - 0.7 * t, 1 - 0.8 * t};
+    return t < 0 ? std::array<double, 3>{1 + 0.8 * t, 1 + 0.6 * t, 1.0}
+                 : std::array<double, 3>{1.0, 1 - 0.7 * t, 1 - 0.8 * t};
 }
 
 // One panel's mesh as the renderer holds it: float positions, and the value per vertex.
@@ -163,7 +170,8 @@ void for_each_polygon(const std::string& file, Visit&& visit) {
     if (source.kind != FaceSource::Kind::polygons)
         throw InputError(file + ": render draws faces of element 'face' (this file has " +
                          face_source_name(source.kind) + ")");
-    const std::uint64_t vertices = reader.header().elements[static_cast<std::size_t>(reader.header().find("vertex"))].count;
+    const std::uint64_t vertices =
+        reader.header().elements[static_cast<std::size_t>(reader.header().find("vertex"))].count;
     PlyElement chunk;
     std::uint64_t first = 0;
     for (std::int64_t element; (element = reader.read(chunk, 1 << 16)) >= 0;) {
@@ -319,7 +327,7 @@ void parse_view(const std::string& view, RenderOptions& options) {
     static const struct {
         const char* name;
         double azimuth, elevation;
-    } named[] = {{"front", 0, 0}, {"back", 180, 0}, {"left", -90, 0}, {"right", 90, 0},
+    } named[] = {{"front", 0, 0}, {"back", 180, 0},   {"left", -90, 0}, {"right", 90, 0},
                  {"top", 0, 90},  {"bottom", 0, -90}, {"iso", 30, 20}};
     for (const auto& v : named)
         if (view == v.name) {
@@ -331,8 +339,9 @@ void parse_view(const std::string& view, RenderOptions& options) {
     char end = 0;
     if (std::sscanf(view.c_str(), "%lf,%lf%c", &azimuth, &elevation, &end) != 2 || !std::isfinite(azimuth) ||
         !(std::abs(elevation) <= 90))
-        throw InputError("view '" + view +
-                         "': front, back, left, right, top, bottom, iso or AZIMUTH,ELEVATION in degrees (|elevation| <= 90)");
+        throw InputError(
+            "view '" + view +
+            "': front, back, left, right, top, bottom, iso or AZIMUTH,ELEVATION in degrees (|elevation| <= 90)");
     options.azimuth_degrees = azimuth;
     options.elevation_degrees = elevation;
 }
@@ -388,7 +397,8 @@ RenderReport render_meshes(const std::vector<std::string>& files, const std::str
     camera.centre[1] = 0.5 * (lo[1] + hi[1]);
     const bool bar = options.colour != RenderColour::shade;
     const double room_y = options.height * (bar ? 0.82 : 0.92);
-    camera.scale = std::min(options.width * 0.92 / std::max(hi[0] - lo[0], 1e-300), room_y / std::max(hi[1] - lo[1], 1e-300));
+    camera.scale =
+        std::min(options.width * 0.92 / std::max(hi[0] - lo[0], 1e-300), room_y / std::max(hi[1] - lo[1], 1e-300));
     Image image(options.width * static_cast<int>(files.size()), options.height);
     const double range = report.colour_max > 0 ? report.colour_max : 1.0;
     if (bar) camera.centre[1] -= 0.05 * options.height / camera.scale;  // room for the bar below
@@ -403,12 +413,14 @@ RenderReport render_meshes(const std::vector<std::string>& files, const std::str
                 double value = 0;
                 if (!panel.values.empty())
                     value = (panel.values[corners[0]] + panel.values[corners[c]] + panel.values[corners[c + 1]]) / 3.0;
-                raster.triangle(&panel.positions[3 * std::size_t{corners[0]}], &panel.positions[3 * std::size_t{corners[c]}],
+                raster.triangle(&panel.positions[3 * std::size_t{corners[0]}],
+                                &panel.positions[3 * std::size_t{corners[c]}],
                                 &panel.positions[3 * std::size_t{corners[c + 1]}], value, !panel.values.empty());
             }
         });
         report.triangles += raster.triangles();
-        if (bar && (!panel.values.empty())) draw_colour_bar(image, options.width * static_cast<int>(i), options.width, options, range);
+        if (bar && (!panel.values.empty()))
+            draw_colour_bar(image, options.width * static_cast<int>(i), options.width, options, range);
     }
     write_png(image, png);
     return report;

@@ -39,7 +39,6 @@ struct RenderReport {
 /// panel per file left to right, all under the camera that frames them all (orthographic).
 /// Throws gls::InputError on a bad file or a colour that does not apply (displacement needs
 /// equal vertex counts, quality the property), gls::IoError when the PNG cannot be written.
-RenderReport render_meshes(const std::vector<std::string>& files, const std::string& png,
-                           const RenderOptions& options);
+RenderReport render_meshes(const std::vector<std::string>& files, const std::string& png, const RenderOptions& options);
 
 }  // namespace gls
