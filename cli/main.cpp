@@ -153,6 +153,7 @@ public:
         in_line_ = false;
         phase_start_ = seconds();
         last_draw_ = phase_start_;
+        stage_.clear();
         std::fprintf(stderr, "gls: %7.2f s  %s\n", phase_start_, what.c_str());
         std::fflush(stderr);
     }
@@ -161,10 +162,17 @@ public:
     void fraction(const char* stage, double done) const {
         if (mode_ == Mode::off) return;
         const double now = seconds();
+        // A phase may run stages one after the other (finding creases, then the solve): each
+        // stage's rate and time left count from its own start.
+        if (stage_ != stage) {
+            stage_start_ = stage_.empty() ? phase_start_ : now;
+            stage_ = stage;
+        }
         if (now - last_draw_ < (mode_ == Mode::terminal ? 0.2 : log_interval) && done < 1) return;
         if (mode_ == Mode::log && done >= 1) return;  // the next phase line says so
+        if (now - stage_start_ < 0.5) return;         // too soon for a rate
         last_draw_ = now;
-        const double spent = now - phase_start_;
+        const double spent = now - stage_start_;
         const double left = done > 0 ? spent * (1 - done) / done : 0;
         std::fprintf(stderr, "%sgls: %7.2f s  %s %5.1f%%, %.1f%%/s, about %.0f s left%s",
                      mode_ == Mode::terminal ? "\r" : "", now, stage, 100 * done, spent > 0 ? 100 * done / spent : 0.0,
@@ -182,7 +190,8 @@ public:
 private:
     Mode mode_;
     mutable bool in_line_ = false;
-    mutable double phase_start_ = 0, last_draw_ = -1;
+    mutable double phase_start_ = 0, last_draw_ = -1, stage_start_ = 0;
+    mutable std::string stage_;
     std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 

@@ -151,7 +151,8 @@ int crease_rings(const CreaseOptions& options) {
 
 namespace {
 
-std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings& rings, const CreaseOptions& options) {
+std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings& rings, const CreaseOptions& options,
+                                   const Progress& progress = {}) {
     const std::uint64_t m = geometry.areas.size();
     // Spatial weights A_g W_s(|c_f - c_g|) do not change between iterations; sigma_s is the
     // face's own mean distance to its ring's centroids (Zheng et al. use the mesh's mean, which
@@ -188,6 +189,8 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
     };
     std::vector<double> normals = geometry.normals, next(3 * m);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
+        // The filter is most of the detection's time.
+        if (progress) progress("finding creases", static_cast<double>(iteration) / (options.filter_iterations + 1));
 #pragma omp parallel for schedule(dynamic, 1024)
         for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
             const double* nf = &normals[3 * f];
@@ -278,12 +281,12 @@ std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& o
     return filter_normals(face_geometry(mesh), face_rings(mesh, vertex_faces(mesh)), options);
 }
 
-Creases find_creases(const Mesh& mesh, const CreaseOptions& options) {
+Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progress& progress) {
     Creases result;
     if (mesh.face_count() == 0) return result;
     const FaceGeometry geometry = face_geometry(mesh);
     const FaceRings rings = face_rings(mesh, vertex_faces(mesh));
-    result.face_normals = filter_normals(geometry, rings, options);
+    result.face_normals = filter_normals(geometry, rings, options, progress);
 
     const std::vector<double>& normals = result.face_normals;
     const double cos_limit = std::cos(options.angle_degrees * M_PI / 180.0);

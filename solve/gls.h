@@ -86,7 +86,9 @@ struct Creases {
     std::vector<double> face_normals;  ///< filtered, 3 per face
     std::uint64_t side_count() const { return sides.size() / 2; }
 };
-Creases find_creases(const Mesh& mesh, const CreaseOptions& options);
+/// `progress(stage, share done)` is called as the normal filter goes (empty: silent).
+using Progress = std::function<void(const char* stage, double fraction)>;
+Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progress& progress = {});
 
 struct SmoothOptions {
     double barycenter_weight = 0.05;  ///< lambda: larger keeps more detail (paper: 0.03-0.3)

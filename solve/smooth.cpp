@@ -136,7 +136,7 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
     Creases creases;
     if (options.smooth_creases) {
         const auto start = std::chrono::steady_clock::now();
-        creases = find_creases(mesh, options.creases);
+        creases = find_creases(mesh, options.creases, options.progress);
         result.crease_sides = creases.side_count();
         result.crease_seconds = seconds_since(start);
     }
