@@ -196,6 +196,10 @@ void read_vertices(Panel& panel, bool quality) {
     PlyReader reader(panel.file);
     const auto vertex = reader.header().find("vertex");
     if (vertex < 0) throw InputError(panel.file + ": no 'vertex' element");
+    // Sized once: growing by doubling would hold up to twice the positions at the peak.
+    const std::uint64_t count = reader.header().elements[static_cast<std::size_t>(vertex)].count;
+    panel.positions.reserve(3 * count);
+    if (quality) panel.values.reserve(count);
     PlyElement chunk;
     std::vector<double> positions;
     for (std::int64_t element; (element = reader.read(chunk, 1 << 16)) >= 0;) {
