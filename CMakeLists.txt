@@ -136,13 +136,15 @@ option(GLS_MPI "Build gls with MPI (on when MPI is found)" ${MPI_CXX_FOUND})
 # The commit `gls --version` names, looked up at every build.
 add_custom_target(gls_commit BYPRODUCTS ${PROJECT_BINARY_DIR}/commit.cpp
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DOUT=${PROJECT_BINARY_DIR}/commit.cpp -P ${PROJECT_SOURCE_DIR}/cmake/commit.cmake)
-add_executable(gls cli/main.cpp cli/options.cpp cli/mpi.cpp ${PROJECT_BINARY_DIR}/commit.cpp)
+add_executable(gls cli/main.cpp cli/options.cpp cli/mpi.cpp cli/replay.cpp ${PROJECT_BINARY_DIR}/commit.cpp)
 add_dependencies(gls gls_commit)
 target_link_libraries(gls PRIVATE gls_run gls_tools)
 if(GLS_MPI)
   target_link_libraries(gls PRIVATE MPI::MPI_CXX)
   target_compile_definitions(gls PRIVATE GLS_MPI=1)
 endif()
+find_package(nlohmann_json 3 REQUIRED)
+target_link_libraries(gls PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(gls PRIVATE GLS_VERSION="${PROJECT_VERSION}" $<$<BOOL:${GLS_PYTHON}>:GLS_PYTHON=1>)
 set_target_properties(gls PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}/gls")

@@ -18,6 +18,7 @@
 #include "io/ply.h"
 #include "mpi.h"
 #include "options.h"
+#include "replay.h"
 #include "run/json.h"
 #include "run/run.h"
 #include "tools/compare.h"
@@ -461,6 +462,18 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     table.flag("--keep-work", "keep that directory (its path is printed)", [&run] { run.keep_work = true; });
     add_patch_options(table, run);
     add_report_option(table, report_file);
+    table.value("--options", "REPORT.json",
+                "replay the options a run's --report recorded; options given here take precedence",
+                [](const std::string&, const std::string&) {});
+    // Replayed options go first, so that the user's own come after them.
+    if (const std::string replay = args.take("--options"); !replay.empty()) {
+        try {
+            args.prepend(replayed_arguments(replay, args.remaining()));
+        } catch (UsageError& e) {
+            e.command = "smooth";
+            throw;
+        }
+    }
     std::vector<std::string> files;
     if (!table.parse(args, "smooth", smooth_usage, files)) return 0;
     if (files.size() != 2) throw UsageError("smooth needs IN and OUT (PLY, OBJ, OFF or STL)");

@@ -19,6 +19,24 @@ std::string Arguments::value(const std::string& option) {
     return next();
 }
 
+std::string Arguments::take(const std::string& option) {
+    for (std::size_t i = position_; i < items_.size() && items_[i] != "--"; ++i) {
+        if (items_[i] == option) {
+            if (i + 1 >= items_.size()) throw UsageError(option + " needs a value");
+            std::string value = items_[i + 1];
+            items_.erase(items_.begin() + static_cast<std::ptrdiff_t>(i),
+                         items_.begin() + static_cast<std::ptrdiff_t>(i + 2));
+            return value;
+        }
+        if (items_[i].rfind(option + "=", 0) == 0) {
+            std::string value = items_[i].substr(option.size() + 1);
+            items_.erase(items_.begin() + static_cast<std::ptrdiff_t>(i));
+            return value;
+        }
+    }
+    return {};
+}
+
 double parse_double(const std::string& option, const std::string& text) {
     char* end = nullptr;
     const double value = std::strtod(text.c_str(), &end);

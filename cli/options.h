@@ -29,6 +29,17 @@ public:
     std::string next() { return items_[position_++]; }
     /// The value of `option`: the next argument, which must exist.
     std::string value(const std::string& option);
+    /// Removes `option VALUE` or `option=VALUE` from the arguments not yet consumed (before a
+    /// "--") and returns VALUE; "" if it is not there.
+    std::string take(const std::string& option);
+    /// The arguments not yet consumed.
+    std::vector<std::string> remaining() const {
+        return {items_.begin() + static_cast<std::ptrdiff_t>(position_), items_.end()};
+    }
+    /// Puts `items` before the arguments not yet consumed.
+    void prepend(const std::vector<std::string>& items) {
+        items_.insert(items_.begin() + static_cast<std::ptrdiff_t>(position_), items.begin(), items.end());
+    }
 
 private:
     std::vector<std::string> items_;

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <type_traits>
 
 #include "../core/geometry.h"
 #include "../io/mesh_formats.h"
@@ -346,6 +347,7 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
             throw InputError(std::string(mesh_format_name(other)) +
                              " files are smoothed in core; convert to PLY to smooth out of core");
         report = smooth_in_core(file, in_name, output, options, budget);
+        report.options = given;
         const std::uint64_t needed = in_core_bytes(report.vertices, report.faces, options.patches.smooth);
         if (needed > working_budget(budget))
             report.warnings.push_back("the run needed about " + std::to_string(needed >> 20) + " MiB, over the " +
@@ -370,6 +372,7 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
         report = from_stream(smooth_stream(file, output, stream_options(options, vertex_count, budget, false)));
     else report = smooth_in_core(file, in_name, output, options, budget);
     report.seconds.total = seconds_since(start);
+    report.options = given;
     return report;
 }
 
@@ -420,6 +423,7 @@ RunReport smooth_file_in_group(const ProcessGroup& group, const std::string& inp
     RunReport report = from_stream(last);
     if (options.keep_work) report.work_directory = work;
     report.seconds.total = seconds_since(start);
+    report.options = given;
     return report;
 }
 
@@ -442,6 +446,43 @@ RunReport blend_file(const std::string& work_directory, int pass, const std::str
     report.seconds.total = seconds_since(start);
     return report;
 }
+
+namespace {
+
+// Every option of a run, under the names the CLI's options have (without "--", '-' as '_');
+// null where the run chose (a default budget, patch size or halo).
+JsonObject options_json(const RunOptions& o) {
+    JsonObject json;
+    SmoothOptions smooth = o.patches.smooth;
+    for_each_smoothing_field(smooth, [&json](const char* key, const char*, auto& value) {
+        using T = std::decay_t<decltype(value)>;
+        if constexpr (std::is_same_v<T, LaplacianWeights>)
+            json.text(key, value == LaplacianWeights::uniform     ? "uniform"
+                           : value == LaplacianWeights::cotangent ? "cotangent"
+                                                                  : "edge");
+        else if constexpr (std::is_same_v<T, Preconditioner>)
+            json.text(key, value == Preconditioner::automatic ? "auto"
+                           : value == Preconditioner::jacobi  ? "jacobi"
+                                                              : "ic");
+        else if constexpr (std::is_same_v<T, bool>) json.boolean(key, value);
+        else if constexpr (std::is_floating_point_v<T>) json.number(key, value);
+        else json.integer(key, static_cast<std::int64_t>(value));
+    });
+    json.text("solver", smooth.solver == SolverKind::direct ? "direct" : "cg");
+    json.text("features", o.features).text("fixed", o.fixed_file).text("confidence", o.confidence);
+    json.text("mode", o.mode == RunMode::in_core ? "in-core" : o.mode == RunMode::out_of_core ? "out-of-core" : "auto");
+    if (o.memory_budget) json.count("memory_budget", o.memory_budget);
+    else json.null("memory_budget");
+    if (o.patches.patch_vertices) json.count("patch_vertices", o.patches.patch_vertices);
+    else json.null("patch_vertices");
+    if (o.patches.halo_rings) json.integer("halo_rings", o.patches.halo_rings);
+    else json.null("halo_rings");
+    json.integer("passes", o.patches.passes);
+    json.text("output", o.output_format < 0 ? "input" : format_name(static_cast<PlyFormat>(o.output_format)));
+    return json;
+}
+
+}  // namespace
 
 std::string report_json(const RunReport& r) {
     const bool streamed = r.out_of_core;
@@ -481,6 +522,7 @@ std::string report_json(const RunReport& r) {
     JsonArray warnings;
     for (const std::string& warning : r.warnings) warnings.text(warning);
     json.array("warnings", warnings);
+    json.object("options", options_json(r.options));
     struct rusage usage {};
     getrusage(RUSAGE_SELF, &usage);
     json.count("peak_rss_bytes", static_cast<std::uint64_t>(usage.ru_maxrss) * 1024);

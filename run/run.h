@@ -73,6 +73,9 @@ struct RunReport {
     std::string work_directory;  ///< where the spill files were kept, if they were
     /// What the caller should tell the user (an unconverged solve, held halo vertices), worded.
     std::vector<std::string> warnings;
+    /// The options the run was given (report_json writes them as "options", which
+    /// `gls smooth --options REPORT.json` replays).
+    RunOptions options;
 };
 
 /// Smooths the mesh file `input` into `output` ("-" for standard input or output; an input

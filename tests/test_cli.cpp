@@ -74,6 +74,38 @@ TEST_F(Cli, ConventionsOfOtherTools) {
 
 // Off a terminal (as here) nothing but the summary, unless --progress or a batch scheduler
 // asks for plain progress lines; status as JSON for job monitors.
+// A report records every option, and --options replays them, the command line first.
+TEST_F(Cli, ReportsReplayTheirOptions) {
+    ASSERT_EQ(cli("synth sphere --vertices 3000 --noise 0.2 --out " + path("in.ply")).code, 0);
+    const std::string in = path("in.ply");
+    ASSERT_EQ(cli("smooth " + in + " " + path("a.ply") + " -q --lambda 0.1 --omega 3 --weights cotangent --ascii " +
+                  "--out-of-core --patch-vertices 800 --report " + path("a.json"))
+                  .code,
+              0);
+    const std::string a = read(path("a.json"));
+    for (const char* field : {"\"lambda\":0.10000000000000001", "\"weights\":\"cotangent\"", "\"mode\":\"out-of-core\"",
+                              "\"patch_vertices\":800", "\"output\":\"ascii\"", "\"memory_budget\":null"})
+        EXPECT_NE(a.find(field), std::string::npos) << field << " in " << a;
+    Outcome replay = cli("smooth " + in + " " + path("b.ply") + " -q --options " + path("a.json"));
+    ASSERT_EQ(replay.code, 0) << replay.err;
+    EXPECT_EQ(read(path("b.ply")), read(path("a.ply"))) << "the same run";
+    replay = cli("smooth " + in + " " + path("c.ply") + " -q --options=" + path("a.json") +
+                 " --lambda 0.2 --in-core --binary --report " + path("c.json"));
+    ASSERT_EQ(replay.code, 0) << replay.err;
+    const std::string c = read(path("c.json"));
+    for (const char* field : {"\"lambda\":0.20000000000000001", "\"weights\":\"cotangent\"", "\"mode\":\"in-core\"",
+                              "\"output\":\"binary_little_endian\""})
+        EXPECT_NE(c.find(field), std::string::npos) << field << " in " << c;
+    write("bad.json", "{\"options\": {\"lamda\": 1}}");
+    replay = cli("smooth " + in + " " + path("d.ply") + " --options " + path("bad.json"));
+    EXPECT_EQ(replay.code, 2);
+    EXPECT_NE(replay.err.find("unknown option 'lamda'"), std::string::npos) << replay.err;
+    write("bad.json", "not json");
+    EXPECT_NE(cli("smooth " + in + " " + path("d.ply") + " --options " + path("bad.json")).err.find("is not JSON"),
+              std::string::npos);
+    EXPECT_FALSE(fs::exists(path("d.ply")));
+}
+
 TEST_F(Cli, BatchLogsShowProgressAndStatusAsJson) {
     ASSERT_EQ(cli("synth torus --vertices 3000 --noise 0.2 --out " + path("noisy.ply")).code, 0);
     const std::string smooth = " smooth " + path("noisy.ply") + " " + path("out.ply") + " --out-of-core ";

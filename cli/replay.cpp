@@ -1,0 +1,90 @@
+// Replaying a report's options (see replay.h). nlohmann/json stays in this file.
+#include "replay.h"
+
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "options.h"
+#include "solve/gls.h"
+
+namespace gls::cli {
+namespace {
+
+bool user_sets(const std::vector<std::string>& given, const std::string& flag) {
+    for (const std::string& argument : given) {
+        if (argument == "--") break;
+        if (argument == flag || argument.rfind(flag + "=", 0) == 0) return true;
+    }
+    return false;
+}
+
+std::string text_of(const nlohmann::json& value) {
+    if (value.is_string()) return value.get<std::string>();
+    if (value.is_number_integer()) return std::to_string(value.get<std::int64_t>());
+    if (value.is_number_unsigned()) return std::to_string(value.get<std::uint64_t>());
+    char text[32];
+    std::snprintf(text, sizeof text, "%.17g", value.get<double>());
+    return text;
+}
+
+}  // namespace
+
+std::vector<std::string> replayed_arguments(const std::string& report_file, const std::vector<std::string>& given) {
+    std::ifstream in(report_file);
+    if (!in) throw UsageError("--options: cannot read " + report_file);
+    nlohmann::json report;
+    try {
+        in >> report;
+    } catch (const nlohmann::json::exception& e) {
+        throw UsageError("--options: " + report_file + " is not JSON (" + e.what() + ")");
+    }
+    if (!report.is_object() || !report.contains("options") || !report["options"].is_object())
+        throw UsageError("--options: " + report_file + " has no \"options\" (a report of gls smooth --report)");
+    // Options with a value: the report's key is the option's name, '_' for '-'.
+    static const char* const valued[] = {"lambda",   "omega",      "weights",        "tolerance",
+                                         "max_iterations", "preconditioner", "solver", "features",
+                                         "fixed",    "confidence", "memory_budget", "patch_vertices",
+                                         "halo_rings", "passes"};
+    // Set by --features auto, or only from the library: replayed only at their defaults.
+    SmoothOptions defaults;
+    std::map<std::string, nlohmann::json> library_only;
+    for_each_smoothing_field(defaults, [&](const char* key, const char*, auto& value) {
+        if (std::string(key).rfind("crease", 0) == 0) library_only[key] = value;
+    });
+    std::vector<std::string> arguments;
+    for (const auto& [key, value] : report["options"].items()) {
+        if (value.is_null()) continue;
+        const bool known_valued = std::find(std::begin(valued), std::end(valued), key) != std::end(valued);
+        if (known_valued) {
+            std::string flag = "--" + key;
+            std::replace(flag.begin(), flag.end(), '_', '-');
+            const std::string text = text_of(value);
+            // Empty: not set (no fixed file, no confidence property).
+            if (!text.empty() && !user_sets(given, flag)) arguments.insert(arguments.end(), {flag, text});
+        } else if (key == "smooth_boundaries") {
+            if (value == false && !user_sets(given, "--no-boundary")) arguments.push_back("--no-boundary");
+        } else if (key == "mode") {
+            const std::string mode = value.get<std::string>();
+            if (mode != "auto" && !user_sets(given, "--in-core") && !user_sets(given, "--out-of-core"))
+                arguments.push_back("--" + mode);
+        } else if (key == "output") {
+            const std::string output = value.get<std::string>();
+            const char* flag = output == "ascii" ? "--ascii" : output == "binary_little_endian" ? "--binary" : nullptr;
+            if (output != "input" && !flag)
+                throw UsageError("--options: " + report_file + ": output " + output + " cannot be set from the command line");
+            if (flag && !user_sets(given, "--ascii") && !user_sets(given, "--binary")) arguments.push_back(flag);
+        } else if (library_only.count(key)) {
+            if (key == "creases") continue;  // --features auto says so
+            if (value != library_only[key])
+                throw UsageError("--options: " + report_file + ": " + key + " " + value.dump() +
+                                 " was set through the library; the command line has only its default");
+        } else {
+            throw UsageError("--options: " + report_file + ": unknown option '" + key + "'");
+        }
+    }
+    return arguments;
+}
+
+}  // namespace gls::cli
