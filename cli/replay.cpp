@@ -43,10 +43,9 @@ std::vector<std::string> replayed_arguments(const std::string& report_file, cons
     if (!report.is_object() || !report.contains("options") || !report["options"].is_object())
         throw UsageError("--options: " + report_file + " has no \"options\" (a report of gls smooth --report)");
     // Options with a value: the report's key is the option's name, '_' for '-'.
-    static const char* const valued[] = {"lambda",   "omega",      "weights",        "tolerance",
-                                         "max_iterations", "preconditioner", "solver", "features",
-                                         "fixed",    "confidence", "memory_budget", "patch_vertices",
-                                         "halo_rings", "passes"};
+    static const char* const valued[] = {
+        "lambda",   "omega", "weights",    "tolerance",     "max_iterations", "preconditioner", "solver",
+        "features", "fixed", "confidence", "memory_budget", "patch_vertices", "halo_rings",     "passes"};
     // Set by --features auto, or only from the library: replayed only at their defaults.
     SmoothOptions defaults;
     std::map<std::string, nlohmann::json> library_only;
@@ -73,7 +72,8 @@ std::vector<std::string> replayed_arguments(const std::string& report_file, cons
             const std::string output = value.get<std::string>();
             const char* flag = output == "ascii" ? "--ascii" : output == "binary_little_endian" ? "--binary" : nullptr;
             if (output != "input" && !flag)
-                throw UsageError("--options: " + report_file + ": output " + output + " cannot be set from the command line");
+                throw UsageError("--options: " + report_file + ": output " + output +
+                                 " cannot be set from the command line");
             if (flag && !user_sets(given, "--ascii") && !user_sets(given, "--binary")) arguments.push_back(flag);
         } else if (library_only.count(key)) {
             if (key == "creases") continue;  // --features auto says so

@@ -109,6 +109,14 @@ void add_face(Mesh& mesh, const std::vector<std::uint32_t>& corners) {
     mesh.face_offsets.push_back(mesh.face_indices.size());
 }
 
+// Writes `text` to `out` once it holds a megabyte, or at the end: text formats are built in
+// pieces of bounded size.
+void flush_text(OutputFile& out, std::string& text, bool end = false) {
+    if (!end && text.size() < (1u << 20)) return;
+    out.write(text.data(), text.size());
+    text.clear();
+}
+
 // --- OBJ ---------------------------------------------------------------------------------
 
 // A 1-based or negative (relative to `defined`) OBJ index as 0-based, or -1 if out of range.
@@ -393,14 +401,11 @@ void write_stl(const Mesh& mesh, const std::vector<double>& positions, bool bina
                     text += "      vertex " + shortest(q[0]) + " " + shortest(q[1]) + " " + shortest(q[2]) + "\n";
                 text += "    endloop\n  endfacet\n";
             }
-            if (text.size() > (1u << 20)) {
-                out.write(text.data(), text.size());
-                text.clear();
-            }
+            flush_text(out, text);
         }
     }
     if (!binary) text += "endsolid " + header + "\n";
-    out.write(text.data(), text.size());
+    flush_text(out, text, true);
 }
 
 }  // namespace
@@ -500,15 +505,12 @@ std::uint64_t write_mesh_document(const MeshDocument& document, const std::vecto
             line = replace_numbers(line, 1, &normals[3 * static_cast<std::size_t>(v)]);
         }
         std::string text;
-        for (std::size_t l = 0; l < lines.size(); ++l) {
-            text += lines[l];
+        for (const std::string& line : lines) {
+            text += line;
             text += '\n';
-            if (text.size() > (1u << 20)) {
-                out.write(text.data(), text.size());
-                text.clear();
-            }
+            flush_text(out, text);
         }
-        out.write(text.data(), text.size());
+        flush_text(out, text, true);
     }
     out.commit();
     return kept;
@@ -535,12 +537,9 @@ void write_mesh(const Mesh& mesh, const std::vector<double>& positions, MeshForm
         for (std::uint64_t c = begin; c < end; ++c)
             text += " " + std::to_string(std::uint64_t{mesh.face_indices[c]} + (format == MeshFormat::obj ? 1 : 0));
         text += "\n";
-        if (text.size() > (1u << 20)) {
-            out.write(text.data(), text.size());
-            text.clear();
-        }
+        flush_text(out, text);
     }
-    out.write(text.data(), text.size());
+    flush_text(out, text, true);
     out.commit();
 }
 

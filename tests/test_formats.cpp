@@ -196,10 +196,6 @@ TEST_F(Formats, BadFilesNameTheLineAndLeaveNoOutput) {
     expect_no_output("out.obj");
 }
 
-}  // namespace
-
-namespace {
-
 // gls compare reads every format and writes each vertex's signed distance for a viewer.
 TEST_F(Formats, ComparePerVertexWritesSignedDistances) {
     gls::SynthOptions options;
@@ -226,10 +222,6 @@ TEST_F(Formats, ComparePerVertexWritesSignedDistances) {
         }
     }
 }
-
-}  // namespace
-
-namespace {
 
 // Big PLYs travel gzipped: read by their magic bytes (in core and streamed out of core), and an
 // OUT ending in .gz is written compressed; the bytes inside are the plain run's.
