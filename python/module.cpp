@@ -28,7 +28,9 @@ gls::Mesh mesh_of(const Doubles& vertices, const Offsets& offsets, const Indices
     mesh.face_indices.assign(indices.data(), indices.data() + indices.size());
     const std::uint64_t n = mesh.vertex_count();
     for (std::uint32_t v : mesh.face_indices)
-        if (v >= n) throw gls::InputError("face index " + std::to_string(v) + " is out of range (" + std::to_string(n) + " vertices)");
+        if (v >= n)
+            throw gls::InputError("face index " + std::to_string(v) + " is out of range (" + std::to_string(n) +
+                                  " vertices)");
     return mesh;
 }
 
@@ -132,7 +134,8 @@ std::string smooth_file(const std::string& input, const std::string& output, con
         else if (key == "patch_vertices") options.patches.patch_vertices = value.cast<std::uint64_t>();
         else if (key == "halo_rings") options.patches.halo_rings = value.cast<int>();
         else if (key == "threads") threads = value.cast<int>();
-        else if (key == "ascii") options.output_format = value.cast<bool>() ? static_cast<int>(gls::PlyFormat::ascii) : -1;
+        else if (key == "ascii")
+            options.output_format = value.cast<bool>() ? static_cast<int>(gls::PlyFormat::ascii) : -1;
         else if (key == "progress") options.progress = progress_of(py::reinterpret_borrow<py::object>(value));
         else throw gls::InputError("smooth_file: unknown option '" + key + "'");
     }
@@ -148,7 +151,8 @@ py::tuple read_ply(const std::string& path) {
     for (const gls::PlyProperty& property : ply.elements[static_cast<std::size_t>(vertex)].properties) {
         if (property.is_list || property.name == "x" || property.name == "y" || property.name == "z") continue;
         const std::vector<double> values = gls::vertex_property(ply, property.name, path);
-        properties[py::str(property.name)] = py::array_t<double>(static_cast<py::ssize_t>(values.size()), values.data());
+        properties[py::str(property.name)] =
+            py::array_t<double>(static_cast<py::ssize_t>(values.size()), values.data());
     }
     py::array_t<std::uint64_t> offsets(static_cast<py::ssize_t>(mesh.face_offsets.size()), mesh.face_offsets.data());
     py::array_t<std::uint32_t> indices(static_cast<py::ssize_t>(mesh.face_indices.size()), mesh.face_indices.data());
