@@ -94,6 +94,7 @@ target_link_libraries(gls_core PUBLIC ${CMAKE_DL_LIBS})
 # A program built against the installed package finds the modules through its run path.
 target_link_options(gls_core INTERFACE $<INSTALL_INTERFACE:-Wl,-rpath,$<INSTALL_PREFIX>/${CMAKE_INSTALL_LIBDIR}/gls>)
 add_dependencies(gls_core gls_module_pcl gls_module_vdb)
+target_compile_definitions(gls_core PRIVATE GLS_BUILD_MODULE_DIR="${GLS_MODULE_DIR}")
 
 # io: PLY reading and writing, output files and temporaries.
 gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp io/mesh_formats.cpp)

@@ -772,15 +772,16 @@ int run_compare(Arguments& args) {
                 [&](const std::string&, const std::string& value) { per_vertex = value; });
     if (!table.parse(args, "compare", compare_help, files)) return 0;
     if (files.size() != 2) throw UsageError("compare needs RESULT and REFERENCE");
-    const gls::Mesh result = gls::read_mesh_file(files[0]);
+    // RESULT is read once (it may be standard input), as PLY records when they are written back.
+    const bool keep_records = !per_vertex.empty() && gls::mesh_format_of(files[0]) == gls::MeshFormat::ply;
+    gls::PlyFile records = keep_records ? gls::read_ply(files[0]) : gls::PlyFile();
+    const gls::Mesh result = keep_records ? gls::extract_mesh(records, files[0]) : gls::read_mesh_file(files[0]);
     const gls::Mesh reference = gls::read_mesh_file(files[1]);
     std::vector<double> distances;
     const gls::Comparison comparison =
         gls::compare_meshes(result, reference, per_vertex.empty() ? nullptr : &distances);
     if (!per_vertex.empty()) {
-        gls::PlyFile ply = gls::mesh_format_of(files[0]) == gls::MeshFormat::ply
-                               ? gls::read_ply(files[0])
-                               : gls::ply_of_mesh(result, result.positions);
+        gls::PlyFile ply = keep_records ? std::move(records) : gls::ply_of_mesh(result, result.positions);
         gls::set_vertex_property(ply, "quality", distances, files[0]);
         gls::write_ply(ply, per_vertex, ply.format);
     }

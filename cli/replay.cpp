@@ -29,19 +29,9 @@ std::string text_of(const nlohmann::json& value) {
     return text;
 }
 
-}  // namespace
-
-std::vector<std::string> replayed_arguments(const std::string& report_file, const std::vector<std::string>& given) {
-    std::ifstream in(report_file);
-    if (!in) throw UsageError("--options: cannot read " + report_file);
-    nlohmann::json report;
-    try {
-        in >> report;
-    } catch (const nlohmann::json::exception& e) {
-        throw UsageError("--options: " + report_file + " is not JSON (" + e.what() + ")");
-    }
-    if (!report.is_object() || !report.contains("options") || !report["options"].is_object())
-        throw UsageError("--options: " + report_file + " has no \"options\" (a report of gls smooth --report)");
+// Appends to `arguments` the options of `options` (a report's "options") that `given` leaves open.
+void replay_options(const nlohmann::json& options, const std::string& report_file,
+                    const std::vector<std::string>& given, std::vector<std::string>& arguments) {
     // Options with a value: the report's key is the option's name, '_' for '-'.
     static const char* const valued[] = {
         "lambda",   "omega", "weights",    "tolerance",     "max_iterations", "preconditioner", "solver",
@@ -52,8 +42,7 @@ std::vector<std::string> replayed_arguments(const std::string& report_file, cons
     for_each_smoothing_field(defaults, [&](const char* key, const char*, auto& value) {
         if (std::string(key).rfind("crease", 0) == 0) library_only[key] = value;
     });
-    std::vector<std::string> arguments;
-    for (const auto& [key, value] : report["options"].items()) {
+    for (const auto& [key, value] : options.items()) {
         if (value.is_null()) continue;
         const bool known_valued = std::find(std::begin(valued), std::end(valued), key) != std::end(valued);
         if (known_valued) {
@@ -83,6 +72,27 @@ std::vector<std::string> replayed_arguments(const std::string& report_file, cons
         } else {
             throw UsageError("--options: " + report_file + ": unknown option '" + key + "'");
         }
+    }
+}
+
+}  // namespace
+
+std::vector<std::string> replayed_arguments(const std::string& report_file, const std::vector<std::string>& given) {
+    std::ifstream in(report_file);
+    if (!in) throw UsageError("--options: cannot read " + report_file);
+    nlohmann::json report;
+    try {
+        in >> report;
+    } catch (const nlohmann::json::exception& e) {
+        throw UsageError("--options: " + report_file + " is not JSON (" + e.what() + ")");
+    }
+    if (!report.is_object() || !report.contains("options") || !report["options"].is_object())
+        throw UsageError("--options: " + report_file + " has no \"options\" (a report of gls smooth --report)");
+    std::vector<std::string> arguments;
+    try {
+        replay_options(report["options"], report_file, given, arguments);
+    } catch (const nlohmann::json::exception& e) {
+        throw UsageError("--options: " + report_file + ": an option of the wrong type (" + e.what() + ")");
     }
     return arguments;
 }

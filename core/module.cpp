@@ -25,7 +25,7 @@ std::string program_directory() {
 
 void* open_module(const std::string& file, std::string& tried) {
     const char* directory = std::getenv("GLS_MODULE_DIR");
-    std::string candidates[3];
+    std::string candidates[4];
     int count = 0;
     if (directory && *directory) {
         candidates[count++] = std::string(directory) + "/" + file;
@@ -36,6 +36,10 @@ void* open_module(const std::string& file, std::string& tried) {
             candidates[count++] = program + "modules/" + file;
             candidates[count++] = program + "../lib/gls/" + file;
         }
+#ifdef GLS_BUILD_MODULE_DIR
+        // The build tree's, for its own programs: a sanitizer's dlopen does not see their run path.
+        candidates[count++] = std::string(GLS_BUILD_MODULE_DIR) + "/" + file;
+#endif
     }
     for (int i = 0; i < count; ++i) {
         if (void* handle = ::dlopen(candidates[i].c_str(), RTLD_NOW | RTLD_LOCAL)) return handle;

@@ -257,15 +257,16 @@ void finish_signal_cleanup() {
 OutputFile::OutputFile(const std::string& path) : path_(path) {
     open();
     if (!gzip_name(path) || !file_) return;
-    const int copy = ::dup(::fileno(file_));
+    const int copy = ::fcntl(::fileno(file_), F_DUPFD_CLOEXEC, 0);
     std::fclose(file_);
     file_ = nullptr;
-    if (copy < 0) throw IoError(path + ": cannot open for writing: " + std::strerror(errno));
     try {
+        if (copy < 0) throw IoError(path + ": cannot open for writing: " + std::strerror(errno));
         file_ = gzip_file(copy, "wb1", path);
     } catch (...) {
         if (!temporary_.empty()) ::unlink(temporary_.c_str());
         unregister_temporary(slot_);
+        slot_ = -1;
         throw;
     }
 }

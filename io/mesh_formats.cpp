@@ -351,6 +351,12 @@ void read_stl(const std::string& bytes, const std::string& name, MeshDocument& d
             }
         }
     }
+    if (document.mesh.face_count() == 0)
+        throw InputError(name + ": no facets" +
+                         (bytes.find('\0') != std::string::npos
+                              ? std::string(": it looks like a binary STL whose size does not match its facet count "
+                                            "(truncated?)")
+                              : std::string()));
     document.welded_corners = welder.welded();
 }
 

@@ -1,6 +1,7 @@
 // PLY bodies decoded in one sequential pass into raw host-order records; binary files in host
 // byte order without list properties are a single read per element. PlyReader streams them
 // in chunks.
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -219,7 +220,7 @@ std::FILE* open_input(const std::string& path, const std::string& name, std::uin
         if (S_ISREG(info.st_mode)) std::rewind(file);
         return file;
     }
-    const int copy = ::dup(::fileno(file));
+    const int copy = ::fcntl(::fileno(file), F_DUPFD_CLOEXEC, 0);
     std::fclose(file);
     // The descriptor's offset is where stdio's buffer stopped: back to the start for zlib.
     if (copy < 0 || ::lseek(copy, 0, SEEK_SET) != 0) {

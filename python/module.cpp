@@ -7,6 +7,8 @@
 #include <pybind11/stl.h>
 
 #include <cstring>
+#include <memory>
+#include <optional>
 
 #include "io/ply.h"
 #include "run/run.h"
@@ -66,13 +68,39 @@ auto released(int threads, Work&& work) {
     return work();
 }
 
-// A Python progress callback as the library's, called with the GIL held.
-std::function<void(const char*, double)> progress_of(const py::object& callback) {
-    if (callback.is_none()) return {};
+// A Python progress callback as the library's, called with the GIL held. The library copies
+// its callbacks without the GIL, so the copies share one reference, released under the GIL. An
+// exception the callback raises cannot pass through the solver's threads: it is kept, the
+// callback is not called again, and it is raised when the run is over (rethrow()).
+struct Callback {
+    py::object function;
+    std::optional<py::error_already_set> error;
+};
+using SharedCallback = std::shared_ptr<Callback>;
+
+SharedCallback share(const py::object& function) {
+    if (function.is_none()) return {};
+    return SharedCallback(new Callback{function, {}}, [](Callback* callback) {
+        py::gil_scoped_acquire acquire;
+        delete callback;
+    });
+}
+
+std::function<void(const char*, double)> progress_of(const SharedCallback& callback) {
+    if (!callback) return {};
     return [callback](const char* stage, double done) {
         py::gil_scoped_acquire acquire;
-        callback(stage, done);
+        if (callback->error) return;
+        try {
+            callback->function(stage, done);
+        } catch (py::error_already_set& error) {
+            callback->error = std::move(error);
+        }
     };
+}
+
+void rethrow(const SharedCallback& callback) {
+    if (callback && callback->error) throw std::move(*callback->error);
 }
 
 py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, const Indices& indices, double lam,
@@ -88,11 +116,14 @@ py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, cons
     options.feature_weight = omega;
     options.weights = weights_of(weights);
     options.smooth_creases = features == "auto";
-    options.progress = progress_of(progress);
-    return positions_array(released(threads, [&] {
+    const SharedCallback callback = share(progress);
+    options.progress = progress_of(callback);
+    const std::vector<double> positions = released(threads, [&] {
         if (features == "pinned-auto") constraints.feature = gls::detect_features(mesh);
         return gls::smooth(mesh, constraints, options).positions;
-    }));
+    });
+    rethrow(callback);
+    return positions_array(positions);
 }
 
 py::object detect_features(const Doubles& vertices, const Offsets& offsets, const Indices& indices,
@@ -115,6 +146,7 @@ std::string smooth_file(const std::string& input, const std::string& output, con
     gls::RunOptions options;
     gls::SmoothOptions& smoothing = options.patches.smooth;
     int threads = 0;
+    SharedCallback callback;
     for (const auto& [key_object, value] : given) {
         const std::string key = key_object.cast<std::string>();
         if (key == "lam") smoothing.barycenter_weight = value.cast<double>();
@@ -136,10 +168,13 @@ std::string smooth_file(const std::string& input, const std::string& output, con
         else if (key == "threads") threads = value.cast<int>();
         else if (key == "ascii")
             options.output_format = value.cast<bool>() ? static_cast<int>(gls::PlyFormat::ascii) : -1;
-        else if (key == "progress") options.progress = progress_of(py::reinterpret_borrow<py::object>(value));
-        else throw gls::InputError("smooth_file: unknown option '" + key + "'");
+        else if (key == "progress") {
+            callback = share(py::reinterpret_borrow<py::object>(value));
+            options.progress = progress_of(callback);
+        } else throw gls::InputError("smooth_file: unknown option '" + key + "'");
     }
     const gls::RunReport report = released(threads, [&] { return gls::smooth_file(input, output, options); });
+    rethrow(callback);
     return gls::report_json(report);
 }
 

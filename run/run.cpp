@@ -329,6 +329,24 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
     const auto start = std::chrono::steady_clock::now();
     const std::string in_name = display_name(input, "<stdin>");
     const std::uint64_t budget = resolve_memory_budget(options.memory_budget);
+    // Formats other than PLY are read once, whole, in core: never spooled.
+    RunReport report;
+    const MeshFormat in_format = mesh_format_of(input), out_format = mesh_format_of(output);
+    if (in_format != MeshFormat::ply || out_format != MeshFormat::ply) {
+        const MeshFormat other = in_format != MeshFormat::ply ? in_format : out_format;
+        if (options.mode == RunMode::out_of_core)
+            throw InputError(std::string(mesh_format_name(other)) +
+                             " files are smoothed in core; convert to PLY to smooth out of core");
+        report = smooth_in_core(input, in_name, output, options, budget);
+        report.options = given;
+        const std::uint64_t needed = in_core_bytes(report.vertices, report.faces, options.patches.smooth);
+        if (needed > working_budget(budget))
+            report.warnings.push_back("the run needed about " + std::to_string(needed >> 20) + " MiB, over the " +
+                                      std::to_string(budget >> 20) + " MiB budget: " + mesh_format_name(other) +
+                                      " files are smoothed in core; as PLY it would have run out of core");
+        report.seconds.total = seconds_since(start);
+        return report;
+    }
     // Input that cannot be read twice is spooled when the mode depends on its size or it is
     // streamed.
     std::string file = input;
@@ -338,23 +356,6 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
         phase(options, "spooling " + in_name + " to " + spool->path());
         spool_input(input, spool->path());
         file = spool->path();
-    }
-    RunReport report;
-    const MeshFormat in_format = mesh_format_of(input), out_format = mesh_format_of(output);
-    if (in_format != MeshFormat::ply || out_format != MeshFormat::ply) {
-        const MeshFormat other = in_format != MeshFormat::ply ? in_format : out_format;
-        if (options.mode == RunMode::out_of_core)
-            throw InputError(std::string(mesh_format_name(other)) +
-                             " files are smoothed in core; convert to PLY to smooth out of core");
-        report = smooth_in_core(file, in_name, output, options, budget);
-        report.options = given;
-        const std::uint64_t needed = in_core_bytes(report.vertices, report.faces, options.patches.smooth);
-        if (needed > working_budget(budget))
-            report.warnings.push_back("the run needed about " + std::to_string(needed >> 20) + " MiB, over the " +
-                                      std::to_string(budget >> 20) + " MiB budget: " + mesh_format_name(other) +
-                                      " files are smoothed in core; as PLY it would have run out of core");
-        report.seconds.total = seconds_since(start);
-        return report;
     }
     bool out_of_core = options.mode == RunMode::out_of_core;
     std::uint64_t vertex_count = std::numeric_limits<std::uint64_t>::max();
@@ -522,7 +523,8 @@ std::string report_json(const RunReport& r) {
     JsonArray warnings;
     for (const std::string& warning : r.warnings) warnings.text(warning);
     json.array("warnings", warnings);
-    json.object("options", options_json(r.options));
+    if (r.options) json.object("options", options_json(*r.options));
+    else json.null("options");
     struct rusage usage {};
     getrusage(RUSAGE_SELF, &usage);
     json.count("peak_rss_bytes", static_cast<std::uint64_t>(usage.ru_maxrss) * 1024);

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -74,8 +75,9 @@ struct RunReport {
     /// What the caller should tell the user (an unconverged solve, held halo vertices), worded.
     std::vector<std::string> warnings;
     /// The options the run was given (report_json writes them as "options", which
-    /// `gls smooth --options REPORT.json` replays).
-    RunOptions options;
+    /// `gls smooth --options REPORT.json` replays); none for a staged blend, whose smoothing
+    /// options are its partition's ("options" is null).
+    std::optional<RunOptions> options;
 };
 
 /// Smooths the mesh file `input` into `output` ("-" for standard input or output; an input

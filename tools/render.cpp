@@ -65,6 +65,7 @@ struct Image {
           rgb(3 * std::size_t(w) * std::size_t(h), 255),
           depth(std::size_t(w) * std::size_t(h), -std::numeric_limits<float>::infinity()) {}
     void set(int x, int y, const std::array<double, 3>& colour) {
+        if (x < 0 || y < 0 || x >= width || y >= height) return;  // overlays clipped to the picture
         std::uint8_t* p = &rgb[3 * (std::size_t(y) * std::size_t(width) + std::size_t(x))];
         for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(std::clamp(colour[k], 0.0, 1.0) * 255 + 0.5);
     }
@@ -279,7 +280,12 @@ void write_png(const Image& image, const std::string& path) {
     put32(header, static_cast<std::uint32_t>(image.height));
     header.insert(header.end(), {8, 2, 0, 0, 0});  // 8-bit RGB, deflate, no filter choice, no interlace
     chunk(png, "IHDR", header);
-    chunk(png, "IDAT", zlib);
+    // The zlib stream in IDAT chunks of at most 1 MiB (a chunk's length is below 2^31).
+    for (std::size_t at = 0; at < zlib.size(); at += 1u << 20)
+        chunk(png, "IDAT",
+              std::vector<std::uint8_t>(
+                  zlib.begin() + static_cast<std::ptrdiff_t>(at),
+                  zlib.begin() + static_cast<std::ptrdiff_t>(std::min(zlib.size(), at + (1u << 20)))));
     chunk(png, "IEND", {});
     OutputFile out(path);
     out.write(png.data(), png.size());
@@ -302,8 +308,7 @@ void draw_text(Image& image, int x, int y, const std::string& text, int scale) {
                         for (int dy = 0; dy < scale; ++dy)
                             for (int dx = 0; dx < scale; ++dx) {
                                 const int px = x + column * scale + dx, py = y + row * scale + dy;
-                                if (px >= 0 && px < image.width && py >= 0 && py < image.height)
-                                    image.set(px, py, {0.1, 0.1, 0.1});
+                                image.set(px, py, {0.1, 0.1, 0.1});
                             }
         }
         x += 4 * scale;

@@ -59,6 +59,8 @@ def _mask(selection, n, what):
     if selection is None:
         return None
     array = np.asarray(selection)
+    if np.issubdtype(array.dtype, np.floating) and array.shape == (n,):
+        array = array != 0  # a per-vertex property, as read_ply returns them: non-zero marks
     if array.dtype == bool:
         if array.shape != (n,):
             raise ValueError("%s: a boolean mask needs one value per vertex (%d), got shape %s" % (what, n, array.shape))
@@ -87,7 +89,8 @@ def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=No
     omega: the feature weight (5 almost interpolates feature vertices).
     features: None; "auto" (sharp creases kept sharp and denoised); "pinned-auto" (the paper's
         point features, held); or a boolean mask (n,) or index list of feature vertices.
-    fixed: boolean mask or index list of vertices held exactly where they are.
+    fixed: boolean mask or index list of vertices held exactly where they are (a float array of
+        one value per vertex, such as a property from read_ply, marks the non-zero ones).
     weights: "uniform" (the paper's), "cotangent" or "edge".
     threads: OpenMP threads for this call (None: all).
     progress: callable(stage, fraction), called now and then during long solves.
@@ -177,6 +180,7 @@ def write_ply(path, vertices, faces, properties=None, ascii=False):
     float64), ``faces`` (as for smooth) and ``properties`` (name -> (n,) array, written in the
     array's type among int8..uint32, float32, float64)."""
     array = _positions(vertices)
+    array = array.astype("<f4" if array.dtype == np.float32 else "<f8", copy=False)
     n = array.shape[0]
     offsets, indices = _faces(faces, n)
     names = {np.dtype(np.int8): "char", np.dtype(np.uint8): "uchar", np.dtype(np.int16): "short",
@@ -184,7 +188,10 @@ def write_ply(path, vertices, faces, properties=None, ascii=False):
              np.dtype(np.float32): "float", np.dtype(np.float64): "double"}
     columns = [("x", array[:, 0]), ("y", array[:, 1]), ("z", array[:, 2])]
     for name, values in (properties or {}).items():
+        if not re.fullmatch(r"[^\s]+", str(name)) or name in ("x", "y", "z"):
+            raise ValueError("properties: '%s' is not a property name (no spaces, not x, y or z)" % name)
         values = np.asarray(values)
+        values = values.astype(values.dtype.newbyteorder("="), copy=False)
         if values.shape != (n,):
             raise ValueError("properties: '%s' needs one value per vertex (%d), got shape %s" % (name, n, values.shape))
         if values.dtype not in names:
@@ -204,6 +211,11 @@ def write_ply(path, vertices, faces, properties=None, ascii=False):
     directory = os.path.dirname(os.path.abspath(path))
     handle, temporary = tempfile.mkstemp(prefix=os.path.basename(path) + ".tmp-", dir=directory)
     try:
+        # The mode of the file replaced, or what a new file would get (mkstemp makes it 0600).
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = os.stat(path).st_mode & 0o7777 if os.path.exists(path) else 0o666 & ~umask
+        os.fchmod(handle, mode)
         with os.fdopen(handle, "wb") as out:
             out.write(("\n".join(header) + "\n").encode())
             if ascii:

@@ -127,3 +127,34 @@ def test_render_writes_a_png_other_decoders_read(noisy, tmp_path):
     pixels = np.asarray(o3d.io.read_image(str(picture)))
     assert pixels.shape == (90, 240, 3)
     assert (pixels != 255).any() and (pixels[0, 0] == 255).all()
+
+
+def test_an_error_in_the_progress_callback_comes_back_after_the_run(noisy, tmp_path):
+    mesh = gls.read_ply(noisy)
+    calls = []
+
+    def interrupted(stage, done):
+        calls.append(done)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        gls.smooth(mesh["vertices"], mesh["faces"], lam=0.01, progress=interrupted)
+    assert len(calls) == 1, "not called again once it raised"
+    with pytest.raises(KeyboardInterrupt):
+        gls.smooth_file(noisy, tmp_path / "o.ply", mode="out-of-core", patch_vertices=1000, progress=interrupted)
+
+
+def test_write_ply_gives_outputs_the_usual_mode_and_float_masks_mark_vertices(noisy, tmp_path):
+    mesh = gls.read_ply(noisy)
+    out = tmp_path / "w.ply"
+    gls.write_ply(out, mesh["vertices"].astype(">f8"), mesh["faces"])
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(out).st_mode & 0o777 == 0o666 & ~umask
+    with pytest.raises(ValueError, match="not a property name"):
+        gls.write_ply(out, mesh["vertices"], mesh["faces"], {"bad name": np.zeros(len(mesh["vertices"]))})
+    marks = np.zeros(len(mesh["vertices"]))
+    marks[[3, 9]] = 1.0
+    smoothed = gls.smooth(mesh["vertices"], mesh["faces"], fixed=marks)
+    assert np.array_equal(smoothed[[3, 9]], mesh["vertices"][[3, 9]])
+    assert not np.array_equal(smoothed[[0, 1]], mesh["vertices"][[0, 1]])
