@@ -85,12 +85,16 @@ TEST_F(RunLayer, OneReportSchemaInCoreAndOutOfCore) {
     EXPECT_GT(streamed.patches, 4u);
     const std::string a = gls::report_json(in_core), b = gls::report_json(streamed);
     EXPECT_EQ(keys(a), keys(b)) << a << "\n" << b;
-    EXPECT_NE(a.find("\"halo_rings\":null"), std::string::npos) << a;
-    EXPECT_NE(a.find("\"mode\":\"in-core\""), std::string::npos);
-    EXPECT_NE(b.find("\"mode\":\"out-of-core\""), std::string::npos);
-    EXPECT_EQ(b.find("\"halo_rings\":null"), std::string::npos) << b;
-    EXPECT_NE(b.find("\"features\":null"), std::string::npos) << "no detection out of core: " << b;
-    for (const char* key : {"seconds.total", "iterations.max", "warnings", "peak_rss_bytes", "memory_budget_bytes"})
+    // The run's figures, before the options it was given (which have keys of the same names).
+    const std::string figures_a = a.substr(0, a.find(",\"options\":")),
+                      figures_b = b.substr(0, b.find(",\"options\":"));
+    EXPECT_NE(figures_a.find("\"halo_rings\":null"), std::string::npos) << a;
+    EXPECT_NE(figures_a.find("\"mode\":\"in-core\""), std::string::npos);
+    EXPECT_NE(figures_b.find("\"mode\":\"out-of-core\""), std::string::npos);
+    EXPECT_EQ(figures_b.find("\"halo_rings\":null"), std::string::npos) << b;
+    EXPECT_NE(figures_b.find("\"features\":null"), std::string::npos) << "no detection out of core: " << b;
+    for (const char* key : {"seconds.total", "iterations.max", "warnings", "peak_rss_bytes", "memory_budget_bytes",
+                            "options.lambda", "options.mode", "options.halo_rings"})
         EXPECT_TRUE(keys(b).count(key)) << key;
 }
 
