@@ -95,6 +95,7 @@ std::array<double, 3> diverging(double t) {
 // One panel's mesh as the renderer holds it: float positions, and the value per vertex.
 struct Panel {
     std::string file;
+    Mesh whole;  // OBJ, OFF, STL: read once, whole (its faces are drawn from here)
     std::vector<float> positions;
     std::vector<float> values;  // per vertex, for the colour maps (empty: grey)
 };
@@ -157,11 +158,12 @@ private:
 };
 
 // The faces of `panel.file` fanned into triangles, in file order: PLY streamed in chunks, other
-// formats read whole.
+// formats from the mesh read_vertices() kept.
 template <typename Visit>
-void for_each_polygon(const std::string& file, Visit&& visit) {
+void for_each_polygon(const Panel& panel, Visit&& visit) {
+    const std::string& file = panel.file;
     if (mesh_format_of(file) != MeshFormat::ply) {
-        const Mesh mesh = read_mesh_file(file);
+        const Mesh& mesh = panel.whole;
         for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
             visit(&mesh.face_indices[mesh.face_offsets[f]], mesh.face_offsets[f + 1] - mesh.face_offsets[f]);
         return;
@@ -190,8 +192,8 @@ void for_each_polygon(const std::string& file, Visit&& visit) {
 void read_vertices(Panel& panel, bool quality) {
     if (mesh_format_of(panel.file) != MeshFormat::ply) {
         if (quality) throw InputError(panel.file + ": --colour quality needs a PLY vertex property 'quality'");
-        const Mesh mesh = read_mesh_file(panel.file);
-        panel.positions.assign(mesh.positions.begin(), mesh.positions.end());
+        panel.whole = read_mesh_file(panel.file);
+        panel.positions.assign(panel.whole.positions.begin(), panel.whole.positions.end());
         return;
     }
     PlyReader reader(panel.file);
@@ -415,7 +417,7 @@ RenderReport render_meshes(const std::vector<std::string>& files, const std::str
         const Panel& panel = panels[i];
         Rasteriser raster(image, camera, options.width * static_cast<int>(i), options.width, options, range);
         const std::uint64_t n = panel.positions.size() / 3;
-        for_each_polygon(panel.file, [&](const std::uint32_t* corners, std::uint64_t count) {
+        for_each_polygon(panel, [&](const std::uint32_t* corners, std::uint64_t count) {
             for (std::uint64_t c = 0; c < count; ++c)
                 if (corners[c] >= n) throw InputError(panel.file + ": a face index is out of range");
             for (std::uint64_t c = 1; c + 1 < count; ++c) {
