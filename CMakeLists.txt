@@ -162,6 +162,15 @@ if(GLS_BUILD_BENCH)
   add_executable(gls_lambda bench/lambda.cpp)
   target_link_libraries(gls_lambda PRIVATE gls_solve gls_tools)
   gls_warnings(gls_lambda)
+  # The peer that bench/quality.py and bench/peers_speed.sh measure gls against (libopenmesh-dev).
+  find_package(OpenMesh CONFIG QUIET)
+  if(OpenMesh_FOUND)
+    add_executable(gls_openmesh bench/openmesh_smooth.cpp)
+    target_link_libraries(gls_openmesh PRIVATE OpenMeshCore OpenMeshTools)
+    gls_warnings(gls_openmesh)
+    # OpenMesh's own property headers trip GCC 12's uninitialised-value analysis.
+    target_compile_options(gls_openmesh PRIVATE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 # gls for Python: python/gls (the API) over gls._gls (module.cpp), usable from the build tree

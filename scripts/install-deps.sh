@@ -10,4 +10,4 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   libeigen3-dev libomp-dev libsuitesparse-dev zlib1g-dev \
   libpcl-dev libflann-dev libopenvdb-dev libtbb-dev openmpi-bin libopenmpi-dev \
   libgtest-dev clang-tidy clang-format nlohmann-json3-dev \
-  pybind11-dev python3-dev python3-numpy python3-pytest python3-open3d >/dev/null
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-open3d libopenmesh-dev >/dev/null
