@@ -301,6 +301,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.boundary_vertices = result.boundary_vertices;
     report.boundary_curves = result.boundary_curves;
     report.crease_sides = result.crease_sides;
+    report.trusted_faces = result.trusted_faces;
     report.seconds.features += result.crease_seconds;
     report.max_iterations = result.iterations;
     report.mean_iterations = static_cast<double>(result.iterations);
@@ -507,6 +508,7 @@ std::string report_json(const RunReport& r) {
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
     applies(json, "crease_sides", !streamed, static_cast<double>(r.crease_sides));
+    applies(json, "trusted_faces", !streamed, static_cast<double>(r.trusted_faces));
     json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");
     json.count("patches", r.patches);
     applies(json, "patch_vertices", streamed, static_cast<double>(r.patch_vertices));

@@ -62,6 +62,8 @@ struct RunReport {
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Sides found sharp (--features auto); in core only: patches count their halos' too.
     std::uint64_t crease_sides = 0;
+    /// Faces whose filtered normals the solve trusted away from creases (the same; in core only).
+    std::uint64_t trusted_faces = 0;
     std::uint64_t patches = 1, patch_vertices = 0, max_region_vertices = 0, truncated_vertices = 0;
     int halo_rings = 0, passes = 1;
     std::int64_t max_iterations = 0, iteration_cap = 0;

@@ -145,8 +145,10 @@ std::vector<Side> interior_sides(const Mesh& mesh) {
 
 int crease_rings(const CreaseOptions& options) {
     // The filter reaches one face ring per iteration (plus the spatial scale's ring), the flank
-    // check flank_rings more, the run test min_sides more along the crease.
-    return options.filter_iterations + 2 + options.flank_rings + options.min_sides;
+    // check flank_rings more, the run test min_sides more along the crease, and a kept crease
+    // trusts its flanks flank_rings further; the trust test reads trust_rings.
+    return options.filter_iterations + 2 +
+           std::max(2 * options.flank_rings + options.min_sides, options.trust_rings);
 }
 
 namespace {
@@ -275,6 +277,34 @@ Flanks flanks(const FaceGeometry& geometry, const std::vector<double>& filtered,
     return result;
 }
 
+// Faces whose filtered normal is within trust_degrees of every face's in its ring, eroded so
+// that the whole of their trust_rings face rings passes too.
+std::vector<std::uint8_t> trusted_faces(const FaceRings& rings, const std::vector<double>& normals,
+                                        const CreaseOptions& options) {
+    const auto m = static_cast<std::int64_t>(rings.offsets.size() - 1);
+    std::vector<std::uint8_t> trusted(static_cast<std::uint64_t>(m), options.trust_rings > 0), next(trusted.size());
+    if (options.trust_rings <= 0) return trusted;
+    const double limit = std::cos(options.trust_degrees * M_PI / 180.0);
+#pragma omp parallel for schedule(dynamic, 4096)
+    for (std::int64_t f = 0; f < m; ++f) {
+        const double* nf = &normals[3 * f];
+        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1] && trusted[f]; ++k) {
+            const double* ng = &normals[3 * std::uint64_t{rings.faces[k]}];
+            trusted[f] = nf[0] * ng[0] + nf[1] * ng[1] + nf[2] * ng[2] >= limit;
+        }
+    }
+    for (int ring = 1; ring < options.trust_rings; ++ring) {
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t f = 0; f < m; ++f) {
+            next[f] = trusted[f];
+            for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1] && next[f]; ++k)
+                next[f] = trusted[rings.faces[k]];
+        }
+        trusted.swap(next);
+    }
+    return trusted;
+}
+
 }  // namespace
 
 std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options) {
@@ -289,6 +319,7 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
     result.face_normals = filter_normals(geometry, rings, options, progress);
 
     const std::vector<double>& normals = result.face_normals;
+    result.trusted_faces = trusted_faces(rings, normals, options);
     const double cos_limit = std::cos(options.angle_degrees * M_PI / 180.0);
     const double flank_limit = std::cos(options.flank_angle_degrees * M_PI / 180.0);
     // Candidates pass the filtered normals' test; strong ones the raw flanks' test too. A run of
@@ -341,6 +372,7 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
         }
         return to == start;
     };
+    std::vector<std::uint32_t> kept;
     for (std::uint32_t k = 0; k < creases.size(); ++k) {
         const Side& s = creases[k];
         int sides = 1, strong_sides = strong[k];
@@ -350,7 +382,20 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
         if (sides < options.min_sides || strong_sides < options.strong_share * sides) continue;
         result.sides.push_back(s.a);
         result.sides.push_back(s.b);
+        kept.push_back(k);
     }
+    // A kept crease's flanks were found flat over flank_rings: their filtered normals are
+    // trusted even where the ring test, which a crease itself fails, rules them out.
+    if (options.trust_rings > 0) {
+        std::vector<std::uint32_t> faces, stamps(mesh.face_count(), 0);
+        for (std::size_t i = 0; i < kept.size(); ++i) {
+            const Side& s = creases[kept[i]];
+            faces_near(rings, s.f, s.g, options.flank_rings, faces, stamps, static_cast<std::uint32_t>(i + 1));
+            for (const std::uint32_t h : faces) result.trusted_faces[h] = 1;
+        }
+    }
+    result.trusted_count = static_cast<std::uint64_t>(
+        std::count(result.trusted_faces.begin(), result.trusted_faces.end(), std::uint8_t{1}));
     return result;
 }
 

@@ -64,6 +64,12 @@ constexpr double unsolved_residual = 1e-3;
 /// filtered normal (the vertex update of Sun et al. 2007, solved globally with the GLS rows),
 /// and a crease vertex's umbrella runs along the crease only: the edge is denoised by both
 /// flanks' planes and not rounded by the umbrella.
+/// Away from creases, the same rows are added where the filtered normals can be trusted: faces
+/// whose filtered normal is within trust_degrees of every face's in its ring, over trust_rings
+/// face rings. On flat flanks and on finely meshed smooth surfaces the filtered normal field
+/// varies by a degree or two from face to face and is closer to the truth than the umbrella
+/// alone gets; on a coarse or detailed organic mesh the filter leaves facets whose seams fail
+/// the test, so GLS keeps its own result there.
 struct CreaseOptions {
     double angle_degrees = 40;        ///< dihedral angle between filtered face normals
     int filter_iterations = 20;       ///< bilateral normal filter iterations (Zheng et al. 2011)
@@ -75,6 +81,9 @@ struct CreaseOptions {
     int min_sides = 5;                ///< shorter runs are dropped
     double strong_share = 0.5;        ///< share of a run's sides that must be strong
     double normal_weight = 1.0;       ///< mu: weight of a side-orthogonal-to-normal row, against L's 1
+    double trust_degrees = 4;         ///< a face's filtered normal is trusted within this of its ring's
+    int trust_rings = 3;              ///< ... over this many face rings (0: only near creases)
+    double trusted_weight = 0.5;      ///< mu_t: the rows' weight on trusted faces away from creases
 };
 /// How many vertex rings around a side its crease test reads: a patch whose halo is at least
 /// this plus one finds its core's creases as the whole mesh does.
@@ -82,8 +91,10 @@ int crease_rings(const CreaseOptions& options);
 /// Face normals after options.filter_iterations of bilateral normal filtering (3 per face).
 std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options);
 struct Creases {
-    std::vector<std::uint32_t> sides;  ///< crease sides, two vertices each (a < b), ascending
-    std::vector<double> face_normals;  ///< filtered, 3 per face
+    std::vector<std::uint32_t> sides;         ///< crease sides, two vertices each (a < b), ascending
+    std::vector<double> face_normals;         ///< filtered, 3 per face
+    std::vector<std::uint8_t> trusted_faces;  ///< 1 per face whose filtered normal is trusted
+    std::uint64_t trusted_count = 0;
     std::uint64_t side_count() const { return sides.size() / 2; }
 };
 /// `progress(stage, share done)` is called as the normal filter goes (empty: silent).
@@ -131,6 +142,9 @@ void for_each_smoothing_field(Options& options, Visit&& visit) {
     visit("crease_min_sides", "shortest crease", options.creases.min_sides);
     visit("crease_strong_share", "crease strong share", options.creases.strong_share);
     visit("crease_normal_weight", "crease row weight", options.creases.normal_weight);
+    visit("crease_trust_degrees", "normal trust angle", options.creases.trust_degrees);
+    visit("crease_trust_rings", "normal trust rings", options.creases.trust_rings);
+    visit("crease_trusted_weight", "trusted row weight", options.creases.trusted_weight);
 }
 
 /// Per-vertex flags; an empty vector means "none".
@@ -151,6 +165,7 @@ struct SmoothResult {
     std::uint64_t boundary_vertices = 0;  ///< smoothed as curves, then held fixed
     std::uint64_t boundary_curves = 0;
     std::uint64_t crease_sides = 0;  ///< sides found sharp (SmoothOptions::smooth_creases)
+    std::uint64_t trusted_faces = 0;  ///< faces given normal rows away from creases (the same)
     double crease_seconds = 0;       ///< finding the creases
     std::int64_t iterations = 0;     ///< CG iterations of the surface solve (0 for direct)
     double residual = 0;             ///< final relative residual of the surface solve
@@ -286,10 +301,11 @@ public:
                    const std::vector<std::uint8_t>& feature, double barycenter_weight, double feature_weight,
                    const std::vector<double>& confidence = {});
     /// Adds mu^2 N^T N: rows mu n_f . (x_i - x_j) for each side (i, j) of each face f with a
-    /// corner on a crease, n_f its filtered normal. They couple x, y and z, so the system is one
-    /// of 3n unknowns (coupled() is true); `creases` must outlive the operator.
-    void add_crease_rows(const Creases& creases, double normal_weight);
-    bool coupled() const { return !crease_faces_.empty(); }
+    /// corner on a crease (mu = normal_weight) or trusted (mu = trusted_weight), n_f its filtered
+    /// normal. They couple x, y and z, so the system is one of 3n unknowns (coupled() is true);
+    /// `creases` must outlive the operator.
+    void add_crease_rows(const Creases& creases, double normal_weight, double trusted_weight);
+    bool coupled() const { return !face_mu2_.empty(); }
     std::uint64_t rows() const { return adjacency_.offsets.size() - 1; }
     /// y = M p for 3 interleaved columns (3n each).
     void apply(const std::vector<double>& p, std::vector<double>& y) const;
@@ -320,8 +336,7 @@ private:
     double lambda2_, omega2_;
     mutable std::vector<double> scratch_;  // L p
     const Creases* creases_ = nullptr;
-    std::vector<std::uint8_t> crease_faces_;  // faces with crease rows
-    double mu2_ = 0;
+    std::vector<double> face_mu2_;  // mu^2 of each face's rows (0: none)
     // z += (mu^2 N^T N v)_a
     void crease_term(std::uint64_t a, const double* v, double z[3]) const;
 };

@@ -39,15 +39,18 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
     }
 }
 
-void NormalOperator::add_crease_rows(const Creases& creases, double normal_weight) {
+void NormalOperator::add_crease_rows(const Creases& creases, double normal_weight, double trusted_weight) {
     creases_ = &creases;
-    mu2_ = normal_weight * normal_weight;
-    crease_faces_.assign(mesh_.face_count(), 0);
+    face_mu2_.assign(mesh_.face_count(), 0.0);
     std::vector<std::uint8_t> on_crease(rows(), 0);
     for (const std::uint32_t v : creases.sides) on_crease[v] = 1;
-    for (std::uint64_t f = 0; f < mesh_.face_count(); ++f)
+    for (std::uint64_t f = 0; f < mesh_.face_count(); ++f) {
+        bool near_crease = false;
         for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
-            crease_faces_[f] |= on_crease[mesh_.face_indices[c]];
+            near_crease |= on_crease[mesh_.face_indices[c]] != 0;
+        const bool trusted = !creases.trusted_faces.empty() && creases.trusted_faces[f];
+        face_mu2_[f] = near_crease ? normal_weight * normal_weight : trusted ? trusted_weight * trusted_weight : 0.0;
+    }
     if (incidence_.offsets.empty()) incidence_ = vertex_faces(mesh_);
 }
 
@@ -55,7 +58,8 @@ void NormalOperator::crease_term(std::uint64_t a, const double* v, double z[3]) 
     const double* pa = v + 3 * a;
     for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
         const std::uint32_t f = incidence_.faces[k];
-        if (!crease_faces_[f]) continue;
+        const double mu2 = face_mu2_[f];
+        if (mu2 == 0) continue;
         const std::uint64_t begin = mesh_.face_offsets[f], end = mesh_.face_offsets[f + 1];
         const double* n = &creases_->face_normals[3 * std::uint64_t{f}];
         // The two sides of f at a: to the corners before and after it.
@@ -68,7 +72,7 @@ void NormalOperator::crease_term(std::uint64_t a, const double* v, double z[3]) 
                 const double* pb = v + 3 * std::uint64_t{b};
                 r += n[0] * (pa[0] - pb[0]) + n[1] * (pa[1] - pb[1]) + n[2] * (pa[2] - pb[2]);
             }
-            for (int d = 0; d < 3; ++d) z[d] += mu2_ * r * n[d];
+            for (int d = 0; d < 3; ++d) z[d] += mu2 * r * n[d];
         }
     }
 }
@@ -196,7 +200,7 @@ std::vector<double> NormalOperator::diagonal() const {
         // The crease rows' 3 x 3 block at a is mu^2 sum n_f n_f^T per side: trace / 3 per side.
         if (coupled())
             for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k)
-                sum += crease_faces_[incidence_.faces[k]] ? 2.0 * mu2_ / 3.0 : 0.0;
+                sum += 2.0 * face_mu2_[incidence_.faces[k]] / 3.0;
         d[a] = sum;
     }
     return d;
@@ -212,11 +216,12 @@ std::vector<double> NormalOperator::diagonal_blocks() const {
         double crease_trace = 0;
         for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
             const std::uint32_t f = incidence_.faces[k];
-            if (!crease_faces_[f]) continue;
+            const double mu2 = face_mu2_[f];
+            if (mu2 == 0) continue;
             const double* nf = &creases_->face_normals[3 * std::uint64_t{f}];
             for (std::size_t r = 0; r < 3; ++r)
-                for (std::size_t c = 0; c < 3; ++c) block[3 * r + c] += 2.0 * mu2_ * nf[r] * nf[c];
-            crease_trace += 2.0 * mu2_;
+                for (std::size_t c = 0; c < 3; ++c) block[3 * r + c] += 2.0 * mu2 * nf[r] * nf[c];
+            crease_trace += 2.0 * mu2;
         }
         // diagonal() holds the scalar part plus the crease blocks' trace / 3.
         for (std::size_t c = 0; c < 3; ++c) block[4 * c] += d[a] - crease_trace / 3.0;

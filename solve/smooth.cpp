@@ -51,7 +51,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     } else {
         NormalOperator op(mesh, adjacency, weights, feature, options.barycenter_weight, options.feature_weight,
                           confidence);
-        if (creases) op.add_crease_rows(*creases, options.creases.normal_weight);
+        if (creases) op.add_crease_rows(*creases, options.creases.normal_weight, options.creases.trusted_weight);
         const std::vector<double> b = op.data_term(data);
         // IC(0) factors the scalar system; the crease rows couple the columns.
         const bool use_ic = uses_incomplete_cholesky(options) && !creases;
@@ -138,11 +138,13 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         const auto start = std::chrono::steady_clock::now();
         creases = find_creases(mesh, options.creases, options.progress);
         result.crease_sides = creases.side_count();
+        result.trusted_faces = creases.trusted_count;
         result.crease_seconds = seconds_since(start);
     }
+    const bool normal_rows = result.crease_sides || result.trusted_faces;
     const Stage surface =
         solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature, fixed,
-                    constraints.confidence, result.crease_sides ? &creases : nullptr, options, result);
+                    constraints.confidence, normal_rows ? &creases : nullptr, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
     result.positions = surface.positions;
@@ -176,10 +178,11 @@ void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOpti
         !(c.normal_sigma > 0 && c.filter_iterations >= 0 && c.flank_rings >= 0 && c.min_sides >= 1 &&
           c.normal_weight >= 0 && std::isfinite(c.normal_weight) && std::isfinite(c.angle_degrees) &&
           std::isfinite(c.flank_angle_degrees) && std::isfinite(c.flat_degrees) && c.flat_share >= 0 &&
-          c.flat_share <= 1 && c.strong_share >= 0 && c.strong_share <= 1))
+          c.flat_share <= 1 && c.strong_share >= 0 && c.strong_share <= 1 && c.trust_rings >= 0 &&
+          std::isfinite(c.trust_degrees) && c.trusted_weight >= 0 && std::isfinite(c.trusted_weight)))
         throw InputError(
             "crease options out of range: normal_sigma > 0, filter_iterations and flank_rings >= 0, min_sides >= 1, "
-            "normal_weight >= 0, shares in [0, 1], finite angles");
+            "normal_weight and trusted_weight >= 0, trust_rings >= 0, shares in [0, 1], finite angles");
     for (std::uint64_t v = 0; v < constraints.confidence.size(); ++v)
         if (!(constraints.confidence[v] >= 0) || !std::isfinite(constraints.confidence[v]))
             throw InputError("confidence of vertex " + std::to_string(v) + " is not a finite number >= 0");

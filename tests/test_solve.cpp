@@ -573,7 +573,7 @@ TEST(Creases, CreaseRowsKeepTheOperatorSymmetricPositiveDefinite) {
     ASSERT_GT(creases.side_count(), 0u);
     const auto weights = gls::crease_weights(adjacency, creases, {});
     gls::NormalOperator op(mesh, adjacency, weights, {}, 0.05, 5);
-    op.add_crease_rows(creases, 1.0);
+    op.add_crease_rows(creases, 1.0, 0.5);
     ASSERT_TRUE(op.coupled());
     std::vector<double> p(3 * n), q(3 * n), mp, mq;
     for (std::uint64_t i = 0; i < 3 * n; ++i) {
@@ -609,13 +609,39 @@ TEST(Creases, KeepTheCubeEdgesSharperThanPlainGls) {
     EXPECT_LT(sharp.residual, 10 * options.tolerance);
     const auto plain_error = gls::compare_meshes(positions_of(cube.noisy, plain.positions), cube.clean);
     const auto sharp_error = gls::compare_meshes(positions_of(cube.noisy, sharp.positions), cube.clean);
-    EXPECT_LT(sharp_error.normal_angle_degrees, 0.75 * plain_error.normal_angle_degrees);
+    EXPECT_LT(sharp_error.normal_angle_degrees, 0.4 * plain_error.normal_angle_degrees);
     EXPECT_LT(std::fabs(sharp_error.mean_signed_offset_h), 0.01);
     std::printf("cube normal error: plain %.3f deg, creases %.3f deg (%llu crease sides)\n",
                 plain_error.normal_angle_degrees, sharp_error.normal_angle_degrees,
                 (unsigned long long)sharp.crease_sides);
     options.solver = gls::SolverKind::direct;
     EXPECT_THROW(gls::smooth(cube.noisy, {}, options), gls::InputError) << "the direct solver has no crease rows";
+}
+
+// Away from creases the normal rows go where the filtered normals vary smoothly: most of a
+// finely meshed sphere, which they then denoise better than the umbrella alone.
+TEST(Creases, TrustedFilteredNormalsDenoiseASmoothSurface) {
+    const auto sphere = test_meshes::synthetic(gls::SynthShape::sphere, 30000, 0.1);
+    SmoothOptions options = with(0.05, gls::SolverKind::conjugate_gradient);
+    const auto plain = gls::smooth(sphere.noisy, {}, options);
+    options.smooth_creases = true;
+    const auto trusted = gls::smooth(sphere.noisy, {}, options);
+    EXPECT_EQ(trusted.crease_sides, 0u);
+    EXPECT_GT(trusted.trusted_faces, sphere.noisy.face_count() / 2);
+    EXPECT_LT(trusted.residual, 10 * options.tolerance);
+    const auto plain_error = gls::compare_meshes(positions_of(sphere.noisy, plain.positions), sphere.clean);
+    const auto trusted_error = gls::compare_meshes(positions_of(sphere.noisy, trusted.positions), sphere.clean);
+    EXPECT_LT(trusted_error.normal_angle_degrees, 0.75 * plain_error.normal_angle_degrees);
+    EXPECT_LT(trusted_error.surface_rms_h, plain_error.surface_rms_h);
+    EXPECT_LT(std::fabs(trusted_error.mean_signed_offset_h), 0.005);
+    std::printf("sphere normal error: plain %.3f deg, trusted normals %.3f deg (%llu of %llu faces)\n",
+                plain_error.normal_angle_degrees, trusted_error.normal_angle_degrees,
+                (unsigned long long)trusted.trusted_faces, (unsigned long long)sphere.noisy.face_count());
+    // trust_rings 0: rows only at creases, of which a sphere has none, so plain GLS's result.
+    options.creases.trust_rings = 0;
+    const auto none = gls::smooth(sphere.noisy, {}, options);
+    EXPECT_EQ(none.trusted_faces, 0u);
+    EXPECT_EQ(none.positions, plain.positions);
 }
 
 }  // namespace
