@@ -145,10 +145,9 @@ std::vector<Side> interior_sides(const Mesh& mesh) {
 
 int crease_rings(const CreaseOptions& options) {
     // The filter reaches one face ring per iteration (plus the spatial scale's ring), the flank
-    // check flank_rings more, the run test min_sides more along the crease, and a kept crease
-    // trusts its flanks flank_rings further; the trust test reads trust_rings.
-    return options.filter_iterations + 2 +
-           std::max(2 * options.flank_rings + options.min_sides, options.trust_rings);
+    // check flank_rings more, the run test min_sides more along the crease; the trust test
+    // reads trust_rings.
+    return options.filter_iterations + 2 + std::max(options.flank_rings + options.min_sides, options.trust_rings);
 }
 
 namespace {
@@ -372,7 +371,6 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
         }
         return to == start;
     };
-    std::vector<std::uint32_t> kept;
     for (std::uint32_t k = 0; k < creases.size(); ++k) {
         const Side& s = creases[k];
         int sides = 1, strong_sides = strong[k];
@@ -382,17 +380,6 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
         if (sides < options.min_sides || strong_sides < options.strong_share * sides) continue;
         result.sides.push_back(s.a);
         result.sides.push_back(s.b);
-        kept.push_back(k);
-    }
-    // A kept crease's flanks were found flat over flank_rings: their filtered normals are
-    // trusted even where the ring test, which a crease itself fails, rules them out.
-    if (options.trust_rings > 0) {
-        std::vector<std::uint32_t> faces, stamps(mesh.face_count(), 0);
-        for (std::size_t i = 0; i < kept.size(); ++i) {
-            const Side& s = creases[kept[i]];
-            faces_near(rings, s.f, s.g, options.flank_rings, faces, stamps, static_cast<std::uint32_t>(i + 1));
-            for (const std::uint32_t h : faces) result.trusted_faces[h] = 1;
-        }
     }
     result.trusted_count = static_cast<std::uint64_t>(
         std::count(result.trusted_faces.begin(), result.trusted_faces.end(), std::uint8_t{1}));
