@@ -17,9 +17,7 @@ namespace {
 using Mesh = OpenMesh::TriMesh_ArrayKernelT<>;
 using Clock = std::chrono::steady_clock;
 
-double since(Clock::time_point start) {
-    return std::chrono::duration<double>(Clock::now() - start).count();
-}
+double since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 }  // namespace
 
@@ -48,8 +46,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "gls_openmesh: %s: cannot write\n", argv[2]);
         return 1;
     }
-    std::printf("{\"vertices\": %zu, \"iterations\": %u, \"read_seconds\": %.4f, \"smooth_seconds\": %.4f, "
-                "\"write_seconds\": %.4f}\n",
-                mesh.n_vertices(), iterations, read_seconds, smooth_seconds, since(start));
+    std::printf(
+        "{\"vertices\": %zu, \"iterations\": %u, \"read_seconds\": %.4f, \"smooth_seconds\": %.4f, "
+        "\"write_seconds\": %.4f}\n",
+        mesh.n_vertices(), iterations, read_seconds, smooth_seconds, since(start));
     return 0;
 }

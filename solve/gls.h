@@ -164,11 +164,11 @@ struct SmoothResult {
     std::uint64_t fixed_vertices = 0;     ///< hard-constrained, including isolated vertices
     std::uint64_t boundary_vertices = 0;  ///< smoothed as curves, then held fixed
     std::uint64_t boundary_curves = 0;
-    std::uint64_t crease_sides = 0;  ///< sides found sharp (SmoothOptions::smooth_creases)
+    std::uint64_t crease_sides = 0;   ///< sides found sharp (SmoothOptions::smooth_creases)
     std::uint64_t trusted_faces = 0;  ///< faces given normal rows away from creases (the same)
-    double crease_seconds = 0;       ///< finding the creases
-    std::int64_t iterations = 0;     ///< CG iterations of the surface solve (0 for direct)
-    double residual = 0;             ///< final relative residual of the surface solve
+    double crease_seconds = 0;        ///< finding the creases
+    std::int64_t iterations = 0;      ///< CG iterations of the surface solve (0 for direct)
+    double residual = 0;              ///< final relative residual of the surface solve
     double assemble_seconds = 0;
     double solve_seconds = 0;
 };

@@ -142,9 +142,8 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         result.crease_seconds = seconds_since(start);
     }
     const bool normal_rows = result.crease_sides || result.trusted_faces;
-    const Stage surface =
-        solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature, fixed,
-                    constraints.confidence, normal_rows ? &creases : nullptr, options, result);
+    const Stage surface = solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature,
+                                      fixed, constraints.confidence, normal_rows ? &creases : nullptr, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
     result.positions = surface.positions;
