@@ -6,6 +6,26 @@
 #include "internal.h"
 
 namespace gls {
+namespace {
+
+// z = (Z^T Z v)_a on triangles with distinct corners, from the 1-ring's face counts. Inline:
+// the product calls it for every vertex.
+inline void ring_barycenter(const Adjacency& adjacency, std::uint64_t a, const double* v, double z[3]) {
+    z[0] = z[1] = z[2] = 0;
+    std::uint64_t sides = 0;
+    for (std::uint64_t e = adjacency.offsets[a]; e < adjacency.offsets[a + 1]; ++e) {
+        const double count = adjacency.edge_faces[e];
+        const double* q = v + 3 * static_cast<std::uint64_t>(adjacency.neighbours[e]);
+        z[0] += count * q[0];
+        z[1] += count * q[1];
+        z[2] += count * q[2];
+        sides += adjacency.edge_faces[e];
+    }
+    const double faces = 0.5 * static_cast<double>(sides);
+    for (int c = 0; c < 3; ++c) z[c] += faces * v[3 * a + c];
+}
+
+}  // namespace
 
 NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, const std::vector<double>& weights,
                                const std::vector<std::uint8_t>& feature, double barycenter_weight,
@@ -28,7 +48,16 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
         ring_only_ = mesh.face_offsets[f + 1] - c == 3 && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
     }
     if (!ring_only_) incidence_ = vertex_faces(mesh);
-    if (!weights.empty()) {
+    if (weights.empty()) {
+        // Uniform weights 1 / deg: one value per vertex instead of a division and two reads of
+        // a neighbour's offsets per entry and product.
+        const auto n = static_cast<std::int64_t>(rows());
+        inverse_degree_.resize(static_cast<std::uint64_t>(n));
+        for (std::int64_t v = 0; v < n; ++v) {
+            const std::uint64_t degree = adjacency.offsets[v + 1] - adjacency.offsets[v];
+            inverse_degree_[v] = degree ? 1.0 / static_cast<double>(degree) : 0.0;
+        }
+    } else {
         // w_ji stored at entry (i, j), found in j's sorted row.
         transposed_.resize(weights.size());
         const auto n = static_cast<std::int64_t>(rows());
@@ -78,8 +107,7 @@ void NormalOperator::crease_term(std::uint64_t a, const double* v, double z[3]) 
 }
 
 double NormalOperator::weight(std::uint64_t entry, std::uint64_t row) const {
-    return weights_.empty() ? 1.0 / static_cast<double>(adjacency_.offsets[row + 1] - adjacency_.offsets[row])
-                            : weights_[entry];
+    return weights_.empty() ? inverse_degree_[row] : weights_[entry];
 }
 
 double NormalOperator::feature_term(std::uint64_t a) const {
@@ -89,26 +117,15 @@ double NormalOperator::feature_term(std::uint64_t a) const {
 
 double NormalOperator::transposed_weight(std::uint64_t entry) const {
     if (!transposed_.empty()) return transposed_[entry];
-    const std::uint32_t j = adjacency_.neighbours[entry];
-    return 1.0 / static_cast<double>(adjacency_.offsets[j + 1] - adjacency_.offsets[j]);
+    return inverse_degree_[adjacency_.neighbours[entry]];
 }
 
 void NormalOperator::barycenter_term(std::uint64_t a, const double* v, double z[3]) const {
-    z[0] = z[1] = z[2] = 0;
     if (ring_only_) {
-        std::uint64_t sides = 0;
-        for (std::uint64_t e = adjacency_.offsets[a]; e < adjacency_.offsets[a + 1]; ++e) {
-            const double count = adjacency_.edge_faces[e];
-            const double* q = v + 3 * static_cast<std::uint64_t>(adjacency_.neighbours[e]);
-            z[0] += count * q[0];
-            z[1] += count * q[1];
-            z[2] += count * q[2];
-            sides += adjacency_.edge_faces[e];
-        }
-        const double faces = 0.5 * static_cast<double>(sides);
-        for (int c = 0; c < 3; ++c) z[c] += faces * v[3 * a + c];
+        ring_barycenter(adjacency_, a, v, z);
         return;
     }
+    z[0] = z[1] = z[2] = 0;
     for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
         const std::uint32_t f = incidence_.faces[k];
         // Unweighted, the corners go straight into z (the bits of the paper's term).
@@ -152,7 +169,7 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
         }
 #pragma omp for schedule(dynamic, 2048)
         for (std::int64_t a = 0; a < n; ++a) {
-            double s[3] = {0, 0, 0};
+            double s[3] = {0, 0, 0}, z[3];
             if (offsets[a + 1] > offsets[a]) {
                 for (int c = 0; c < 3; ++c) s[c] = t[3 * a + c];
                 for (std::uint64_t e = offsets[a]; e < offsets[a + 1]; ++e) {
@@ -163,7 +180,6 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
                     s[2] -= w * q[2];
                 }
             }
-            double z[3];
             barycenter_term(a, p.data(), z);
             const double f2 = feature_term(a);
             for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];

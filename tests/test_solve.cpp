@@ -595,7 +595,9 @@ TEST(Creases, CreaseRowsKeepTheOperatorSymmetricPositiveDefinite) {
     for (std::uint64_t v = 0; v < n; ++v) {
         double sum = 0;
         for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e) sum += weights[e];
-        if (adjacency.offsets[v + 1] > adjacency.offsets[v]) EXPECT_NEAR(sum, 1.0, 1e-12);
+        if (adjacency.offsets[v + 1] > adjacency.offsets[v]) {
+            EXPECT_NEAR(sum, 1.0, 1e-12);
+        }
     }
 }
 
