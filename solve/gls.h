@@ -328,9 +328,9 @@ private:
     const Mesh& mesh_;
     const Adjacency& adjacency_;
     const std::vector<double>& weights_;
-    std::vector<double> transposed_;  // w_ji at entry (i, j); empty when uniform
+    std::vector<double> transposed_;      // w_ji at entry (i, j); empty when uniform
     std::vector<double> inverse_degree_;  // 1 / deg per vertex; empty unless uniform
-    bool ring_only_ = true;           // all faces are triangles with distinct corners
+    bool ring_only_ = true;               // all faces are triangles with distinct corners
     VertexFaces incidence_;
     std::vector<std::uint8_t> feature_;
     std::vector<double> confidence_, face_confidence_;  // empty: 1
