@@ -116,8 +116,7 @@ class Bench:
         _, seconds = run([self.openmesh, noisy, out, "--iterations", str(iterations)])
         return self.figures(out, clean) + (seconds,)
 
-    def open3d_run(self, noisy, clean, kind, iterations):
-        mesh = self.glsmodule.read_ply(noisy)
+    def open3d_run(self, mesh, clean, kind, iterations):
         o3d = self.open3d
         triangles = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(mesh["vertices"]),
                                               o3d.utility.Vector3iVector(np.asarray(mesh["faces"], dtype=np.int32)))
@@ -140,8 +139,9 @@ class Bench:
         peers = []
         if self.openmesh:
             peers.append(("OpenMesh Jacobi Laplace", 20, lambda n: self.openmesh_run(noisy, clean, n)))
-        peers.append(("Open3D Taubin", 10, lambda n: self.open3d_run(noisy, clean, "taubin", n)))
-        peers.append(("Open3D Laplacian", 10, lambda n: self.open3d_run(noisy, clean, "laplacian", n)))
+        mesh = self.glsmodule.read_ply(noisy)  # once for every Open3D run of the case
+        peers.append(("Open3D Taubin", 10, lambda n: self.open3d_run(mesh, clean, "taubin", n)))
+        peers.append(("Open3D Laplacian", 10, lambda n: self.open3d_run(mesh, clean, "laplacian", n)))
         for name, default, method in peers:
             rows.append(("%s %d" % (name, default),) + method(default))
             if sweep:

@@ -306,6 +306,10 @@ std::vector<std::uint8_t> trusted_faces(const FaceRings& rings, const std::vecto
 
 }  // namespace
 
+std::uint64_t Creases::trusted_count() const {
+    return static_cast<std::uint64_t>(std::count(trusted_faces.begin(), trusted_faces.end(), std::uint8_t{1}));
+}
+
 std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options) {
     return filter_normals(face_geometry(mesh), face_rings(mesh, vertex_faces(mesh)), options);
 }
@@ -381,8 +385,6 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
         result.sides.push_back(s.a);
         result.sides.push_back(s.b);
     }
-    result.trusted_count = static_cast<std::uint64_t>(
-        std::count(result.trusted_faces.begin(), result.trusted_faces.end(), std::uint8_t{1}));
     return result;
 }
 

@@ -94,8 +94,8 @@ struct Creases {
     std::vector<std::uint32_t> sides;         ///< crease sides, two vertices each (a < b), ascending
     std::vector<double> face_normals;         ///< filtered, 3 per face
     std::vector<std::uint8_t> trusted_faces;  ///< 1 per face whose filtered normal is trusted
-    std::uint64_t trusted_count = 0;
     std::uint64_t side_count() const { return sides.size() / 2; }
+    std::uint64_t trusted_count() const;
 };
 /// `progress(stage, share done)` is called as the normal filter goes (empty: silent).
 using Progress = std::function<void(const char* stage, double fraction)>;

@@ -169,7 +169,7 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
         }
 #pragma omp for schedule(dynamic, 2048)
         for (std::int64_t a = 0; a < n; ++a) {
-            double s[3] = {0, 0, 0}, z[3];
+            double s[3] = {0, 0, 0};
             if (offsets[a + 1] > offsets[a]) {
                 for (int c = 0; c < 3; ++c) s[c] = t[3 * a + c];
                 for (std::uint64_t e = offsets[a]; e < offsets[a + 1]; ++e) {
@@ -180,6 +180,7 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y)
                     s[2] -= w * q[2];
                 }
             }
+            double z[3];
             barycenter_term(a, p.data(), z);
             const double f2 = feature_term(a);
             for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];

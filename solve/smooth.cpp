@@ -138,7 +138,7 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         const auto start = std::chrono::steady_clock::now();
         creases = find_creases(mesh, options.creases, options.progress);
         result.crease_sides = creases.side_count();
-        result.trusted_faces = creases.trusted_count;
+        result.trusted_faces = creases.trusted_count();
         result.crease_seconds = seconds_since(start);
     }
     const bool normal_rows = result.crease_sides || result.trusted_faces;
