@@ -12,18 +12,17 @@
 namespace gls {
 namespace {
 
-constexpr std::int64_t block_rows = 2048;
-
 using Sums = std::array<double, 4>;
 
 // Calls body(first_row, last_row) per block and returns the per-component block sums added
 // in block order.
 template <typename Body>
 Sums blocked_sum(std::int64_t rows, Body body) {
-    const std::int64_t blocks = (rows + block_rows - 1) / block_rows;
+    const std::int64_t blocks = (rows + product_block_rows - 1) / product_block_rows;
     std::vector<Sums> partial(static_cast<std::size_t>(blocks));
 #pragma omp parallel for schedule(dynamic, 4)
-    for (std::int64_t k = 0; k < blocks; ++k) partial[k] = body(k * block_rows, std::min(rows, (k + 1) * block_rows));
+    for (std::int64_t k = 0; k < blocks; ++k)
+        partial[k] = body(k * product_block_rows, std::min(rows, (k + 1) * product_block_rows));
     Sums total{0, 0, 0, 0};
     for (const auto& s : partial)
         for (int c = 0; c < 4; ++c) total[c] += s[c];
@@ -79,8 +78,7 @@ public:
           n_(static_cast<std::int64_t>(op.rows())),
           r_(3 * n_),
           p_(3 * n_),
-          q_(3 * n_),
-          z_(3 * n_) {
+          q_(3 * n_) {
         inverse_diagonal_ = op.diagonal();
         for (std::int64_t i = 0; i < n_; ++i)
             inverse_diagonal_[i] = is_free(i) && inverse_diagonal_[i] > 0 ? 1.0 / inverse_diagonal_[i] : 0.0;
@@ -90,10 +88,17 @@ public:
             inverse_blocks_ = op.diagonal_blocks();
             for (std::int64_t i = 0; i < n_; ++i) invert_block(&inverse_blocks_[9 * i], inverse_diagonal_[i]);
         }
+        // Scalar Jacobi forms z = D^-1 r where it is used, without storing it.
+        if (!is_scalar_jacobi()) z_.resize(3 * n_);
     }
 
     // |b_U - M_UK x_K|: the norm of the right-hand side with the fixed vertices eliminated.
     double eliminated_norm(const std::vector<double>& x) {
+        // Nothing held: M_UK is empty, and |b| needs no product.
+        if (std::none_of(fixed_.begin(), fixed_.end(), [](std::uint8_t f) { return f != 0; })) {
+            std::fill(q_.begin(), q_.end(), 0.0);
+            return std::sqrt(free_distance2(q_));
+        }
         for (std::int64_t i = 0; i < n_; ++i)
             for (int c = 0; c < 3; ++c) p_[3 * i + c] = is_free(i) ? 0.0 : x[3 * i + c];
         op_.apply(p_, q_);
@@ -106,54 +111,65 @@ public:
 #pragma omp parallel for schedule(dynamic, 2048)
         for (std::int64_t i = 0; i < n_; ++i)
             for (int c = 0; c < 3; ++c) r_[3 * i + c] = is_free(i) ? b_[3 * i + c] - q_[3 * i + c] : 0.0;
-        const Sums rz_rr = precondition();
-        p_ = z_;
-        return rz_rr;
+        std::fill(p_.begin(), p_.end(), 0.0);  // IC(0) writes the free rows only
+        return precondition(p_);
     }
 
-    // One iteration from r.z = rz_rr: x and r updated, z = P r; returns the new r.z and |r|^2.
-    Sums step(std::vector<double>& x, const Sums& rz_rr) {
-        op_.apply(p_, q_);
-        const Sums pq = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
-            Sums s{0, 0, 0, 0};
-            for (std::int64_t i = lo; i < hi; ++i)
-                for (int c = 0; c < 3; ++c) s[c] += p_[3 * i + c] * q_[3 * i + c];
-            return s;
-        });
-        double alpha[3];
+    // One iteration from r.z = rz_rr: r updated, z = P r; returns the new r.z and |r|^2. x
+    // follows in update_direction() or finish(), which read p anyway.
+    Sums step(const Sums& rz_rr) {
+        op_.apply(p_, q_, &dots_);
+        Sums pq{0, 0, 0, 0};
+        for (std::size_t k = 0; 3 * k < dots_.size(); ++k)
+            for (std::size_t c = 0; c < 3; ++c) pq[c] += dots_[3 * k + c];
+        double* alpha = alpha_;
         for (int c = 0; c < 3; ++c) alpha[c] = pq[c] > 0 ? rz_rr[c] / pq[c] : 0.0;
         if (op_.coupled()) {
             // One system of 3n unknowns: one step length for all three columns.
             const double rz = rz_rr[0] + rz_rr[1] + rz_rr[2], pq_sum = pq[0] + pq[1] + pq[2];
             alpha[0] = alpha[1] = alpha[2] = pq_sum > 0 ? rz / pq_sum : 0.0;
         }
-        const bool jacobi = preconditioner_.is_jacobi() && inverse_blocks_.empty();
-        // x += alpha p, r -= alpha q; with Jacobi, z = D^-1 r and the sums in the same pass.
+        const bool jacobi = is_scalar_jacobi();
+        // r -= alpha q; with Jacobi the sums over z = D^-1 r in the same pass (z itself is
+        // formed where p is updated).
         Sums next = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i) {
                 if (!is_free(i)) continue;
                 for (int c = 0; c < 3; ++c) {
-                    x[3 * i + c] += alpha[c] * p_[3 * i + c];
                     const double ri = r_[3 * i + c] - alpha[c] * q_[3 * i + c];
                     r_[3 * i + c] = ri;
                     if (!jacobi) continue;
-                    z_[3 * i + c] = inverse_diagonal_[i] * ri;
-                    s[c] += ri * z_[3 * i + c];
+                    s[c] += ri * (inverse_diagonal_[i] * ri);
                     s[3] += ri * ri;
                 }
             }
             return s;
         });
-        if (!jacobi) next = precondition();
+        if (!jacobi) next = precondition(z_);
         return next;
     }
 
-    // p = z + beta p.
-    void update_direction(const double beta[3]) {
+    // x += alpha p with the last step's alpha, then p = z + beta p.
+    void update_direction(std::vector<double>& x, const double beta[3]) {
+        const bool jacobi = is_scalar_jacobi();
+#pragma omp parallel for schedule(dynamic, 2048)
+        for (std::int64_t i = 0; i < n_; ++i) {
+            if (!is_free(i)) continue;
+            for (int c = 0; c < 3; ++c) {
+                x[3 * i + c] += alpha_[c] * p_[3 * i + c];
+                const double z = jacobi ? inverse_diagonal_[i] * r_[3 * i + c] : z_[3 * i + c];
+                p_[3 * i + c] = z + beta[c] * p_[3 * i + c];
+            }
+        }
+    }
+
+    // x += alpha p after the last step.
+    void finish(std::vector<double>& x) {
 #pragma omp parallel for schedule(dynamic, 2048)
         for (std::int64_t i = 0; i < n_; ++i)
-            for (int c = 0; c < 3; ++c) p_[3 * i + c] = z_[3 * i + c] + beta[c] * p_[3 * i + c];
+            if (is_free(i))
+                for (int c = 0; c < 3; ++c) x[3 * i + c] += alpha_[c] * p_[3 * i + c];
     }
 
     // |b - M x| over the free rows, computed afresh.
@@ -165,27 +181,29 @@ public:
     bool is_free(std::int64_t i) const { return fixed_.empty() || !fixed_[i]; }
 
 private:
+    bool is_scalar_jacobi() const { return preconditioner_.is_jacobi() && inverse_blocks_.empty(); }
+
     // z = P r; returns r.z per column and |r|^2.
-    Sums precondition() {
-        const bool jacobi = preconditioner_.is_jacobi() && inverse_blocks_.empty();
+    Sums precondition(std::vector<double>& z) {
+        const bool jacobi = is_scalar_jacobi();
         if (!inverse_blocks_.empty()) {
 #pragma omp parallel for schedule(dynamic, 2048)
             for (std::int64_t i = 0; i < n_; ++i) {
                 const double* b = &inverse_blocks_[9 * i];
                 const double* ri = &r_[3 * i];
                 for (std::ptrdiff_t c = 0; c < 3; ++c)
-                    z_[3 * i + c] = b[3 * c] * ri[0] + b[3 * c + 1] * ri[1] + b[3 * c + 2] * ri[2];
+                    z[3 * i + c] = b[3 * c] * ri[0] + b[3 * c + 1] * ri[1] + b[3 * c + 2] * ri[2];
             }
         } else if (!jacobi) {
-            preconditioner_.apply(r_, z_, compact_);
+            preconditioner_.apply(r_, z, compact_);
         }
         return blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i)
                 for (int c = 0; c < 3; ++c) {
                     const double ri = r_[3 * i + c];
-                    if (jacobi) z_[3 * i + c] = inverse_diagonal_[i] * ri;
-                    s[c] += ri * z_[3 * i + c];
+                    if (jacobi) z[3 * i + c] = inverse_diagonal_[i] * ri;
+                    s[c] += ri * z[3 * i + c];
                     s[3] += ri * ri;
                 }
             return s;
@@ -208,7 +226,8 @@ private:
     const std::vector<std::uint8_t>& fixed_;
     const CgPreconditioner& preconditioner_;
     std::int64_t n_;
-    std::vector<double> inverse_diagonal_, inverse_blocks_, r_, p_, q_, z_, compact_;
+    std::vector<double> inverse_diagonal_, inverse_blocks_, r_, p_, q_, z_, compact_, dots_;
+    double alpha_[3] = {0, 0, 0};
 
     // b (3 x 3, symmetric) := b^-1, or the scalar Jacobi's `fallback` times I where b is not
     // positive definite (or the vertex is held: then fallback is 0).
@@ -252,7 +271,7 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
     const double first_residual = report.residual;
     std::int64_t k = 0;
     while (k < settings.max_iterations && report.residual > settings.tolerance) {
-        const Sums next = cg.step(x, rz_rr);
+        const Sums next = cg.step(rz_rr);
         ++k;
         double beta[3];
         for (int c = 0; c < 3; ++c) beta[c] = rz_rr[c] > 0 ? next[c] / rz_rr[c] : 0.0;
@@ -262,10 +281,13 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
         }
         rz_rr = next;
         report.residual = relative(rz_rr[3]);
-        if (report.residual <= settings.tolerance) break;
+        if (report.residual <= settings.tolerance) {
+            cg.finish(x);
+            break;
+        }
         if (settings.progress && k % 8 == 0)
             settings.progress("conjugate gradients", decades_done(first_residual, report.residual, settings.tolerance));
-        cg.update_direction(beta);
+        cg.update_direction(x, beta);
     }
     report.iterations = k;
     report.residual = cg.true_residual_norm(x) / b_norm;

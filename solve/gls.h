@@ -288,6 +288,9 @@ std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double
 /// vertex has a zero row. `weights` as from laplacian_weights().
 SparseMatrix laplacian(const Adjacency& adjacency, const std::vector<double>& weights);
 
+/// Rows per block of NormalOperator::apply()'s dot products and of the CG solver's sums.
+inline constexpr std::int64_t product_block_rows = 2048;
+
 /// The GLS normal matrix M = L^T L + omega^2 C^T C + lambda^2 Z^T Z over all vertices, applied
 /// without storing it: y = L^T (L p) + lambda^2 Z^T (Z p) + omega^2 C^T C p, two passes over
 /// the 1-ring and the vertex-face incidences. This is what the CG solver uses: it costs about
@@ -307,8 +310,10 @@ public:
     void add_crease_rows(const Creases& creases, double normal_weight, double trusted_weight);
     bool coupled() const { return !face_mu2_.empty(); }
     std::uint64_t rows() const { return adjacency_.offsets.size() - 1; }
-    /// y = M p for 3 interleaved columns (3n each).
-    void apply(const std::vector<double>& p, std::vector<double>& y) const;
+    /// y = M p for 3 interleaved columns (3n each). With `block_dots`, also p . y per column
+    /// over each block of product_block_rows rows, in row order: (*block_dots)[3 k + c] for
+    /// block k, so that a solver adding them in block order gets bits no thread count changes.
+    void apply(const std::vector<double>& p, std::vector<double>& y, std::vector<double>* block_dots = nullptr) const;
     /// The diagonal of M (n); coupled, each vertex's mean over x, y and z.
     std::vector<double> diagonal() const;
     /// Coupled only: each vertex's 3 x 3 diagonal block of M, row-major (9n).
@@ -318,7 +323,8 @@ public:
     std::vector<double> data_term(const std::vector<double>& data) const;
 
 private:
-    double weight(std::uint64_t entry, std::uint64_t row) const;
+    template <bool Uniform, bool RingOnly>
+    void product(const double* p, double* y, double* block_dots) const;
     // z = (Z^T Z v)_a
     void barycenter_term(std::uint64_t a, const double* v, double z[3]) const;
     double transposed_weight(std::uint64_t entry) const;

@@ -2,6 +2,8 @@
 // M p = L^T (L p) + lambda^2 Z^T (Z p) + omega^2 C^T C p. Row a of L^T t is
 // t_a - sum_{i in N(a)} w_ia t_i, so both passes walk the same 1-ring lists; Z^T Z p sums,
 // for each face containing a, the face's corners.
+#include <algorithm>
+
 #include "gls.h"
 #include "internal.h"
 
@@ -106,10 +108,6 @@ void NormalOperator::crease_term(std::uint64_t a, const double* v, double z[3]) 
     }
 }
 
-double NormalOperator::weight(std::uint64_t entry, std::uint64_t row) const {
-    return weights_.empty() ? inverse_degree_[row] : weights_[entry];
-}
-
 double NormalOperator::feature_term(std::uint64_t a) const {
     if (feature_.empty() || !feature_[a]) return 0.0;
     return confidence_.empty() ? omega2_ : omega2_ * confidence_[a];
@@ -143,54 +141,96 @@ void NormalOperator::barycenter_term(std::uint64_t a, const double* v, double z[
     }
 }
 
-void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y) const {
+template <bool Uniform, bool RingOnly>
+void NormalOperator::product(const double* p, double* y, double* block_dots) const {
     const auto n = static_cast<std::int64_t>(rows());
-    scratch_.resize(3 * n);
-    y.resize(3 * n);
+    const std::int64_t blocks = (n + product_block_rows - 1) / product_block_rows;
     double* t = scratch_.data();
     const std::uint64_t* offsets = adjacency_.offsets.data();
     const std::uint32_t* neighbours = adjacency_.neighbours.data();
+    const std::uint32_t* edge_faces = adjacency_.edge_faces.data();
+    const double* inverse_degree = inverse_degree_.data();
+    const double* weights = weights_.data();
+    const double* transposed = transposed_.data();
 #pragma omp parallel
     {
 #pragma omp for schedule(dynamic, 2048)
         for (std::int64_t i = 0; i < n; ++i) {
-            double s[3] = {0, 0, 0};
-            if (offsets[i + 1] > offsets[i]) {
-                for (std::uint64_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-                    const double w = weight(e, i);
-                    const double* q = &p[3 * static_cast<std::uint64_t>(neighbours[e])];
-                    s[0] -= w * q[0];
-                    s[1] -= w * q[1];
-                    s[2] -= w * q[2];
-                }
-                for (int c = 0; c < 3; ++c) s[c] += p[3 * i + c];
+            const std::uint64_t begin = offsets[i], end = offsets[i + 1];
+            double s0 = 0, s1 = 0, s2 = 0;
+            for (std::uint64_t e = begin; e < end; ++e) {
+                const double* q = p + 3 * std::uint64_t{neighbours[e]};
+                const double w = Uniform ? 1.0 : weights[e];
+                s0 += w * q[0];
+                s1 += w * q[1];
+                s2 += w * q[2];
             }
-            for (int c = 0; c < 3; ++c) t[3 * i + c] = s[c];
+            // Uniform rows share one weight: the ring's sum scaled once.
+            const double scale = Uniform ? inverse_degree[i] : 1.0;
+            const bool isolated = begin == end;
+            t[3 * i] = isolated ? 0.0 : p[3 * i] - scale * s0;
+            t[3 * i + 1] = isolated ? 0.0 : p[3 * i + 1] - scale * s1;
+            t[3 * i + 2] = isolated ? 0.0 : p[3 * i + 2] - scale * s2;
         }
-#pragma omp for schedule(dynamic, 2048)
-        for (std::int64_t a = 0; a < n; ++a) {
-            double s[3] = {0, 0, 0};
-            if (offsets[a + 1] > offsets[a]) {
-                for (int c = 0; c < 3; ++c) s[c] = t[3 * a + c];
-                for (std::uint64_t e = offsets[a]; e < offsets[a + 1]; ++e) {
-                    const double w = transposed_weight(e);
-                    const double* q = &t[3 * static_cast<std::uint64_t>(neighbours[e])];
-                    s[0] -= w * q[0];
-                    s[1] -= w * q[1];
-                    s[2] -= w * q[2];
+        // Blocks of product_block_rows so that p . y sums in the order the solver's do.
+#pragma omp for schedule(dynamic, 1)
+        for (std::int64_t k = 0; k < blocks; ++k) {
+            double dots[3] = {0, 0, 0};
+            const std::int64_t last = std::min(n, (k + 1) * product_block_rows);
+            for (std::int64_t a = k * product_block_rows; a < last; ++a) {
+                const std::uint64_t begin = offsets[a], end = offsets[a + 1];
+                double s[3] = {0, 0, 0}, z[3] = {0, 0, 0};
+                std::uint64_t sides = 0;
+                if (begin < end)
+                    for (int c = 0; c < 3; ++c) s[c] = t[3 * a + c];
+                // L^T t and, on plain triangles, Z^T Z p in one walk of the ring.
+                for (std::uint64_t e = begin; e < end; ++e) {
+                    const std::uint64_t b = neighbours[e];
+                    const double w = Uniform ? inverse_degree[b] : transposed[e];
+                    s[0] -= w * t[3 * b];
+                    s[1] -= w * t[3 * b + 1];
+                    s[2] -= w * t[3 * b + 2];
+                    if (RingOnly) {
+                        const double count = edge_faces[e];
+                        z[0] += count * p[3 * b];
+                        z[1] += count * p[3 * b + 1];
+                        z[2] += count * p[3 * b + 2];
+                        sides += edge_faces[e];
+                    }
                 }
+                if (RingOnly)
+                    for (int c = 0; c < 3; ++c) z[c] += 0.5 * static_cast<double>(sides) * p[3 * a + c];
+                else barycenter_term(a, p, z);
+                const double f2 = feature_term(a);
+                for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
+                if (coupled()) {
+                    double nz[3] = {0, 0, 0};
+                    crease_term(a, p, nz);
+                    for (int c = 0; c < 3; ++c) y[3 * a + c] += nz[c];
+                }
+                for (int c = 0; c < 3; ++c) dots[c] += p[3 * a + c] * y[3 * a + c];
             }
-            double z[3];
-            barycenter_term(a, p.data(), z);
-            const double f2 = feature_term(a);
-            for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
-            if (coupled()) {
-                double nz[3] = {0, 0, 0};
-                crease_term(a, p.data(), nz);
-                for (int c = 0; c < 3; ++c) y[3 * a + c] += nz[c];
-            }
+            if (block_dots)
+                for (int c = 0; c < 3; ++c) block_dots[3 * k + c] = dots[c];
         }
     }
+}
+
+void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y,
+                           std::vector<double>* block_dots) const {
+    const std::uint64_t n = rows();
+    scratch_.resize(3 * n);
+    y.resize(3 * n);
+    double* dots = nullptr;
+    if (block_dots) {
+        block_dots->resize(3 * ((n + product_block_rows - 1) / product_block_rows));
+        dots = block_dots->data();
+    }
+    const bool uniform = weights_.empty();
+    if (uniform && ring_only_) product<true, true>(p.data(), y.data(), dots);
+    else if (uniform) product<true, false>(p.data(), y.data(), dots);
+    else if (ring_only_) product<false, true>(p.data(), y.data(), dots);
+    else product<false, false>(p.data(), y.data(), dots);
 }
 
 std::vector<double> NormalOperator::diagonal() const {

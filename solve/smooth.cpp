@@ -19,8 +19,9 @@ struct Stage {
 };
 
 // Solves one GLS system over `mesh`'s faces and returns all positions (fixed ones copied).
+// `fixed_values` is taken to become the result (the CG's start), one fresh 3n array fewer.
 Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind, const std::vector<double>& data,
-                  const std::vector<double>& fixed_values, const std::vector<std::uint8_t>& feature,
+                  std::vector<double> fixed_values, const std::vector<std::uint8_t>& feature,
                   const std::vector<std::uint8_t>& fixed, const std::vector<double>& confidence, const Creases* creases,
                   const SmoothOptions& options, SmoothResult& totals) {
     auto start = std::chrono::steady_clock::now();
@@ -45,7 +46,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         start = std::chrono::steady_clock::now();
         std::vector<double> x;
         stage.report = solve_direct(system.matrix, system.rhs, x);
-        stage.positions = fixed_values;
+        stage.positions = std::move(fixed_values);
         for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u)
             for (int c = 0; c < 3; ++c) stage.positions[3 * system.vertex_of_unknown[u] + c] = x[3 * u + c];
     } else {
@@ -65,7 +66,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         }
         totals.assemble_seconds += seconds_since(start);
         start = std::chrono::steady_clock::now();
-        stage.positions = fixed_values;
+        stage.positions = std::move(fixed_values);
         CgSettings settings;
         settings.tolerance = options.tolerance;
         settings.max_iterations = options.max_iterations;
@@ -142,11 +143,11 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         result.crease_seconds = seconds_since(start);
     }
     const bool normal_rows = result.crease_sides || result.trusted_faces;
-    const Stage surface = solve_stage(mesh, adjacency, options.weights, centred, fixed_values, constraints.feature,
-                                      fixed, constraints.confidence, normal_rows ? &creases : nullptr, options, result);
+    Stage surface = solve_stage(mesh, adjacency, options.weights, centred, std::move(fixed_values), constraints.feature,
+                                fixed, constraints.confidence, normal_rows ? &creases : nullptr, options, result);
     result.iterations = surface.report.iterations;
     result.residual = surface.report.residual;
-    result.positions = surface.positions;
+    result.positions = std::move(surface.positions);
     for (std::uint64_t v = 0; v < n; ++v) {
         const bool isolated = adjacency.offsets[v + 1] == adjacency.offsets[v];
         // Held and isolated vertices keep their bits exactly (centring may change the last ulp).
