@@ -131,16 +131,21 @@ public:
         }
         const bool jacobi = is_scalar_jacobi();
         // r -= alpha q; with Jacobi the sums over z = D^-1 r in the same pass (z itself is
-        // formed where p is updated).
+        // formed where p is updated). Locals: stores to r cannot change them.
+        double* __restrict r = r_.data();
+        const double* __restrict q = q_.data();
+        const double* __restrict inverse_diagonal = inverse_diagonal_.data();
+        const std::uint8_t* held = fixed_.empty() ? nullptr : fixed_.data();
+        const double a[3] = {alpha[0], alpha[1], alpha[2]};
         Sums next = blocked_sum(n_, [&](std::int64_t lo, std::int64_t hi) {
             Sums s{0, 0, 0, 0};
             for (std::int64_t i = lo; i < hi; ++i) {
-                if (!is_free(i)) continue;
+                if (held && held[i]) continue;
                 for (int c = 0; c < 3; ++c) {
-                    const double ri = r_[3 * i + c] - alpha[c] * q_[3 * i + c];
-                    r_[3 * i + c] = ri;
+                    const double ri = r[3 * i + c] - a[c] * q[3 * i + c];
+                    r[3 * i + c] = ri;
                     if (!jacobi) continue;
-                    s[c] += ri * (inverse_diagonal_[i] * ri);
+                    s[c] += ri * (inverse_diagonal[i] * ri);
                     s[3] += ri * ri;
                 }
             }
@@ -151,26 +156,10 @@ public:
     }
 
     // x += alpha p with the last step's alpha, then p = z + beta p.
-    void update_direction(std::vector<double>& x, const double beta[3]) {
-        const bool jacobi = is_scalar_jacobi();
-#pragma omp parallel for schedule(dynamic, 2048)
-        for (std::int64_t i = 0; i < n_; ++i) {
-            if (!is_free(i)) continue;
-            for (int c = 0; c < 3; ++c) {
-                x[3 * i + c] += alpha_[c] * p_[3 * i + c];
-                const double z = jacobi ? inverse_diagonal_[i] * r_[3 * i + c] : z_[3 * i + c];
-                p_[3 * i + c] = z + beta[c] * p_[3 * i + c];
-            }
-        }
-    }
+    void update_direction(std::vector<double>& x, const double beta[3]) { advance(x, beta); }
 
     // x += alpha p after the last step.
-    void finish(std::vector<double>& x) {
-#pragma omp parallel for schedule(dynamic, 2048)
-        for (std::int64_t i = 0; i < n_; ++i)
-            if (is_free(i))
-                for (int c = 0; c < 3; ++c) x[3 * i + c] += alpha_[c] * p_[3 * i + c];
-    }
+    void finish(std::vector<double>& x) { advance(x, nullptr); }
 
     // |b - M x| over the free rows, computed afresh.
     double true_residual_norm(const std::vector<double>& x) {
@@ -181,6 +170,31 @@ public:
     bool is_free(std::int64_t i) const { return fixed_.empty() || !fixed_[i]; }
 
 private:
+    // x += alpha p and, given beta, p = z + beta p, in one pass. Locals: stores to x and p
+    // cannot change them.
+    void advance(std::vector<double>& x, const double* beta) {
+        double* __restrict xs = x.data();
+        double* __restrict p = p_.data();
+        const double* __restrict r = r_.data();
+        const double* __restrict z = z_.data();
+        const double* __restrict inverse_diagonal = inverse_diagonal_.data();
+        const std::uint8_t* held = fixed_.empty() ? nullptr : fixed_.data();
+        const double a[3] = {alpha_[0], alpha_[1], alpha_[2]};
+        const double b[3] = {beta ? beta[0] : 0.0, beta ? beta[1] : 0.0, beta ? beta[2] : 0.0};
+        const bool jacobi = is_scalar_jacobi(), direction = beta != nullptr;
+#pragma omp parallel for schedule(dynamic, 2048)
+        for (std::int64_t i = 0; i < n_; ++i) {
+            if (held && held[i]) continue;
+            for (int c = 0; c < 3; ++c) {
+                const double pi = p[3 * i + c];
+                xs[3 * i + c] += a[c] * pi;
+                if (!direction) continue;
+                const double zi = jacobi ? inverse_diagonal[i] * r[3 * i + c] : z[3 * i + c];
+                p[3 * i + c] = zi + b[c] * pi;
+            }
+        }
+    }
+
     bool is_scalar_jacobi() const { return preconditioner_.is_jacobi() && inverse_blocks_.empty(); }
 
     // z = P r; returns r.z per column and |r|^2.

@@ -142,16 +142,19 @@ void NormalOperator::barycenter_term(std::uint64_t a, const double* v, double z[
 }
 
 template <bool Uniform, bool RingOnly>
-void NormalOperator::product(const double* p, double* y, double* block_dots) const {
+void NormalOperator::product(const double* __restrict p, double* __restrict y, double* block_dots) const {
     const auto n = static_cast<std::int64_t>(rows());
     const std::int64_t blocks = (n + product_block_rows - 1) / product_block_rows;
-    double* t = scratch_.data();
-    const std::uint64_t* offsets = adjacency_.offsets.data();
-    const std::uint32_t* neighbours = adjacency_.neighbours.data();
-    const std::uint32_t* edge_faces = adjacency_.edge_faces.data();
-    const double* inverse_degree = inverse_degree_.data();
-    const double* weights = weights_.data();
-    const double* transposed = transposed_.data();
+    // Locals, so that the compiler knows no store to y or t changes them.
+    double* __restrict t = scratch_.data();
+    const std::uint64_t* __restrict offsets = adjacency_.offsets.data();
+    const std::uint32_t* __restrict neighbours = adjacency_.neighbours.data();
+    const std::uint32_t* __restrict edge_faces = adjacency_.edge_faces.data();
+    const double* __restrict inverse_degree = inverse_degree_.data();
+    const double* __restrict weights = weights_.data();
+    const double* __restrict transposed = transposed_.data();
+    const double lambda2 = lambda2_;
+    const bool coupled = this->coupled();
 #pragma omp parallel
     {
 #pragma omp for schedule(dynamic, 2048)
@@ -179,17 +182,17 @@ void NormalOperator::product(const double* p, double* y, double* block_dots) con
             const std::int64_t last = std::min(n, (k + 1) * product_block_rows);
             for (std::int64_t a = k * product_block_rows; a < last; ++a) {
                 const std::uint64_t begin = offsets[a], end = offsets[a + 1];
-                double s[3] = {0, 0, 0}, z[3] = {0, 0, 0};
+                // t_a = 0 on an isolated vertex, whose row is empty.
+                double s0 = t[3 * a], s1 = t[3 * a + 1], s2 = t[3 * a + 2];
+                double z[3] = {0, 0, 0};
                 std::uint64_t sides = 0;
-                if (begin < end)
-                    for (int c = 0; c < 3; ++c) s[c] = t[3 * a + c];
                 // L^T t and, on plain triangles, Z^T Z p in one walk of the ring.
                 for (std::uint64_t e = begin; e < end; ++e) {
                     const std::uint64_t b = neighbours[e];
                     const double w = Uniform ? inverse_degree[b] : transposed[e];
-                    s[0] -= w * t[3 * b];
-                    s[1] -= w * t[3 * b + 1];
-                    s[2] -= w * t[3 * b + 2];
+                    s0 -= w * t[3 * b];
+                    s1 -= w * t[3 * b + 1];
+                    s2 -= w * t[3 * b + 2];
                     if (RingOnly) {
                         const double count = edge_faces[e];
                         z[0] += count * p[3 * b];
@@ -202,13 +205,19 @@ void NormalOperator::product(const double* p, double* y, double* block_dots) con
                     for (int c = 0; c < 3; ++c) z[c] += 0.5 * static_cast<double>(sides) * p[3 * a + c];
                 else barycenter_term(a, p, z);
                 const double f2 = feature_term(a);
-                for (int c = 0; c < 3; ++c) y[3 * a + c] = s[c] + lambda2_ * z[c] + f2 * p[3 * a + c];
-                if (coupled()) {
+                const double s[3] = {s0, s1, s2};
+                double row[3];
+                for (int c = 0; c < 3; ++c) row[c] = s[c] + lambda2 * z[c] + f2 * p[3 * a + c];
+                if (coupled) {
                     double nz[3] = {0, 0, 0};
                     crease_term(a, p, nz);
-                    for (int c = 0; c < 3; ++c) y[3 * a + c] += nz[c];
+                    for (int c = 0; c < 3; ++c) row[c] += nz[c];
                 }
-                for (int c = 0; c < 3; ++c) dots[c] += p[3 * a + c] * y[3 * a + c];
+                // From the registers: reading y back just after storing it stalls the loads.
+                for (int c = 0; c < 3; ++c) {
+                    y[3 * a + c] = row[c];
+                    dots[c] += p[3 * a + c] * row[c];
+                }
             }
             if (block_dots)
                 for (int c = 0; c < 3; ++c) block_dots[3 * k + c] = dots[c];
