@@ -90,7 +90,7 @@ target_link_libraries(gls_module_vdb PRIVATE OpenVDB::openvdb)
 
 # core: the mesh arrays and errors every stage exchanges, small geometry, module loading.
 gls_library(core core/geometry.cpp core/module.cpp)
-target_link_libraries(gls_core PUBLIC ${CMAKE_DL_LIBS})
+target_link_libraries(gls_core PUBLIC ${CMAKE_DL_LIBS} OpenMP::OpenMP_CXX)
 # A program built against the installed package finds the modules through its run path.
 target_link_options(gls_core INTERFACE $<INSTALL_INTERFACE:-Wl,-rpath,$<INSTALL_PREFIX>/${CMAKE_INSTALL_LIBDIR}/gls>)
 add_dependencies(gls_core gls_module_pcl gls_module_vdb)

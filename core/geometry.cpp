@@ -57,12 +57,16 @@ BoundingBox bounding_box(const double* positions, std::uint64_t n) {
 
 std::uint64_t thin_faces(const Mesh& mesh) {
     std::uint64_t thin = 0;
-    std::vector<const double*> corners;
-    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
-        corners.clear();
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            corners.push_back(&mesh.positions[3 * std::uint64_t{mesh.face_indices[c]}]);
-        thin += face_aspect(corners.data(), corners.size()) > thin_face_aspect;
+#pragma omp parallel reduction(+ : thin)
+    {
+        std::vector<const double*> corners;
+#pragma omp for schedule(dynamic, 65536)
+        for (std::int64_t f = 0; f < static_cast<std::int64_t>(mesh.face_count()); ++f) {
+            corners.clear();
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                corners.push_back(&mesh.positions[3 * std::uint64_t{mesh.face_indices[c]}]);
+            thin += face_aspect(corners.data(), corners.size()) > thin_face_aspect;
+        }
     }
     return thin;
 }

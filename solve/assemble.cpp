@@ -25,7 +25,7 @@ void for_each_side(const Mesh& mesh, Side side) {
         const std::uint64_t sides = k == 2 ? 1 : k;
         for (std::uint64_t c = 0; c < sides; ++c) {
             const std::uint32_t a = mesh.face_indices[begin + c];
-            const std::uint32_t b = mesh.face_indices[begin + (c + 1) % k];
+            const std::uint32_t b = mesh.face_indices[begin + (c + 1 < k ? c + 1 : 0)];
             if (a != b) side(a, b);
         }
     }
@@ -107,30 +107,30 @@ Adjacency build_adjacency(const Mesh& mesh) {
             neighbours[cursor[b]++] = a;
         });
     }
-    std::vector<std::uint64_t> unique_count(n, 0);
 #pragma omp parallel for schedule(dynamic, 4096)
-    for (std::int64_t v = 0; v < static_cast<std::int64_t>(n); ++v) {
-        auto first = neighbours.begin() + static_cast<std::int64_t>(offsets[v]);
-        auto last = neighbours.begin() + static_cast<std::int64_t>(offsets[v + 1]);
-        std::sort(first, last);
-        unique_count[v] = static_cast<std::uint64_t>(std::unique(first, last) - first);
-    }
-    // Compact in place: each row's distinct neighbours move left to their final place.
+    for (std::int64_t v = 0; v < static_cast<std::int64_t>(n); ++v)
+        std::sort(neighbours.begin() + static_cast<std::int64_t>(offsets[v]),
+                  neighbours.begin() + static_cast<std::int64_t>(offsets[v + 1]));
+    // Each side put its far end in its near end's row once, so a neighbour's repeats in the
+    // sorted row count the sides along that edge. Compacted in place: each row's distinct
+    // neighbours move left to their final place. Reserved, not sized: only what is written is
+    // touched.
+    adjacency.edge_faces.reserve(neighbours.size());
     std::uint64_t out = 0;
     for (std::uint64_t v = 0; v < n; ++v) {
-        const std::uint64_t from = offsets[v];
-        std::copy_n(neighbours.begin() + static_cast<std::int64_t>(from), unique_count[v],
-                    neighbours.begin() + static_cast<std::int64_t>(out));
+        const std::uint64_t from = offsets[v], to = offsets[v + 1];
         offsets[v] = out;
-        out += unique_count[v];
+        for (std::uint64_t e = from; e < to; ++e) {
+            if (e > from && neighbours[e] == neighbours[out - 1]) {
+                ++adjacency.edge_faces.back();
+                continue;
+            }
+            neighbours[out++] = neighbours[e];
+            adjacency.edge_faces.push_back(1);
+        }
     }
     offsets[n] = out;
     neighbours.resize(out);
-    adjacency.edge_faces.assign(out, 0);
-    for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {
-        ++adjacency.edge_faces[adjacency.entry(a, b)];
-        ++adjacency.edge_faces[adjacency.entry(b, a)];
-    });
     return adjacency;
 }
 
