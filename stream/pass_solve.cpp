@@ -17,35 +17,40 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Global id -> index into `vertices`: open addressing, at most half full.
+// Global id -> index into `vertices`: open addressing, at most half full. A slot holds the id
+// and the index together, so a probe reads one slot and not the vertex record.
 class LocalIndex {
 public:
-    explicit LocalIndex(const std::vector<VertexRecord>& vertices) : vertices_(vertices) {
+    explicit LocalIndex(const std::vector<VertexRecord>& vertices) {
         const std::uint64_t n = vertices.size();
         while (slots_ < 2 * n) slots_ *= 2;
-        table_.assign(slots_, none);
+        table_.assign(slots_, empty);
         for (std::uint64_t i = 0; i < n; ++i) {
             std::uint64_t h = slot_of(vertices[i].id);
-            while (table_[h] != none) h = (h + 1) & (slots_ - 1);
-            table_[h] = static_cast<std::uint32_t>(i);
+            while (table_[h] != empty) h = (h + 1) & (slots_ - 1);
+            table_[h] = std::uint64_t{vertices[i].id} << 32 | i;
         }
     }
     /// The index of `id`, or `none`.
     std::uint32_t find(std::uint32_t id) const {
         for (std::uint64_t h = slot_of(id);; h = (h + 1) & (slots_ - 1)) {
-            const std::uint32_t i = table_[h];
-            if (i == none || vertices_[i].id == id) return i;
+            const std::uint64_t slot = table_[h];
+            if (slot == empty) return none;
+            if (slot >> 32 == id) return static_cast<std::uint32_t>(slot);
         }
     }
     static constexpr std::uint32_t none = std::numeric_limits<std::uint32_t>::max();
 
 private:
+    static constexpr std::uint64_t empty = std::numeric_limits<std::uint64_t>::max();  // no index is 2^32 - 1
+    // Runs of 64 consecutive ids share one run of slots (a scan's faces name nearby ids, so
+    // the probes stay in cache); the runs are scattered by a multiplicative hash.
     std::uint64_t slot_of(std::uint32_t id) const {
-        return static_cast<std::uint32_t>(id * 0x9e3779b1u) & (slots_ - 1);  // wraps on purpose
+        const std::uint64_t run = static_cast<std::uint32_t>((id >> 6) * 0x9e3779b1u);  // wraps on purpose
+        return (run << 6 | (id & 63u)) & (slots_ - 1);
     }
-    const std::vector<VertexRecord>& vertices_;
     std::uint64_t slots_ = 2;
-    std::vector<std::uint32_t> table_;
+    std::vector<std::uint64_t> table_;
 };
 
 ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
@@ -98,6 +103,7 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
     if (!fs::exists(faces)) return input;
     const LocalIndex index(input.vertices);
     const std::vector<std::uint32_t> records = read_records<std::uint32_t>(faces);
+    input.mesh.face_indices.reserve(records.size());
     std::vector<std::uint32_t> local;
     for (std::size_t at = 0; at < records.size();) {
         const std::uint32_t count = records[at++];
