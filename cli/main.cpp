@@ -323,7 +323,7 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
 void add_patch_options(OptionTable& table, gls::RunOptions& run) {
     gls::PatchOptions& patches = run.patches;
     table.value("--patch-vertices", "N",
-                "core vertices per patch (default: from the budget and the scan's size, at most 200000, at least 10 "
+                "core vertices per patch (default: from the budget and the scan's size, at most 2000000, at least 4 "
                 "patches; never from --threads)",
                 [&patches](const std::string& option, const std::string& value) {
                     patches.patch_vertices = parse_count(option, value);

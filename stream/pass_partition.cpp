@@ -16,12 +16,13 @@ namespace gls::stream_detail {
 
 namespace {
 
-// Default patches: as large as the budget allows two in flight (the halo costs less), up to
-// 200k, and at least 10, an even number, so that threads finish together. Never from the
-// thread count: the output must not depend on it.
+// Default patches: as large as the budget allows two in flight (the halo costs less: on a 1M
+// torus 10 patches solve 1.39M region vertices, 2 patches 1.08M), up to 2M, and at least 4, an
+// even number, so that two threads finish together. Never from the thread count: the output
+// must not depend on it.
 std::uint64_t default_patch_vertices(std::uint64_t n, const WorkBudget& budget) {
     const std::uint64_t cap = budget.default_patch_cap();
-    std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 10);
+    std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 4);
     count += count % 2;
     return std::max<std::uint64_t>(1000, (n + count - 1) / count);
 }

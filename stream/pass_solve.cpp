@@ -139,8 +139,12 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
     const std::string patch_directory = work.file("patches");
     const int in_flight = budget.patches_in_flight(manifest.patch_vertices, threads);
     std::uint64_t done = 0;
+    // Fewer patches in flight than threads (large patches, a tight budget): the rest of the
+    // threads work inside each patch's solve.
+    omp_set_max_active_levels(2);
 #pragma omp parallel num_threads(in_flight)
     {
+        omp_set_num_threads(std::max(1, threads / in_flight));
         std::unique_ptr<PositionCache> cache;
         if (pass > 1)
             cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget.previous_cache(in_flight));

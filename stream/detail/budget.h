@@ -34,9 +34,11 @@ public:
         return static_cast<std::size_t>(std::min<std::uint64_t>(
             1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches) / std::max<std::uint32_t>(1, files)));
     }
-    /// Largest default core: two patches in flight, between 1000 and 200000 vertices.
+    /// Largest default core: two patches in flight, between 1000 and 2M vertices (past that
+    /// the halo's share is a few percent, and a patch still finishes often enough for progress
+    /// and resuming).
     std::uint64_t default_patch_cap() const {
-        return std::clamp<std::uint64_t>(bytes_ / (2 * patch_bytes_), 1000, 200000);
+        return std::clamp<std::uint64_t>(bytes_ / (2 * patch_bytes_), 1000, 2000000);
     }
     /// Patches solved at once: as many as the budget holds, at most `threads`.
     int patches_in_flight(std::uint64_t patch_vertices, int threads) const {
