@@ -190,19 +190,25 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
     };
     std::vector<double> normals = geometry.normals, next(3 * m);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
-        // The filter is most of the detection's time.
+        // The filter is most of the detection's time: the loop reads restrict locals and
+        // normalises inline.
         if (progress) progress("finding creases", static_cast<double>(iteration) / (options.filter_iterations + 1));
+        const double* __restrict from = normals.data();
+        double* __restrict to = next.data();
+        const double* __restrict weights = spatial.data();
+        const std::uint64_t* __restrict offsets = rings.offsets.data();
+        const std::uint32_t* __restrict faces = rings.faces.data();
 #pragma omp parallel for schedule(dynamic, 1024)
         for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
-            const double* nf = &normals[3 * f];
+            const double* nf = from + 3 * f;
             double sum[3] = {0, 0, 0};
-            for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
-                const double* ng = &normals[3 * std::uint64_t{rings.faces[k]}];
-                const double w = spatial[k] * weight_of(distance2(nf, ng));
+            for (std::uint64_t k = offsets[f]; k < offsets[f + 1]; ++k) {
+                const double* ng = from + 3 * std::uint64_t{faces[k]};
+                const double w = weights[k] * weight_of(distance2(nf, ng));
                 for (int c = 0; c < 3; ++c) sum[c] += w * ng[c];
             }
-            normalize_normals(sum, 1);
-            for (int c = 0; c < 3; ++c) next[3 * f + c] = sum[c];
+            const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+            for (int c = 0; c < 3; ++c) to[3 * f + c] = length > 0 ? sum[c] / length : 0.0;
         }
         normals.swap(next);
     }
@@ -390,6 +396,14 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
 
 std::vector<double> crease_weights(const Adjacency& adjacency, const Creases& creases, std::vector<double> weights) {
     const std::uint64_t n = adjacency.offsets.size() - 1;
+    std::vector<std::uint32_t> degree(n, 0);
+    for (std::uint64_t k = 0; k < creases.side_count(); ++k) {
+        ++degree[creases.sides[2 * k]];
+        ++degree[creases.sides[2 * k + 1]];
+    }
+    // No row moves (trusted faces only, say): uniform weights stay implicit, and the product
+    // keeps its uniform path.
+    if (std::find(degree.begin(), degree.end(), 2u) == degree.end()) return weights;
     if (weights.empty()) {
         weights.resize(adjacency.neighbours.size());
         for (std::uint64_t v = 0; v < n; ++v)
@@ -397,12 +411,9 @@ std::vector<double> crease_weights(const Adjacency& adjacency, const Creases& cr
                 weights[e] = 1.0 / static_cast<double>(adjacency.offsets[v + 1] - adjacency.offsets[v]);
     }
     std::vector<std::uint8_t> on_crease(adjacency.neighbours.size(), 0);
-    std::vector<std::uint32_t> degree(n, 0);
     for (std::uint64_t k = 0; k < creases.side_count(); ++k) {
         const std::uint32_t a = creases.sides[2 * k], b = creases.sides[2 * k + 1];
         on_crease[adjacency.entry(a, b)] = on_crease[adjacency.entry(b, a)] = 1;
-        ++degree[a];
-        ++degree[b];
     }
     for (std::uint64_t v = 0; v < n; ++v) {
         if (degree[v] != 2) continue;

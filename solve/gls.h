@@ -343,7 +343,15 @@ private:
     double lambda2_, omega2_;
     mutable std::vector<double> scratch_;  // L p
     const Creases* creases_ = nullptr;
-    std::vector<double> face_mu2_;  // mu^2 of each face's rows (0: none)
+    std::vector<double> face_mu2_;        // mu^2 of each face's rows (0: none)
+    std::vector<double> scaled_normals_;  // mu n_f per face
+    // Per vertex a (side_offsets_), each face f with rows at a and the corners before and
+    // after a in it.
+    struct SideEnds {
+        std::uint32_t face, before, after;
+    };
+    std::vector<std::uint64_t> side_offsets_;
+    std::vector<SideEnds> side_ends_;
     // z += (mu^2 N^T N v)_a
     void crease_term(std::uint64_t a, const double* v, double z[3]) const;
 };

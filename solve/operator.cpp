@@ -3,6 +3,7 @@
 // t_a - sum_{i in N(a)} w_ia t_i, so both passes walk the same 1-ring lists; Z^T Z p sums,
 // for each face containing a, the face's corners.
 #include <algorithm>
+#include <cmath>
 
 #include "gls.h"
 #include "internal.h"
@@ -72,10 +73,11 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
 
 void NormalOperator::add_crease_rows(const Creases& creases, double normal_weight, double trusted_weight) {
     creases_ = &creases;
-    face_mu2_.assign(mesh_.face_count(), 0.0);
-    std::vector<std::uint8_t> on_crease(rows(), 0);
+    const std::uint64_t n = rows(), m = mesh_.face_count();
+    face_mu2_.assign(m, 0.0);
+    std::vector<std::uint8_t> on_crease(n, 0);
     for (const std::uint32_t v : creases.sides) on_crease[v] = 1;
-    for (std::uint64_t f = 0; f < mesh_.face_count(); ++f) {
+    for (std::uint64_t f = 0; f < m; ++f) {
         bool near_crease = false;
         for (std::uint64_t c = mesh_.face_offsets[f]; c < mesh_.face_offsets[f + 1]; ++c)
             near_crease |= on_crease[mesh_.face_indices[c]] != 0;
@@ -83,28 +85,39 @@ void NormalOperator::add_crease_rows(const Creases& creases, double normal_weigh
         face_mu2_[f] = near_crease ? normal_weight * normal_weight : trusted ? trusted_weight * trusted_weight : 0.0;
     }
     if (incidence_.offsets.empty()) incidence_ = vertex_faces(mesh_);
+    // The product's walk: mu n_f per face, and per vertex the two other ends of its sides in
+    // each face with rows, so that it neither searches corners nor reads faces.
+    scaled_normals_.assign(3 * m, 0.0);
+    for (std::uint64_t f = 0; f < m; ++f)
+        for (std::uint64_t d = 0; d < 3; ++d)
+            scaled_normals_[3 * f + d] = std::sqrt(face_mu2_[f]) * creases.face_normals[3 * f + d];
+    side_offsets_.assign(n + 1, 0);
+    side_ends_.clear();
+    for (std::uint64_t a = 0; a < n; ++a) {
+        for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
+            const std::uint32_t f = incidence_.faces[k];
+            if (face_mu2_[f] == 0) continue;
+            const std::uint64_t begin = mesh_.face_offsets[f], end = mesh_.face_offsets[f + 1];
+            for (std::uint64_t c = begin; c < end; ++c)
+                if (mesh_.face_indices[c] == a)
+                    side_ends_.push_back({f, mesh_.face_indices[c > begin ? c - 1 : end - 1],
+                                          mesh_.face_indices[c + 1 < end ? c + 1 : begin]});
+        }
+        side_offsets_[a + 1] = side_ends_.size();
+    }
 }
 
 void NormalOperator::crease_term(std::uint64_t a, const double* v, double z[3]) const {
     const double* pa = v + 3 * a;
-    for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
-        const std::uint32_t f = incidence_.faces[k];
-        const double mu2 = face_mu2_[f];
-        if (mu2 == 0) continue;
-        const std::uint64_t begin = mesh_.face_offsets[f], end = mesh_.face_offsets[f + 1];
-        const double* n = &creases_->face_normals[3 * std::uint64_t{f}];
-        // The two sides of f at a: to the corners before and after it.
-        for (std::uint64_t c = begin; c < end; ++c) {
-            if (mesh_.face_indices[c] != a) continue;
-            const std::uint32_t before = mesh_.face_indices[c > begin ? c - 1 : end - 1];
-            const std::uint32_t after = mesh_.face_indices[c + 1 < end ? c + 1 : begin];
-            double r = 0;
-            for (const std::uint32_t b : {before, after}) {
-                const double* pb = v + 3 * std::uint64_t{b};
-                r += n[0] * (pa[0] - pb[0]) + n[1] * (pa[1] - pb[1]) + n[2] * (pa[2] - pb[2]);
-            }
-            for (int d = 0; d < 3; ++d) z[d] += mu2 * r * n[d];
-        }
+    for (std::uint64_t k = side_offsets_[a]; k < side_offsets_[a + 1]; ++k) {
+        const SideEnds& ends = side_ends_[k];
+        const double* m = &scaled_normals_[3 * std::uint64_t{ends.face}];
+        const double* pb = v + 3 * std::uint64_t{ends.before};
+        const double* pc = v + 3 * std::uint64_t{ends.after};
+        // Both sides' rows mu n_f . (x_a - x_b) at once.
+        const double r = m[0] * (2 * pa[0] - pb[0] - pc[0]) + m[1] * (2 * pa[1] - pb[1] - pc[1]) +
+                         m[2] * (2 * pa[2] - pb[2] - pc[2]);
+        for (int d = 0; d < 3; ++d) z[d] += r * m[d];
     }
 }
 
