@@ -116,27 +116,58 @@ struct Side {
     std::uint32_t a, b, f, g;
 };
 
-// Sides shared by exactly two faces (a < b), ascending.
-std::vector<Side> interior_sides(const Mesh& mesh) {
-    std::vector<Side> all;
-    all.reserve(mesh.face_indices.size());
-    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
-        const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
-        for (std::uint64_t c = begin; c < end; ++c) {
-            std::uint32_t a = mesh.face_indices[c], b = mesh.face_indices[c + 1 < end ? c + 1 : begin];
-            if (a > b) std::swap(a, b);
-            if (a != b) all.push_back({a, b, static_cast<std::uint32_t>(f), 0});
+// Sides shared by exactly two faces (a < b), ascending in (a, b), with their faces f < g.
+// Found per vertex a from the faces at it (in parallel, without sorting every side of the
+// mesh): each face side names its far end once from its near end a.
+std::vector<Side> interior_sides(const Mesh& mesh, const VertexFaces& incidence) {
+    const auto n = static_cast<std::int64_t>(mesh.vertex_count());
+    // Vertex a's sides into `out` (cleared): the (b, f) of each face side a-b with b > a,
+    // sorted, then the pairs of exactly two faces.
+    auto sides_at = [&](std::uint32_t a, std::vector<std::pair<std::uint32_t, std::uint32_t>>& ends,
+                        std::vector<Side>& out) {
+        ends.clear();
+        out.clear();
+        for (std::uint64_t k = incidence.offsets[a]; k < incidence.offsets[a + 1]; ++k) {
+            const std::uint32_t f = incidence.faces[k];
+            const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
+            for (std::uint64_t c = begin; c < end; ++c) {
+                if (mesh.face_indices[c] != a) continue;
+                const std::uint32_t after = mesh.face_indices[c + 1 < end ? c + 1 : begin];
+                const std::uint32_t before = mesh.face_indices[c > begin ? c - 1 : end - 1];
+                if (after > a) ends.emplace_back(after, f);
+                if (before > a) ends.emplace_back(before, f);
+            }
+        }
+        std::sort(ends.begin(), ends.end());
+        for (std::size_t i = 0; i < ends.size();) {
+            std::size_t j = i;
+            while (j < ends.size() && ends[j].first == ends[i].first) ++j;
+            if (j - i == 2) out.push_back({a, ends[i].first, ends[i].second, ends[i + 1].second});
+            i = j;
+        }
+    };
+    std::vector<std::uint64_t> offsets(static_cast<std::uint64_t>(n) + 1, 0);
+#pragma omp parallel
+    {
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> ends;
+        std::vector<Side> out;
+#pragma omp for schedule(dynamic, 4096)
+        for (std::int64_t a = 0; a < n; ++a) {
+            sides_at(static_cast<std::uint32_t>(a), ends, out);
+            offsets[a + 1] = out.size();
         }
     }
-    std::sort(all.begin(), all.end(), [](const Side& x, const Side& y) {
-        return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.f < y.f;
-    });
-    std::vector<Side> sides;
-    for (std::size_t i = 0; i < all.size();) {
-        std::size_t j = i;
-        while (j < all.size() && all[j].a == all[i].a && all[j].b == all[i].b) ++j;
-        if (j - i == 2) sides.push_back({all[i].a, all[i].b, all[i].f, all[i + 1].f});
-        i = j;
+    for (std::int64_t a = 0; a < n; ++a) offsets[a + 1] += offsets[a];
+    std::vector<Side> sides(offsets[n]);
+#pragma omp parallel
+    {
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> ends;
+        std::vector<Side> out;
+#pragma omp for schedule(dynamic, 4096)
+        for (std::int64_t a = 0; a < n; ++a) {
+            sides_at(static_cast<std::uint32_t>(a), ends, out);
+            std::copy(out.begin(), out.end(), sides.begin() + static_cast<std::ptrdiff_t>(offsets[a]));
+        }
     }
     return sides;
 }
@@ -173,8 +204,11 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
             const std::uint32_t g = rings.faces[k];
             const double d2 = distance2(cf, &geometry.centroids[3 * std::uint64_t{g}]);
-            spatial[k] = geometry.areas[g] * (sigma > 0 ? std::exp(-d2 / (2 * sigma * sigma)) : 1.0);
+            spatial[k] = sigma > 0 ? -d2 / (2 * sigma * sigma) : 0.0;
         }
+        // The exponentials apart, so that they pipeline instead of waiting on the gathers.
+        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k)
+            spatial[k] = geometry.areas[rings.faces[k]] * (sigma > 0 ? std::exp(spatial[k]) : 1.0);
     }
     // The range weight W_r(|n_f - n_g|^2), |n_f - n_g|^2 in [0, 4], from a table with linear
     // interpolation: the exponential was most of the filter's time.
@@ -324,7 +358,8 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
     Creases result;
     if (mesh.face_count() == 0) return result;
     const FaceGeometry geometry = face_geometry(mesh);
-    const FaceRings rings = face_rings(mesh, vertex_faces(mesh));
+    const VertexFaces incidence = vertex_faces(mesh);
+    const FaceRings rings = face_rings(mesh, incidence);
     result.face_normals = filter_normals(geometry, rings, options, progress);
 
     const std::vector<double>& normals = result.face_normals;
@@ -335,7 +370,7 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
     // candidates is kept where enough of it is strong (hysteresis, as in edge detection:
     // a part's edge is strong for most of its length, a facet seam rarely).
     std::vector<Side> creases;
-    for (const Side& side : interior_sides(mesh)) {
+    for (const Side& side : interior_sides(mesh, incidence)) {
         const double* nf = &normals[3 * std::uint64_t{side.f}];
         const double* ng = &normals[3 * std::uint64_t{side.g}];
         if (nf[0] * ng[0] + nf[1] * ng[1] + nf[2] * ng[2] < cos_limit) creases.push_back(side);
