@@ -146,29 +146,26 @@ std::vector<Side> interior_sides(const Mesh& mesh, const VertexFaces& incidence)
             i = j;
         }
     };
-    std::vector<std::uint64_t> offsets(static_cast<std::uint64_t>(n) + 1, 0);
+    // Twice (count, then fill), each thread with its own buffers.
+    auto each_vertex = [&](auto&& use) {
 #pragma omp parallel
-    {
-        std::vector<std::pair<std::uint32_t, std::uint32_t>> ends;
-        std::vector<Side> out;
+        {
+            std::vector<std::pair<std::uint32_t, std::uint32_t>> ends;
+            std::vector<Side> out;
 #pragma omp for schedule(dynamic, 4096)
-        for (std::int64_t a = 0; a < n; ++a) {
-            sides_at(static_cast<std::uint32_t>(a), ends, out);
-            offsets[a + 1] = out.size();
+            for (std::int64_t a = 0; a < n; ++a) {
+                sides_at(static_cast<std::uint32_t>(a), ends, out);
+                use(a, out);
+            }
         }
-    }
+    };
+    std::vector<std::uint64_t> offsets(static_cast<std::uint64_t>(n) + 1, 0);
+    each_vertex([&](std::int64_t a, const std::vector<Side>& out) { offsets[a + 1] = out.size(); });
     for (std::int64_t a = 0; a < n; ++a) offsets[a + 1] += offsets[a];
     std::vector<Side> sides(offsets[n]);
-#pragma omp parallel
-    {
-        std::vector<std::pair<std::uint32_t, std::uint32_t>> ends;
-        std::vector<Side> out;
-#pragma omp for schedule(dynamic, 4096)
-        for (std::int64_t a = 0; a < n; ++a) {
-            sides_at(static_cast<std::uint32_t>(a), ends, out);
-            std::copy(out.begin(), out.end(), sides.begin() + static_cast<std::ptrdiff_t>(offsets[a]));
-        }
-    }
+    each_vertex([&](std::int64_t a, const std::vector<Side>& out) {
+        std::copy(out.begin(), out.end(), sides.begin() + static_cast<std::ptrdiff_t>(offsets[a]));
+    });
     return sides;
 }
 
