@@ -323,8 +323,8 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
 void add_patch_options(OptionTable& table, gls::RunOptions& run) {
     gls::PatchOptions& patches = run.patches;
     table.value("--patch-vertices", "N",
-                "core vertices per patch (default: from the budget and the scan's size, at most 2000000, at least 4 "
-                "patches; never from --threads)",
+                "core vertices per patch (default: from the budget and the scan's size, at most 2000000 (gls "
+                "partition: 200000), at least 4 patches; never from --threads)",
                 [&patches](const std::string& option, const std::string& value) {
                     patches.patch_vertices = parse_count(option, value);
                     if (patches.patch_vertices == 0) throw UsageError("--patch-vertices must be at least 1");

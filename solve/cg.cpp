@@ -66,7 +66,8 @@ void CgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& 
 
 namespace {
 
-// One solve's vectors and its steps: r the residual, z = P r, p the search direction, q = M p.
+// One solve's vectors and its steps: r the residual, z = P r (stored only for IC(0) and block
+// Jacobi; scalar Jacobi forms D^-1 r where it is used), p the search direction, q = M p.
 class ConjugateGradients {
 public:
     ConjugateGradients(const NormalOperator& op, const std::vector<double>& b, const std::vector<std::uint8_t>& fixed,
@@ -115,7 +116,8 @@ public:
         return precondition(p_);
     }
 
-    // One iteration from r.z = rz_rr: r updated, z = P r; returns the new r.z and |r|^2. x
+    // One iteration from r.z = rz_rr: r updated, z = P r (stored unless scalar Jacobi); returns
+    // the new r.z and |r|^2. x
     // follows in update_direction() or finish(), which read p anyway.
     Sums step(const Sums& rz_rr) {
         op_.apply(p_, q_, &dots_);

@@ -129,6 +129,8 @@ std::vector<Side> interior_sides(const Mesh& mesh, const VertexFaces& incidence)
         out.clear();
         for (std::uint64_t k = incidence.offsets[a]; k < incidence.offsets[a + 1]; ++k) {
             const std::uint32_t f = incidence.faces[k];
+            // A face is listed once per corner at a, side by side; its corners are walked once.
+            if (k > incidence.offsets[a] && incidence.faces[k - 1] == f) continue;
             const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
             for (std::uint64_t c = begin; c < end; ++c) {
                 if (mesh.face_indices[c] != a) continue;

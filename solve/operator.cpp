@@ -96,7 +96,10 @@ void NormalOperator::add_crease_rows(const Creases& creases, double normal_weigh
     for (std::uint64_t a = 0; a < n; ++a) {
         for (std::uint64_t k = incidence_.offsets[a]; k < incidence_.offsets[a + 1]; ++k) {
             const std::uint32_t f = incidence_.faces[k];
-            if (face_mu2_[f] == 0) continue;
+            // A face is listed once per corner at a, side by side: its corners are walked once,
+            // or a face repeating a corner would count its sides there twice (and M would not
+            // be symmetric).
+            if (face_mu2_[f] == 0 || (k > incidence_.offsets[a] && incidence_.faces[k - 1] == f)) continue;
             const std::uint64_t begin = mesh_.face_offsets[f], end = mesh_.face_offsets[f + 1];
             for (std::uint64_t c = begin; c < end; ++c)
                 if (mesh_.face_indices[c] == a)

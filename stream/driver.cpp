@@ -96,15 +96,15 @@ void record_figures(const StreamReport& report, Manifest& manifest) {
 }  // namespace
 
 Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
-                        StreamReport& report, bool checksum) {
+                        StreamReport& report, bool staged) {
     const WorkBudget budget(report.memory_budget, options.patches.smooth.smooth_creases);
     Manifest manifest = plan(options);
     report.halo_rings = manifest.settings.rings;
     report.passes = manifest.passes;
 
     const InputScan scan = read_pass(input_path, work, options, budget, report);
-    record_input(scan, manifest, checksum);
-    SpatialPartition partition = partition_pass(scan, work, options, manifest.settings, budget, report);
+    record_input(scan, manifest, staged);
+    SpatialPartition partition = partition_pass(scan, work, options, manifest.settings, budget, report, staged);
     const auto route_start = std::chrono::steady_clock::now();
     route_pass(scan, work, partition, manifest.settings, budget, options);
     report.partition_seconds += seconds_since(route_start);

@@ -17,11 +17,12 @@ namespace gls::stream_detail {
 namespace {
 
 // Default patches: as large as the budget allows two in flight (the halo costs less: on a 1M
-// torus 10 patches solve 1.39M region vertices, 2 patches 1.08M), up to 2M, and at least 4, an
-// even number, so that two threads finish together. Never from the thread count: the output
-// must not depend on it.
-std::uint64_t default_patch_vertices(std::uint64_t n, const WorkBudget& budget) {
-    const std::uint64_t cap = budget.default_patch_cap();
+// torus 10 patches solve 1.39M region vertices, 2 patches 1.08M), up to 2M (staged: 200k, so
+// that a shard fits a small task whatever machine partitioned), and at least 4, an even
+// number, so that two threads finish together. Never from the thread count: the output must
+// not depend on it.
+std::uint64_t default_patch_vertices(std::uint64_t n, const WorkBudget& budget, bool staged) {
+    const std::uint64_t cap = std::min(budget.default_patch_cap(), staged ? staged_patch_cap : std::uint64_t{2000000});
     std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 4);
     count += count % 2;
     return std::max<std::uint64_t>(1000, (n + count - 1) / count);
@@ -123,10 +124,10 @@ void route_faces(const InputScan& scan, const WorkDirectory& work, const Spatial
 }  // namespace
 
 SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work, const StreamOptions& options,
-                                Settings& settings, const WorkBudget& budget, StreamReport& report) {
+                                Settings& settings, const WorkBudget& budget, StreamReport& report, bool staged) {
     const std::uint64_t n = scan.vertices;
     report.patch_vertices =
-        options.patches.patch_vertices ? options.patches.patch_vertices : default_patch_vertices(n, budget);
+        options.patches.patch_vertices ? options.patches.patch_vertices : default_patch_vertices(n, budget, staged);
     const auto start = std::chrono::steady_clock::now();
     report_progress(options, "partition", 0);
     const double margin = (settings.rings + 2) * std::min(scan.edge_max, 3 * scan.mean_edge());

@@ -24,6 +24,7 @@ public:
     explicit LocalIndex(const std::vector<VertexRecord>& vertices) {
         const std::uint64_t n = vertices.size();
         while (slots_ < 2 * n) slots_ *= 2;
+        while ((std::uint64_t{64} << run_bits_) < slots_) ++run_bits_;
         table_.assign(slots_, empty);
         for (std::uint64_t i = 0; i < n; ++i) {
             std::uint64_t h = slot_of(vertices[i].id);
@@ -44,12 +45,15 @@ public:
 private:
     static constexpr std::uint64_t empty = std::numeric_limits<std::uint64_t>::max();  // no index is 2^32 - 1
     // Runs of 64 consecutive ids share one run of slots (a scan's faces name nearby ids, so
-    // the probes stay in cache); the runs are scattered by a multiplicative hash.
+    // the probes stay in cache); the runs are scattered by a multiplicative hash's high bits
+    // (its low bits repeat for strided runs).
     std::uint64_t slot_of(std::uint32_t id) const {
-        const std::uint64_t run = static_cast<std::uint32_t>((id >> 6) * 0x9e3779b1u);  // wraps on purpose
+        const std::uint64_t product = (std::uint64_t{id} >> 6) * 0x9e3779b97f4a7c15ull;  // wraps on purpose
+        const std::uint64_t run = run_bits_ ? product >> (64 - run_bits_) : 0;
         return (run << 6 | (id & 63u)) & (slots_ - 1);
     }
     std::uint64_t slots_ = 2;
+    int run_bits_ = 0;  // log2(slots_ / 64), 0 for small tables
     std::vector<std::uint64_t> table_;
 };
 
@@ -140,8 +144,14 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
     const int in_flight = budget.patches_in_flight(manifest.patch_vertices, threads);
     std::uint64_t done = 0;
     // Fewer patches in flight than threads (large patches, a tight budget): the rest of the
-    // threads work inside each patch's solve.
-    omp_set_max_active_levels(2);
+    // threads work inside each patch's solve. The process's nesting level is put back after.
+    struct NestedLevels {
+        int saved = omp_get_max_active_levels();
+        NestedLevels() { omp_set_max_active_levels(std::max(saved, 2)); }
+        ~NestedLevels() { omp_set_max_active_levels(saved); }
+        NestedLevels(const NestedLevels&) = delete;
+        NestedLevels& operator=(const NestedLevels&) = delete;
+    } nested;
 #pragma omp parallel num_threads(in_flight)
     {
         omp_set_num_threads(std::max(1, threads / in_flight));

@@ -25,7 +25,7 @@ namespace gls {
 struct PatchOptions {
     SmoothOptions smooth;
     /// Core vertices per patch (about); 0 = from the memory budget and the vertex count (up to
-    /// 2M, at least 4 patches), never from the thread count.
+    /// 2M, staged runs 200k; at least 4 patches), never from the thread count.
     std::uint64_t patch_vertices = 0;
     int halo_rings = 0;  ///< R; 0 = default_halo_rings(lambda)
     int passes = 1;      ///< additive Schwarz passes (>= 1)

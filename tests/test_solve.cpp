@@ -566,37 +566,54 @@ TEST(Creases, FollowTheCubeEdgesAndNotASphere) {
 
 TEST(Creases, CreaseRowsKeepTheOperatorSymmetricPositiveDefinite) {
     const auto cube = test_meshes::synthetic(gls::SynthShape::cube, 8000, 0.3);
-    const Mesh& mesh = cube.noisy;
-    const std::uint64_t n = mesh.vertex_count();
-    const gls::Adjacency adjacency = gls::build_adjacency(mesh);
-    const gls::Creases creases = gls::find_creases(mesh, {});
-    ASSERT_GT(creases.side_count(), 0u);
-    const auto weights = gls::crease_weights(adjacency, creases, {});
-    gls::NormalOperator op(mesh, adjacency, weights, {}, 0.05, 5);
-    op.add_crease_rows(creases, 1.0, 0.5);
-    ASSERT_TRUE(op.coupled());
-    std::vector<double> p(3 * n), q(3 * n), mp, mq;
-    for (std::uint64_t i = 0; i < 3 * n; ++i) {
-        p[i] = std::sin(1.0 + 0.7 * static_cast<double>(i));
-        q[i] = std::cos(2.0 + 1.3 * static_cast<double>(i));
-    }
-    op.apply(p, mp);
-    op.apply(q, mq);
-    double qmp = 0, pmq = 0, pmp = 0, pp = 0;
-    for (std::uint64_t i = 0; i < 3 * n; ++i) {
-        qmp += q[i] * mp[i];
-        pmq += p[i] * mq[i];
-        pmp += p[i] * mp[i];
-        pp += p[i] * p[i];
-    }
-    EXPECT_NEAR(qmp, pmq, 1e-10 * std::fabs(qmp));
-    EXPECT_GT(pmp, 1e-4 * pp);
-    // A crease vertex's umbrella row still sums to zero.
-    for (std::uint64_t v = 0; v < n; ++v) {
-        double sum = 0;
-        for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e) sum += weights[e];
-        if (adjacency.offsets[v + 1] > adjacency.offsets[v]) {
-            EXPECT_NEAR(sum, 1.0, 1e-12);
+    // Also with a face that repeats a corner (a, a, b), trusted: it is listed twice at a, and
+    // its rows must still count once per side.
+    Mesh repeated = cube.noisy;
+    const std::uint32_t a = repeated.face_indices[0], b = repeated.face_indices[1];
+    repeated.face_indices.insert(repeated.face_indices.end(), {a, a, b});
+    repeated.face_offsets.push_back(repeated.face_indices.size());
+    for (const Mesh* mesh_ptr : {static_cast<const Mesh*>(&cube.noisy), static_cast<const Mesh*>(&repeated)}) {
+        const Mesh& mesh = *mesh_ptr;
+        const std::uint64_t n = mesh.vertex_count(), m = mesh.face_count();
+        const gls::Adjacency adjacency = gls::build_adjacency(mesh);
+        gls::Creases creases = gls::find_creases(mesh, {});
+        ASSERT_GT(creases.side_count(), 0u);
+        if (mesh_ptr == &repeated) {
+            creases.trusted_faces.resize(m, 0);
+            creases.trusted_faces[m - 1] = 1;
+            for (int d = 0; d < 3; ++d) creases.face_normals[3 * (m - 1) + d] = creases.face_normals[d];
+        }
+        const auto weights = gls::crease_weights(adjacency, creases, {});
+        gls::NormalOperator op(mesh, adjacency, weights, {}, 0.05, 5);
+        op.add_crease_rows(creases, 1.0, 0.5);
+        ASSERT_TRUE(op.coupled());
+        std::vector<double> p(3 * n), q(3 * n), mp, mq;
+        for (std::uint64_t i = 0; i < 3 * n; ++i) {
+            p[i] = std::sin(1.0 + 0.7 * static_cast<double>(i));
+            q[i] = std::cos(2.0 + 1.3 * static_cast<double>(i));
+        }
+        // Concentrated at the repeated corner and its far end too, so that their entries count.
+        p[3 * a] += 5, q[3 * b + 1] += 5;
+        op.apply(p, mp);
+        op.apply(q, mq);
+        double qmp = 0, pmq = 0, pmp = 0, pp = 0;
+        for (std::uint64_t i = 0; i < 3 * n; ++i) {
+            qmp += q[i] * mp[i];
+            pmq += p[i] * mq[i];
+            pmp += p[i] * mp[i];
+            pp += p[i] * p[i];
+        }
+        EXPECT_NEAR(qmp, pmq, 1e-10 * std::fabs(qmp)) << (mesh_ptr == &repeated ? "with a repeated corner" : "");
+        EXPECT_GT(pmp, 1e-4 * pp);
+        // A crease vertex's umbrella row still sums to zero.
+        for (std::uint64_t v = 0; v < n; ++v) {
+            double sum = 0;
+            for (std::uint64_t e = adjacency.offsets[v]; e < adjacency.offsets[v + 1]; ++e)
+                sum += weights.empty() ? 1.0 / static_cast<double>(adjacency.offsets[v + 1] - adjacency.offsets[v])
+                                       : weights[e];
+            if (adjacency.offsets[v + 1] > adjacency.offsets[v]) {
+                EXPECT_NEAR(sum, 1.0, 1e-12);
+            }
         }
     }
 }

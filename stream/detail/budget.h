@@ -9,6 +9,10 @@
 
 namespace gls::stream_detail {
 
+/// Largest default patch core of a staged run (gls partition): its shards may run in tasks
+/// of about 1 GB whatever machine partitioned.
+constexpr std::uint64_t staged_patch_cap = 200000;
+
 class WorkBudget {
 public:
     /// Resident bytes per core vertex of a patch being solved (its halo, mesh, solver and

@@ -42,9 +42,9 @@ InputScan read_pass(const std::string& input_path, const WorkDirectory& work, co
                     const WorkBudget& budget, StreamReport& report);
 
 /// partition: voxel counts of positions.bin, recursive bisection into patches, halo lists;
-/// checks the disk holds what routing and solving will write.
+/// checks the disk holds what routing and solving will write. `staged` as partition_work's.
 SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work, const StreamOptions& options,
-                                Settings& settings, const WorkBudget& budget, StreamReport& report);
+                                Settings& settings, const WorkBudget& budget, StreamReport& report, bool staged);
 
 /// route: every vertex to every patch whose halo may hold it (patches/P.vtx), then the
 /// input's faces likewise (patches/P.fac, a second read of the input: cheaper than spilling).
@@ -86,9 +86,10 @@ std::vector<std::uint32_t> all_patches(const Manifest& manifest);
 /// Reports `done` of `stage` (clamped to [0, 1]) if the options ask for progress.
 void report_progress(const StreamOptions& options, const char* stage, double done);
 
-/// Read, partition, route and boundary into `work`, and its manifest (with the input's size
-/// and checksum if `checksum`); returns the manifest.
+/// Read, partition, route and boundary into `work`, and its manifest; returns the manifest.
+/// `staged`: the shards may run elsewhere, within smaller budgets (default patches stay at
+/// most staged_patch_cap), and later stages check the input's size and checksum.
 Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
-                        StreamReport& report, bool checksum);
+                        StreamReport& report, bool staged);
 
 }  // namespace gls::stream_detail
