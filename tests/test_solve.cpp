@@ -593,7 +593,8 @@ TEST(Creases, CreaseRowsKeepTheOperatorSymmetricPositiveDefinite) {
             q[i] = std::cos(2.0 + 1.3 * static_cast<double>(i));
         }
         // Concentrated at the repeated corner and its far end too, so that their entries count.
-        p[3 * a] += 5, q[3 * b + 1] += 5;
+        p[3 * std::uint64_t{a}] += 5;
+        q[3 * std::uint64_t{b} + 1] += 5;
         op.apply(p, mp);
         op.apply(q, mq);
         double qmp = 0, pmq = 0, pmp = 0, pp = 0;
