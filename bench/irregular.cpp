@@ -49,7 +49,7 @@ double radius_error(gls::SynthShape shape, const gls::Mesh& clean, const gls::Me
 void row(const char* shape, const char* variant, const gls::SynthMeshes& meshes, gls::SynthShape kind,
          const gls::Mesh& result, double seconds) {
     const gls::Comparison c = gls::compare_meshes(result, meshes.clean);
-    std::printf("%-9s %-18s %9.4f %+10.4f %+9.2f %8.3f\n", shape, variant, c.surface_rms_h, c.mean_signed_offset_h,
+    std::printf("%-9s %-27s %9.4f %+10.4f %+9.2f %8.3f\n", shape, variant, c.surface_rms_h, c.mean_signed_offset_h,
                 100 * radius_error(kind, meshes.clean, result), seconds);
 }
 
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
     std::printf("gls_irregular: %llu vertices, noise %.2f h along the normals, seed %llu\n",
                 static_cast<unsigned long long>(synth.vertices), synth.noise,
                 static_cast<unsigned long long>(synth.seed));
-    std::printf("%-9s %-18s %9s %10s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%", "seconds");
+    std::printf("%-9s %-27s %9s %10s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%", "seconds");
     for (const auto& [name, kind] :
          {std::pair{"plate", gls::SynthShape::plate}, {"cylinder", gls::SynthShape::cylinder}}) {
         synth.shape = kind;
@@ -85,9 +85,10 @@ int main(int argc, char** argv) {
                 static_cast<double>(meshes.clean.face_count()));
         row(name, "input", meshes, kind, meshes.noisy, 0);
         for (const bool creases : {false, true})
-            for (const auto& [label, weights] : {std::pair{"uniform", gls::LaplacianWeights::uniform},
-                                                 {"cotangent", gls::LaplacianWeights::cotangent},
-                                                 {"edge", gls::LaplacianWeights::edge_length}}) {
+            for (const gls::LaplacianWeights weights :
+                 {gls::LaplacianWeights::automatic, gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
+                  gls::LaplacianWeights::edge_length, gls::LaplacianWeights::smoothed_cotangent}) {
+                const char* label = gls::weights_name(weights);
                 gls::SmoothOptions options;
                 options.weights = weights;
                 options.smooth_creases = creases;

@@ -273,12 +273,16 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 "terms: low-confidence vertices are smoothed more (normalised to a mean of 1, so lambda keeps its "
                 "meaning)",
                 [&run](const std::string&, const std::string& value) { run.confidence = value; });
-    table.value("--weights", "W", "uniform (default) | cotangent | edge : umbrella weights, normalised to 1",
+    table.value("--weights", "W",
+                "auto (default) | uniform | cotangent | edge | smoothed-cotangent : umbrella weights, normalised to "
+                "1. auto: uniform (the paper's, best on scans), or smoothed-cotangent (cotangent weights of a copy "
+                "smoothed twice) when over 10% of the faces are long thin triangles, as CAD exports have",
                 [&options](const std::string&, const std::string& w) {
-                    if (w == "uniform") options.weights = gls::LaplacianWeights::uniform;
-                    else if (w == "cotangent") options.weights = gls::LaplacianWeights::cotangent;
-                    else if (w == "edge") options.weights = gls::LaplacianWeights::edge_length;
-                    else throw UsageError("--weights: '" + w + "' is not uniform, cotangent or edge");
+                    try {
+                        options.weights = gls::weights_from_name(w);
+                    } catch (const gls::InputError& e) {
+                        throw UsageError(std::string("--") + e.what());
+                    }
                 });
     if (!staged)
         table.value("--solver", "S",
@@ -418,7 +422,9 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
         std::string line =
             "gls: " + counted(r.vertices, "vertex", "vertices") + ", " + counted(r.faces, "face", "faces") + decoded +
             (r.welded_corners ? " (" + counted(r.welded_corners, "STL corner", "STL corners") + " welded)" : "") +
-            ", noise " + fixed_text(r.noise_h, 3) + " h, ";
+            ", noise " + fixed_text(r.noise_h, 3) + " h, " +
+            (r.weights == gls::LaplacianWeights::uniform ? ""
+                                                         : gls::weights_name(r.weights) + std::string(" weights, "));
         if (r.out_of_core)
             line += "out of core in " + counted(r.patches, "patch", "patches") + " (halo " +
                     counted(r.halo_rings, "ring", "rings") + ", " + counted(r.passes, "pass", "passes") + "), up to " +

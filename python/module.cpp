@@ -48,13 +48,6 @@ py::array_t<double> positions_array(const std::vector<double>& positions) {
     return out;
 }
 
-gls::LaplacianWeights weights_of(const std::string& weights) {
-    if (weights == "uniform") return gls::LaplacianWeights::uniform;
-    if (weights == "cotangent") return gls::LaplacianWeights::cotangent;
-    if (weights == "edge") return gls::LaplacianWeights::edge_length;
-    throw gls::InputError("weights: '" + weights + "' is not uniform, cotangent or edge");
-}
-
 // Runs `work` without the GIL and with `threads` OpenMP threads (0: as it was).
 template <typename Work>
 auto released(int threads, Work&& work) {
@@ -114,7 +107,7 @@ py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, cons
     gls::SmoothOptions options;
     options.barycenter_weight = lam;
     options.feature_weight = omega;
-    options.weights = weights_of(weights);
+    options.weights = gls::weights_from_name(weights);
     options.smooth_creases = features == "auto";
     const SharedCallback callback = share(progress);
     options.progress = progress_of(callback);
@@ -151,7 +144,7 @@ std::string smooth_file(const std::string& input, const std::string& output, con
         const std::string key = key_object.cast<std::string>();
         if (key == "lam") smoothing.barycenter_weight = value.cast<double>();
         else if (key == "omega") smoothing.feature_weight = value.cast<double>();
-        else if (key == "weights") smoothing.weights = weights_of(value.cast<std::string>());
+        else if (key == "weights") smoothing.weights = gls::weights_from_name(value.cast<std::string>());
         else if (key == "features") options.features = value.cast<std::string>();
         else if (key == "fixed") options.fixed_file = value.cast<std::string>();
         else if (key == "confidence") options.confidence = value.cast<std::string>();

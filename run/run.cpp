@@ -139,19 +139,25 @@ void add_convergence_warning(RunReport& report) {
 }
 
 // Long thin triangles: uniform weights pull each vertex towards its neighbours' centroid,
-// which is far from it along the surface (measured on a CAD-style block with holes at noise
-// 0.3 h: RMS distance 0.42 h against 0.24 h before smoothing, holes 49% wider; cotangent
-// weights: 0.15 h, 7%).
+// which is far from it along the surface. Measured on the CAD-style block with holes of `gls
+// synth plate` at noise 0.3 h (bench/irregular.cpp): RMS distance 0.42 h against 0.24 h before
+// smoothing, holes 49% wider; smoothed cotangent weights (the default there): 0.15 h, 6%.
 void add_triangulation_warning(RunReport& report) {
     if (report.faces == 0) return;
     const double share = static_cast<double>(report.thin_faces) / static_cast<double>(report.faces);
     if (share <= irregular_thin_share) return;
-    char text[400];
+    const bool smoothed = report.weights == LaplacianWeights::smoothed_cotangent;
+    char text[512];
     std::snprintf(text, sizeof text,
                   "%.0f%% of the faces are long thin triangles (longest side over %g times its altitude, as CAD "
-                  "exports have): uniform weights pull vertices along the surface there, widening holes and "
-                  "shrinking the part; --weights cotangent does better on such meshes, remeshing better still",
-                  100 * share, thin_face_aspect);
+                  "exports have): %s",
+                  100 * share, thin_face_aspect,
+                  smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the shape; "
+                             "sharp rims still round and round holes may widen by several percent; remeshing to "
+                             "even triangles does better"
+                           : "these weights pull vertices along the surface there, widening holes and shrinking the "
+                             "part; --weights auto (the default) uses smoothed-cotangent on such meshes, remeshing "
+                             "does better still");
     report.warnings.emplace_back(text);
 }
 
@@ -161,6 +167,7 @@ RunReport from_stream(const StreamReport& r) {
     report.vertices = r.vertices;
     report.faces = r.faces;
     report.thin_faces = r.thin_faces;
+    report.weights = r.weights;
     report.noise_h = r.noise_h;
     report.faces_from = r.faces_from;
     report.feature_vertices = r.feature_vertices;
@@ -260,6 +267,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();
     report.thin_faces = thin_faces(mesh);
+    report.weights = resolve_weights(options.patches.smooth.weights, report.thin_faces, report.faces);
     report.noise_h = estimate_noise(mesh).sigma_h();
     phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) +
                        " faces (" + report.input_format + ")");
@@ -270,6 +278,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.seconds.features = seconds_since(clock);
     phase(options, "smoothing");
     SmoothOptions smoothing = options.patches.smooth;
+    smoothing.weights = report.weights;
     smoothing.progress = options.progress;
     const SmoothResult result = smooth(mesh, constraints, smoothing);
     phase(options, "solved: " + std::to_string(result.iterations) + " iterations");
@@ -458,10 +467,7 @@ JsonObject options_json(const RunOptions& o) {
     SmoothOptions smooth = o.patches.smooth;
     for_each_smoothing_field(smooth, [&json](const char* key, const char*, auto& value) {
         using T = std::decay_t<decltype(value)>;
-        if constexpr (std::is_same_v<T, LaplacianWeights>)
-            json.text(key, value == LaplacianWeights::uniform     ? "uniform"
-                           : value == LaplacianWeights::cotangent ? "cotangent"
-                                                                  : "edge");
+        if constexpr (std::is_same_v<T, LaplacianWeights>) json.text(key, weights_name(value));
         else if constexpr (std::is_same_v<T, Preconditioner>)
             json.text(key, value == Preconditioner::automatic ? "auto"
                            : value == Preconditioner::jacobi  ? "jacobi"
@@ -503,7 +509,7 @@ std::string report_json(const RunReport& r) {
     seconds.number("write", r.seconds.write).number("total", r.seconds.total);
     iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
     json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
-    json.count("thin_faces", r.thin_faces).number("noise_h", r.noise_h);
+    json.count("thin_faces", r.thin_faces).text("weights_used", weights_name(r.weights)).number("noise_h", r.noise_h);
     json.count("welded_corners", r.welded_corners);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);

@@ -56,6 +56,8 @@ struct RunReport {
     /// Faces with face_aspect() above thin_face_aspect (long thin triangles, as CAD exports
     /// have); above irregular_thin_share of the faces the run warns.
     std::uint64_t thin_faces = 0;
+    /// The umbrella weighting used: the requested one, `automatic` resolved (resolve_weights()).
+    LaplacianWeights weights = LaplacianWeights::uniform;
     /// The scan's noise, estimated from local fits (estimate_noise()), in units of its mean
     /// side length with the noise's lengthening taken out.
     double noise_h = 0;

@@ -9,6 +9,7 @@
 #include <numeric>
 
 #include <omp.h>
+#include <utility>
 
 #include "gls.h"
 #include "internal.h"
@@ -140,9 +141,66 @@ std::uint64_t Adjacency::entry(std::uint32_t a, std::uint32_t b) const {
     return static_cast<std::uint64_t>(std::lower_bound(first, last, b) - neighbours.begin());
 }
 
+LaplacianWeights resolve_weights(LaplacianWeights requested, std::uint64_t thin_faces, std::uint64_t faces) {
+    if (requested != LaplacianWeights::automatic) return requested;
+    return static_cast<double>(thin_faces) > irregular_thin_share * static_cast<double>(faces)
+               ? LaplacianWeights::smoothed_cotangent
+               : LaplacianWeights::uniform;
+}
+
+namespace {
+
+constexpr std::pair<LaplacianWeights, const char*> weight_names[] = {
+    {LaplacianWeights::uniform, "uniform"},  {LaplacianWeights::cotangent, "cotangent"},
+    {LaplacianWeights::edge_length, "edge"}, {LaplacianWeights::smoothed_cotangent, "smoothed-cotangent"},
+    {LaplacianWeights::automatic, "auto"},
+};
+
+// `steps` explicit steps x_i <- (x_i + sum_j w_ij x_j) / 2 with the fixed weights `w`.
+std::vector<double> presmoothed(const Adjacency& adjacency, const std::vector<double>& w, std::vector<double> x,
+                                int steps) {
+    const std::int64_t n = static_cast<std::int64_t>(adjacency.offsets.size() - 1);
+    std::vector<double> next(x.size());
+    for (int step = 0; step < steps; ++step) {
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t v = 0; v < n; ++v) {
+            const std::uint64_t begin = adjacency.offsets[v], end = adjacency.offsets[v + 1];
+            double sum[3] = {0, 0, 0};
+            for (std::uint64_t e = begin; e < end; ++e)
+                for (int c = 0; c < 3; ++c) sum[c] += w[e] * x[3 * std::size_t{adjacency.neighbours[e]} + c];
+            for (int c = 0; c < 3; ++c) next[3 * v + c] = begin == end ? x[3 * v + c] : 0.5 * (x[3 * v + c] + sum[c]);
+        }
+        x.swap(next);
+    }
+    return x;
+}
+
+}  // namespace
+
+const char* weights_name(LaplacianWeights kind) {
+    for (const auto& [value, name] : weight_names)
+        if (value == kind) return name;
+    return "unknown";
+}
+
+LaplacianWeights weights_from_name(const std::string& name) {
+    std::string choices;
+    for (const auto& [value, known] : weight_names) {
+        if (name == known) return value;
+        choices += std::string(choices.empty() ? "" : ", ") + known;
+    }
+    throw InputError("weights: '" + name + "' is not one of " + choices);
+}
+
 std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double>& positions,
                                       const Adjacency& adjacency, LaplacianWeights kind) {
+    kind = resolve_weights(kind, kind == LaplacianWeights::automatic ? thin_faces(mesh) : 0, mesh.face_count());
     if (kind == LaplacianWeights::uniform) return {};
+    if (kind == LaplacianWeights::smoothed_cotangent) {
+        const std::vector<double> first = laplacian_weights(mesh, positions, adjacency, LaplacianWeights::cotangent);
+        return laplacian_weights(mesh, presmoothed(adjacency, first, positions, presmoothing_steps), adjacency,
+                                 LaplacianWeights::cotangent);
+    }
     const std::uint64_t n = mesh.vertex_count();
     std::vector<double> w(adjacency.neighbours.size(), 0.0);
     const double* x = positions.data();

@@ -32,7 +32,26 @@ enum class LaplacianWeights : std::uint8_t {
     uniform,      ///< w_ij = 1 / deg(i) (the paper's default)
     cotangent,    ///< (cot a_ij + cot b_ij), negative values clamped to 0, normalised to sum 1
     edge_length,  ///< 1 / |x_i - x_j|, normalised to sum 1
+    /// Cotangent weights of the positions after presmoothing_steps explicit cotangent steps
+    /// x_i <- (x_i + sum_j w_ij x_j) / 2: noise of a few tenths of h bends a long thin
+    /// triangle's angles less once the surface is a little smoother (bench/irregular.cpp).
+    smoothed_cotangent,
+    /// uniform, or smoothed_cotangent on an irregular mesh (more than irregular_thin_share of
+    /// its faces thin); see resolve_weights().
+    automatic,
 };
+/// Explicit smoothing steps before smoothed_cotangent's weights are taken: 2 measured best on
+/// the CAD-style plate and cylinder of `gls synth` (more steps round their rims).
+inline constexpr int presmoothing_steps = 2;
+/// The weighting `requested` stands for on a mesh with `thin_faces` thin faces of `faces`:
+/// automatic becomes uniform (the paper's, best on scans: under 5% thin faces) or, above
+/// irregular_thin_share, smoothed_cotangent; any other kind is itself. Out of core the counts
+/// are the whole scan's, so every patch uses the same kind.
+LaplacianWeights resolve_weights(LaplacianWeights requested, std::uint64_t thin_faces, std::uint64_t faces);
+/// The weighting's name in options and reports: uniform, cotangent, edge, smoothed-cotangent, auto.
+const char* weights_name(LaplacianWeights kind);
+/// The weighting named `name` (as weights_name() gives); throws gls::InputError naming the choices.
+LaplacianWeights weights_from_name(const std::string& name);
 
 enum class SolverKind : std::uint8_t { conjugate_gradient, direct };
 /// CG preconditioner: Jacobi (the diagonal, matrix free) or incomplete Cholesky IC(0) of the
@@ -104,7 +123,7 @@ Creases find_creases(const Mesh& mesh, const CreaseOptions& options, const Progr
 struct SmoothOptions {
     double barycenter_weight = 0.05;  ///< lambda: larger keeps more detail (paper: 0.03-0.3)
     double feature_weight = 5.0;      ///< omega: 5 almost interpolates feature vertices, 1 lets them drift
-    LaplacianWeights weights = LaplacianWeights::uniform;
+    LaplacianWeights weights = LaplacianWeights::automatic;  ///< w_ij of the umbrella L
     SolverKind solver = SolverKind::conjugate_gradient;
     double tolerance = 1e-9;              ///< CG stop: |b - M X'|_F <= tolerance * |b|_F (positions centred);
                                           ///< 1e-9 keeps real scans within 1e-5..4e-5 h of the direct solve
@@ -280,7 +299,8 @@ Adjacency build_adjacency(const Mesh& mesh);
 
 /// Normalised umbrella weights w_ij, one per adjacency entry (sum_j w_ij = 1 in each row),
 /// from `positions` (3n). Uniform weights return an empty vector: w_ij = 1 / deg(i) needs no
-/// storage. Rows whose cotangent or edge weights degenerate fall back to uniform.
+/// storage. Rows whose cotangent or edge weights degenerate fall back to uniform. `automatic`
+/// is resolved from `mesh`'s own thin faces (resolve_weights()).
 std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double>& positions,
                                       const Adjacency& adjacency, LaplacianWeights kind);
 

@@ -69,6 +69,7 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
     const PatchSystem system = patch_system(input, incidence, ring, boundary, held, settings);
 
     SmoothOptions options = settings.smooth;
+    options.weights = settings.weights;
     options.smooth_boundaries = false;  // done for the whole scan first
     options.progress = nullptr;
     const SmoothResult solved = smooth(system.mesh, system.constraints, options);

@@ -55,10 +55,11 @@ struct StreamOptions {
 };
 
 struct StreamReport {
-    std::uint64_t vertices = 0, faces = 0;  ///< faces: polygons, or triangles decoded from strips
-    std::string faces_from;                 ///< the input's face element: "face", "tristrips", "none"
-    std::uint64_t thin_faces = 0;           ///< faces with face_aspect() above thin_face_aspect
-    double noise_h = 0;                     ///< estimate_noise() of the scan, in its h
+    std::uint64_t vertices = 0, faces = 0;                 ///< faces: polygons, or triangles decoded from strips
+    std::string faces_from;                                ///< the input's face element: "face", "tristrips", "none"
+    std::uint64_t thin_faces = 0;                          ///< faces with face_aspect() above thin_face_aspect
+    LaplacianWeights weights = LaplacianWeights::uniform;  ///< the weighting the patches used
+    double noise_h = 0;                                    ///< estimate_noise() of the scan, in its h
     std::uint64_t patches = 0;
     std::uint64_t patch_vertices = 0;  ///< the core size aimed at
     int halo_rings = 0, passes = 0;

@@ -91,6 +91,7 @@ void manifest_fields(M& manifest, Field field) {
     field("blend_rings", manifest.settings.blend_rings);
     field("any_feature", manifest.settings.any_feature);
     field("confidence_mean", manifest.settings.confidence_mean);
+    field("weights_used", manifest.settings.weights);
     for_each_smoothing_field(manifest.settings.smooth,
                              [&](const char* key, const char*, auto& value) { field(key, value); });
 }
@@ -238,6 +239,7 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.vertices = manifest.vertices;
     report.faces = manifest.faces;
     report.thin_faces = manifest.thin_faces;
+    report.weights = manifest.settings.weights;
     report.noise_h = manifest.noise_h;
     report.patches = manifest.settings.patches;
     report.patch_vertices = manifest.patch_vertices;

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/geometry.h"
+#include "io/mesh_formats.h"
 #include "io/ply.h"
 #include "meshes.h"
 #include "run/run.h"
@@ -213,6 +214,63 @@ TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {
     const gls::RunReport torus = gls::smooth_file(path("in.ply"), path("c.ply"), automatic);
     EXPECT_EQ(torus.thin_faces, 0u);
     EXPECT_TRUE(torus.warnings.empty());
+}
+
+// The default weighting is chosen once for the whole scan from its thin faces: smoothed
+// cotangent on a CAD-style part, where it ends nearer the clean surface than the noisy input
+// (uniform weights end further); uniform on a scan-like mesh. Out of core the same to 1e-4 h,
+// on a part of thin triangles wide enough for 32+ patches (the plate's fans reach across it, so
+// it stays one patch).
+TEST_F(RunLayer, AutomaticWeightsFollowTheTriangulationAlikeInCoreAndOutOfCore) {
+    gls::SynthOptions synth;
+    synth.shape = gls::SynthShape::plate;
+    synth.vertices = 3000;
+    synth.noise = 0.3;
+    gls::write_synthetic(synth, path("plate.ply"), path("plate_clean.ply"));
+    auto mesh = [&](const char* name) { return gls::extract_mesh(gls::read_ply(path(name)), name); };
+    const gls::Mesh clean = mesh("plate_clean.ply");
+    const gls::RunReport plate = gls::smooth_file(path("plate.ply"), path("a.ply"), gls::RunOptions());
+    EXPECT_EQ(plate.weights, gls::LaplacianWeights::smoothed_cotangent);
+    const double input_rms = gls::compare_meshes(mesh("plate.ply"), clean).surface_rms_h;
+    EXPECT_LT(gls::compare_meshes(mesh("a.ply"), clean).surface_rms_h, input_rms);
+    gls::RunOptions uniform;
+    uniform.patches.smooth.weights = gls::LaplacianWeights::uniform;
+    EXPECT_EQ(gls::smooth_file(path("plate.ply"), path("u.ply"), uniform).weights, gls::LaplacianWeights::uniform);
+    EXPECT_GT(gls::compare_meshes(mesh("u.ply"), clean).surface_rms_h, input_rms);
+    EXPECT_EQ(gls::smooth_file(path("in.ply"), path("c.ply"), gls::RunOptions()).weights,
+              gls::LaplacianWeights::uniform);
+
+    // A noisy wavy sheet of 20:1 cells split into triangles, with double positions.
+    const int columns = 900, rows = 45;
+    std::vector<double> positions;
+    std::vector<std::vector<std::uint32_t>> faces;
+    std::uint64_t state = 12345;
+    auto noise = [&] {
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        return 0.02 * (static_cast<double>(state >> 11) / 9007199254740992.0 - 0.5);
+    };
+    for (int j = 0; j < rows; ++j)
+        for (int i = 0; i < columns; ++i) {
+            const double x = 0.05 * i, y = 1.0 * j;
+            positions.insert(positions.end(), {x, y, 0.3 * std::sin(0.2 * x) * std::sin(0.2 * y) + noise()});
+        }
+    for (int j = 0; j + 1 < rows; ++j)
+        for (int i = 0; i + 1 < columns; ++i) {
+            const std::uint32_t a = j * columns + i, b = a + 1, c = a + columns, d = c + 1;
+            faces.push_back({a, b, d});
+            faces.push_back({a, d, c});
+        }
+    const gls::Mesh sheet = test_meshes::from(positions, faces);
+    gls::write_ply(gls::ply_of_mesh(sheet, sheet.positions), path("sheet.ply"), gls::PlyFormat::binary_little_endian);
+    const auto [in_core, streamed] = both_modes("sheet.ply", 600);
+    EXPECT_EQ(in_core.weights, gls::LaplacianWeights::smoothed_cotangent);
+    EXPECT_EQ(streamed.weights, gls::LaplacianWeights::smoothed_cotangent);
+    EXPECT_GE(streamed.patches, 32u);
+    const gls::Mesh a = mesh("a.ply"), b = mesh("b.ply");
+    double worst = 0;
+    for (std::size_t i = 0; i < a.positions.size(); ++i)
+        worst = std::max(worst, std::abs(a.positions[i] - b.positions[i]));
+    EXPECT_LT(worst, 1e-4 * gls::mean_edge_length(sheet));
 }
 
 // A scan whose confidence marks a noisier half: weighting by it comes closer to the clean

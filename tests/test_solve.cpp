@@ -159,6 +159,7 @@ TEST(Gls, MatchesDenseLeastSquaresFromTheDefinition) {
             SmoothOptions options = with(lambda);
             options.smooth_boundaries = false;
             options.feature_weight = 2.0;
+            options.weights = gls::LaplacianWeights::uniform;  // the reference's (automatic picks per mesh)
             const auto reference = dense_reference(c.mesh, constraints.feature, constraints.fixed, lambda, 2.0);
             const auto direct = gls::smooth(c.mesh, constraints, options);
             EXPECT_LT(max_difference(direct.positions, reference), 1e-9) << c.name << " lambda " << lambda;
@@ -185,8 +186,8 @@ std::vector<Mesh> property_meshes() {
 
 TEST(Gls, LaplacianRowsSumToZeroForEveryWeighting) {
     for (const Mesh& mesh : property_meshes())
-        for (auto weights :
-             {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent, gls::LaplacianWeights::edge_length}) {
+        for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
+                             gls::LaplacianWeights::edge_length, gls::LaplacianWeights::smoothed_cotangent}) {
             const gls::Adjacency adjacency = gls::build_adjacency(mesh);
             const gls::SparseMatrix l =
                 gls::laplacian(adjacency, gls::laplacian_weights(mesh, mesh.positions, adjacency, weights));
@@ -201,6 +202,23 @@ TEST(Gls, LaplacianRowsSumToZeroForEveryWeighting) {
                 EXPECT_NEAR(sum, 0.0, 1e-12);
             }
         }
+}
+
+TEST(Gls, WeightingsAreNamedAndAutomaticFollowsTheThinFaces) {
+    using W = gls::LaplacianWeights;
+    for (W kind : {W::uniform, W::cotangent, W::edge_length, W::smoothed_cotangent, W::automatic})
+        EXPECT_EQ(gls::weights_from_name(gls::weights_name(kind)), kind);
+    try {
+        gls::weights_from_name("cot");
+        ADD_FAILURE() << "no error for an unknown weighting";
+    } catch (const gls::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("'cot' is not one of uniform, cotangent"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(gls::resolve_weights(W::automatic, 10, 100), W::uniform);
+    EXPECT_EQ(gls::resolve_weights(W::automatic, 11, 100), W::smoothed_cotangent);
+    EXPECT_EQ(gls::resolve_weights(W::automatic, 0, 0), W::uniform);
+    EXPECT_EQ(gls::resolve_weights(W::cotangent, 0, 100), W::cotangent);
+    EXPECT_EQ(gls::resolve_weights(W::uniform, 100, 100), W::uniform);
 }
 
 TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
@@ -228,7 +246,8 @@ TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
 
 TEST(Gls, MatrixFreeOperatorEqualsTheAssembledMatrix) {
     for (const Mesh& mesh : property_meshes())
-        for (auto kind : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent}) {
+        for (auto kind : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
+                          gls::LaplacianWeights::smoothed_cotangent}) {
             const std::uint64_t n = mesh.vertex_count();
             const gls::Adjacency adjacency = gls::build_adjacency(mesh);
             const auto weights = gls::laplacian_weights(mesh, mesh.positions, adjacency, kind);

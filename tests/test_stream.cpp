@@ -171,8 +171,8 @@ TEST(HardInput, DegenerateButValidMeshesSmoothWithoutNaN) {
     meshes.push_back({"only boundary", test_meshes::strip(5)});
     meshes.push_back({"empty", from({}, {})});
     for (const auto& [name, mesh] : meshes)
-        for (auto weights :
-             {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent, gls::LaplacianWeights::edge_length})
+        for (auto weights : {gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
+                             gls::LaplacianWeights::edge_length, gls::LaplacianWeights::smoothed_cotangent})
             for (int mode = 0; mode < 3; ++mode) {
                 gls::PatchOptions options = patched(0.05, 2);
                 options.smooth.weights = weights;

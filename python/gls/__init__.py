@@ -77,7 +77,7 @@ def _is_open3d(mesh):
     return hasattr(mesh, "vertices") and hasattr(mesh, "triangles")
 
 
-def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=None, weights="uniform",
+def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=None, weights="auto",
            threads=None, progress=None):
     """Smooths a mesh by Global Laplacian Smoothing.
 
@@ -91,7 +91,8 @@ def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=No
         point features, held); or a boolean mask (n,) or index list of feature vertices.
     fixed: boolean mask or index list of vertices held exactly where they are (a float array of
         one value per vertex, such as a property from read_ply, marks the non-zero ones).
-    weights: "uniform" (the paper's), "cotangent" or "edge".
+    weights: "auto" (uniform, the paper's, or "smoothed-cotangent" when over 10% of the faces
+        are long thin triangles), "uniform", "cotangent", "edge" or "smoothed-cotangent".
     threads: OpenMP threads for this call (None: all).
     progress: callable(stage, fraction), called now and then during long solves.
     Returns the smoothed (n, 3) positions in the input's float type (or a new Open3D mesh).
