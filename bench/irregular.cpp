@@ -2,13 +2,19 @@
 // For `gls synth plate` (a block with six through-holes, fans of long thin triangles) and
 // `gls synth cylinder` (fanned caps, one row of tall side triangles), noise 0.3 h along the
 // normals: RMS distance to the clean surface, mean signed offset (negative = shrinkage), the
-// holes' (or the cylinder's) mean radius against the clean one, and time, per weighting.
+// holes' (or the cylinder's) size against the clean ones (mean radius, the radius of the rim
+// loops' area, the loops' length), and time, per weighting.
 //   gls_irregular [--vertices 8600] [--noise 0.3] [--seed 1]
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/geometry.h"
 #include "solve/gls.h"
@@ -32,25 +38,52 @@ bool circle_of(gls::SynthShape shape, const double* p, double centre[2], double&
     return std::abs(std::hypot(p[0] - centre[0], p[1] - centre[1]) - radius) < 1e-4;
 }
 
-// Mean radius of the circle vertices of `result` over the clean radius, minus one.
-double radius_error(gls::SynthShape shape, const gls::Mesh& clean, const gls::Mesh& result) {
-    double sum = 0, truth = 0, count = 0;
+struct HoleSize {
+    double radius = 0;       // mean distance of the circle vertices from the axis, over the clean one, minus 1
+    double loop_length = 0;  // length of the circle loops (vertices in their clean order), same
+    double area_radius = 0;  // sqrt(area / pi) of the loops projected along the axis, same
+};
+
+// The circles (hole rims, cylinder rims) of `result`, measured against the clean ones.
+HoleSize hole_size(gls::SynthShape shape, const gls::Mesh& clean, const gls::Mesh& result) {
+    std::map<std::array<double, 3>, std::vector<std::pair<double, std::uint64_t>>> loops;
+    double distance = 0, truth = 0;
     for (std::uint64_t v = 0; v < clean.vertex_count(); ++v) {
         double centre[2], radius;
-        if (!circle_of(shape, &clean.positions[3 * v], centre, radius)) continue;
+        const double* p = &clean.positions[3 * v];
+        if (!circle_of(shape, p, centre, radius)) continue;
         const double* q = &result.positions[3 * v];
-        sum += std::hypot(q[0] - centre[0], q[1] - centre[1]);
+        distance += std::hypot(q[0] - centre[0], q[1] - centre[1]);
         truth += radius;
-        ++count;
+        loops[{centre[0], centre[1], p[2]}].push_back({std::atan2(p[1] - centre[1], p[0] - centre[0]), v});
     }
-    return count > 0 ? sum / truth - 1 : 0.0;
+    double length[2] = {0, 0}, area[2] = {0, 0};
+    for (auto& [key, loop] : loops) {
+        std::sort(loop.begin(), loop.end());
+        for (int which = 0; which < 2; ++which) {
+            const gls::Mesh& mesh = which ? result : clean;
+            for (std::size_t k = 0; k < loop.size(); ++k) {
+                const double* a = &mesh.positions[3 * loop[k].second];
+                const double* b = &mesh.positions[3 * loop[(k + 1) % loop.size()].second];
+                length[which] += std::hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+                area[which] += 0.5 * ((a[0] - key[0]) * (b[1] - key[1]) - (b[0] - key[0]) * (a[1] - key[1]));
+            }
+        }
+    }
+    HoleSize size;
+    if (truth == 0) return size;
+    size.radius = distance / truth - 1;
+    size.loop_length = length[1] / length[0] - 1;
+    size.area_radius = std::sqrt(std::abs(area[1] / area[0])) - 1;
+    return size;
 }
 
 void row(const char* shape, const char* variant, const gls::SynthMeshes& meshes, gls::SynthShape kind,
          const gls::Mesh& result, double seconds) {
     const gls::Comparison c = gls::compare_meshes(result, meshes.clean);
-    std::printf("%-9s %-27s %9.4f %+10.4f %+9.2f %8.3f\n", shape, variant, c.surface_rms_h, c.mean_signed_offset_h,
-                100 * radius_error(kind, meshes.clean, result), seconds);
+    const HoleSize hole = hole_size(kind, meshes.clean, result);
+    std::printf("%-9s %-27s %9.4f %+10.4f %+9.2f %+9.2f %+9.1f %8.3f\n", shape, variant, c.surface_rms_h,
+                c.mean_signed_offset_h, 100 * hole.radius, 100 * hole.area_radius, 100 * hole.loop_length, seconds);
 }
 
 }  // namespace
@@ -72,7 +105,8 @@ int main(int argc, char** argv) {
     std::printf("gls_irregular: %llu vertices, noise %.2f h along the normals, seed %llu\n",
                 static_cast<unsigned long long>(synth.vertices), synth.noise,
                 static_cast<unsigned long long>(synth.seed));
-    std::printf("%-9s %-27s %9s %10s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%", "seconds");
+    std::printf("%-9s %-27s %9s %10s %9s %9s %9s %8s\n", "shape", "weights", "rms_h", "offset_h", "radius_%",
+                "area_r_%", "loop_%", "seconds");
     for (const auto& [name, kind] :
          {std::pair{"plate", gls::SynthShape::plate}, {"cylinder", gls::SynthShape::cylinder}}) {
         synth.shape = kind;
@@ -84,6 +118,16 @@ int main(int argc, char** argv) {
             100.0 * static_cast<double>(gls::thin_faces(meshes.clean)) /
                 static_cast<double>(meshes.clean.face_count()));
         row(name, "input", meshes, kind, meshes.noisy, 0);
+        {
+            // The energy's own bound: the clean part with its exact cotangent weights still moves
+            // wherever L x is not harmonic (its sharp rims), whatever the noise.
+            gls::SmoothOptions options;
+            options.weights = gls::LaplacianWeights::cotangent;
+            const auto start = std::chrono::steady_clock::now();
+            gls::Mesh result = meshes.clean;
+            result.positions = gls::smooth(meshes.clean, {}, options).positions;
+            row(name, "clean input, cotangent", meshes, kind, result, gls::seconds_since(start));
+        }
         for (const bool creases : {false, true})
             for (const gls::LaplacianWeights weights :
                  {gls::LaplacianWeights::automatic, gls::LaplacianWeights::uniform, gls::LaplacianWeights::cotangent,
