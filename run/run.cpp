@@ -155,9 +155,13 @@ void add_triangulation_warning(RunReport& report) {
                   smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the shape; "
                              "sharp rims still round and round holes may widen by several percent; remeshing to "
                              "even triangles does better"
-                           : "these weights pull vertices along the surface there, widening holes and shrinking the "
-                             "part; --weights auto (the default) uses smoothed-cotangent on such meshes, remeshing "
-                             "does better still");
+                  : report.weights == LaplacianWeights::uniform
+                      ? "uniform weights pull vertices along the surface there, widening holes and shrinking the "
+                        "part; --weights auto (the default) uses smoothed-cotangent on such meshes, remeshing does "
+                        "better still"
+                      : "the noise bends these triangles' angles and lengths, and weights from them shrink the part; "
+                        "--weights auto (the default) uses smoothed-cotangent on such meshes, remeshing does better "
+                        "still");
     report.warnings.emplace_back(text);
 }
 

@@ -18,6 +18,40 @@ struct Stage {
     SolveReport report;
 };
 
+// Row i of the assembled normal matrix reaches the neighbours of i's neighbours, so it holds
+// at most sum_j (deg j + 1)^2 entries: about 49 per vertex on a scan, but d^2 for a CAD fan's
+// hub of d neighbours (a 1M-vertex plate's 40k-neighbour hubs: 10^10, far beyond memory).
+constexpr double max_assembled_entries_per_vertex = 400;
+
+double assembled_entries_bound(const Adjacency& adjacency) {
+    double entries = 0;
+    for (std::uint64_t v = 0; v + 1 < adjacency.offsets.size(); ++v) {
+        const double row = static_cast<double>(adjacency.offsets[v + 1] - adjacency.offsets[v] + 1);
+        entries += row * row;
+    }
+    return entries;
+}
+
+bool assembly_fits(const Adjacency& adjacency) {
+    const double n = static_cast<double>(std::max<std::uint64_t>(adjacency.offsets.size() - 1, 1));
+    return assembled_entries_bound(adjacency) <= max_assembled_entries_per_vertex * n;
+}
+
+void check_assembly_fits(const Adjacency& adjacency, const char* what) {
+    if (assembly_fits(adjacency)) return;
+    std::uint64_t widest = 0;
+    for (std::uint64_t v = 0; v + 1 < adjacency.offsets.size(); ++v)
+        widest = std::max(widest, adjacency.offsets[v + 1] - adjacency.offsets[v]);
+    char text[512];
+    // 12 bytes an entry: the value and its column.
+    std::snprintf(text, sizeof text,
+                  "%s assembles the normal matrix, which could hold up to %.3g GB: a vertex has %llu neighbours (a "
+                  "fan's hub, as CAD exports have) and each pair of them is an entry; use the conjugate-gradient "
+                  "solver with the Jacobi preconditioner (--solver cg --preconditioner jacobi)",
+                  what, 12e-9 * assembled_entries_bound(adjacency), static_cast<unsigned long long>(widest));
+    throw InputError(text);
+}
+
 // Solves one GLS system over `mesh`'s faces and returns all positions (fixed ones copied).
 // `fixed_values` is taken to become the result (the CG's start), one fresh 3n array fewer.
 Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights kind, const std::vector<double>& data,
@@ -36,6 +70,7 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     if (creases) weights = crease_weights(adjacency, *creases, std::move(weights));
     Stage stage;
     if (options.solver == SolverKind::direct) {
+        check_assembly_fits(adjacency, "the direct solver (--solver direct)");
         if (creases)
             throw InputError(
                 "keeping creases sharp (SmoothOptions::smooth_creases, --features auto) needs the conjugate-gradient "
@@ -55,7 +90,10 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         if (creases) op.add_crease_rows(*creases, options.creases.normal_weight, options.creases.trusted_weight);
         const std::vector<double> b = op.data_term(data);
         // IC(0) factors the scalar system; the crease rows couple the columns.
-        const bool use_ic = uses_incomplete_cholesky(options) && !creases;
+        if (options.preconditioner == Preconditioner::incomplete_cholesky && !creases)
+            check_assembly_fits(adjacency, "the IC(0) preconditioner (--preconditioner ic)");
+        // Chosen automatically, IC(0) gives way to Jacobi where the matrix would not fit.
+        const bool use_ic = uses_incomplete_cholesky(options) && !creases && assembly_fits(adjacency);
         std::unique_ptr<IncompleteCholesky> ic;
         std::vector<std::uint32_t> vertex_of_unknown;
         if (use_ic) {

@@ -221,6 +221,31 @@ TEST(Gls, WeightingsAreNamedAndAutomaticFollowsTheThinFaces) {
     EXPECT_EQ(gls::resolve_weights(W::uniform, 100, 100), W::uniform);
 }
 
+// A CAD fan's hub puts every pair of its neighbours into the assembled matrix: the direct
+// solver and IC(0), asked for, refuse with a message naming the way out; IC(0) chosen
+// automatically (lambda < 0.02) gives way to Jacobi.
+TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
+    gls::SynthOptions synth;
+    synth.shape = gls::SynthShape::cylinder;
+    synth.vertices = 4000;  // two hubs of 1999 neighbours
+    const Mesh mesh = gls::make_synthetic(synth).noisy;
+    for (const bool direct : {true, false}) {
+        SmoothOptions options = with(0.05, direct ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient);
+        options.preconditioner = gls::Preconditioner::incomplete_cholesky;
+        try {
+            gls::smooth(mesh, {}, options);
+            ADD_FAILURE() << "no error, direct " << direct;
+        } catch (const gls::InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("1999 neighbours (a fan's hub"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("--preconditioner jacobi"), std::string::npos) << e.what();
+        }
+    }
+    SmoothOptions automatic = with(0.01, gls::SolverKind::conjugate_gradient);
+    SmoothOptions jacobi = automatic;
+    jacobi.preconditioner = gls::Preconditioner::jacobi;
+    EXPECT_EQ(gls::smooth(mesh, {}, automatic).positions, gls::smooth(mesh, {}, jacobi).positions);
+}
+
 TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {
     for (const Mesh& mesh : property_meshes()) {
         const gls::Adjacency adjacency = gls::build_adjacency(mesh);
