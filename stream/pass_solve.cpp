@@ -142,7 +142,11 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
     const Boundary boundary = load_boundary(work.file("boundary.bin"));
     const int threads = std::max(1, omp_get_max_threads());
     const std::string patch_directory = work.file("patches");
-    const int in_flight = budget.patches_in_flight(manifest.patch_vertices, threads);
+    // No more in flight than there are patches: a thread given none would leave its share of
+    // the threads idle (one patch of a 1M CAD plate took 2.2x as long on 2 threads).
+    const int in_flight = static_cast<int>(
+        std::min<std::uint64_t>(static_cast<std::uint64_t>(budget.patches_in_flight(manifest.patch_vertices, threads)),
+                                std::max<std::uint64_t>(patches.size(), 1)));
     std::uint64_t done = 0;
     // Fewer patches in flight than threads (large patches, a tight budget): the rest of the
     // threads work inside each patch's solve. The process's nesting level is put back after.
