@@ -21,7 +21,9 @@ struct Stage {
 // Row i of the assembled normal matrix reaches the neighbours of i's neighbours, so it holds
 // at most sum_j (deg j + 1)^2 entries: about 49 per vertex on a scan, but d^2 for a CAD fan's
 // hub of d neighbours (a 1M-vertex plate's 40k-neighbour hubs: 10^10, far beyond memory).
+// Refused above both of these (a small mesh with a hub assembles in little memory anyway).
 constexpr double max_assembled_entries_per_vertex = 400;
+constexpr double max_assembled_entries = 1e8;  // 1.2 GB
 
 double assembled_entries_bound(const Adjacency& adjacency) {
     double entries = 0;
@@ -34,7 +36,8 @@ double assembled_entries_bound(const Adjacency& adjacency) {
 
 bool assembly_fits(const Adjacency& adjacency) {
     const double n = static_cast<double>(std::max<std::uint64_t>(adjacency.offsets.size() - 1, 1));
-    return assembled_entries_bound(adjacency) <= max_assembled_entries_per_vertex * n;
+    const double entries = assembled_entries_bound(adjacency);
+    return entries <= max_assembled_entries_per_vertex * n || entries <= max_assembled_entries;
 }
 
 void check_assembly_fits(const Adjacency& adjacency, const char* what) {

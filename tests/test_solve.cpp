@@ -227,7 +227,7 @@ TEST(Gls, WeightingsAreNamedAndAutomaticFollowsTheThinFaces) {
 TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
     gls::SynthOptions synth;
     synth.shape = gls::SynthShape::cylinder;
-    synth.vertices = 4000;  // two hubs of 1999 neighbours
+    synth.vertices = 16000;  // two hubs of 7999 neighbours: over 10^8 entries
     const Mesh mesh = gls::make_synthetic(synth).noisy;
     for (const bool direct : {true, false}) {
         SmoothOptions options = with(0.05, direct ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient);
@@ -236,7 +236,7 @@ TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
             gls::smooth(mesh, {}, options);
             ADD_FAILURE() << "no error, direct " << direct;
         } catch (const gls::InputError& e) {
-            EXPECT_NE(std::string(e.what()).find("1999 neighbours (a fan's hub"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("7999 neighbours (a fan's hub"), std::string::npos) << e.what();
             EXPECT_NE(std::string(e.what()).find("--preconditioner jacobi"), std::string::npos) << e.what();
         }
     }
