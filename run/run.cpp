@@ -150,7 +150,7 @@ void add_triangulation_warning(RunReport& report) {
     char text[512];
     std::snprintf(text, sizeof text,
                   "%.0f%% of the faces are long thin triangles (longest side over %g times its altitude, as CAD "
-                  "exports have): %s",
+                  "exports have), where the noise estimate in mean edge lengths means little: %s",
                   100 * share, thin_face_aspect,
                   smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the shape; "
                              "sharp rims still round and round holes may widen by several percent; remeshing to "
