@@ -165,6 +165,27 @@ void add_triangulation_warning(RunReport& report) {
     report.warnings.emplace_back(text);
 }
 
+// A patch solve's resident bytes per vertex of its region (core and halo), measured: a 1M
+// CAD plate solved as one patch peaked at 790 MB (smoothed cotangent weights, lambda 0.05).
+constexpr double region_bytes_per_vertex = 800;
+
+// Fans of long thin triangles reach across a part, and with them each patch's halo: such a
+// scan does not split into patches of the size the budget asks for.
+void add_budget_warning(RunReport& report) {
+    const double needed = region_bytes_per_vertex * static_cast<double>(report.max_region_vertices);
+    if (report.memory_budget == 0 || needed <= static_cast<double>(report.memory_budget)) return;
+    char text[512];
+    std::snprintf(text, sizeof text,
+                  "the largest patch held %llu vertices with its halo of %d rings (the aim was %llu a patch), so "
+                  "this run needed about %.0f MiB, more than the memory budget of %.0f MiB: long sides (fans of "
+                  "thin triangles, as CAD exports have) carry a halo across the part, and the patches a budget picks "
+                  "hold at least 1000 vertices",
+                  static_cast<unsigned long long>(report.max_region_vertices), report.halo_rings,
+                  static_cast<unsigned long long>(report.patch_vertices), needed / 1048576.0,
+                  static_cast<double>(report.memory_budget) / 1048576.0);
+    report.warnings.emplace_back(text);
+}
+
 RunReport from_stream(const StreamReport& r) {
     RunReport report;
     report.out_of_core = true;
@@ -200,6 +221,7 @@ RunReport from_stream(const StreamReport& r) {
     report.seconds.write = r.write_seconds;
     report.work_directory = r.work_directory;
     add_triangulation_warning(report);
+    add_budget_warning(report);
     if (r.truncated_vertices > 0)
         report.warnings.push_back(std::to_string(r.truncated_vertices) +
                                   " halo vertices had edges longer than the halo allowed for and were held");

@@ -2,6 +2,7 @@
 // caller can tell apart without reading messages.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -271,6 +272,27 @@ TEST_F(RunLayer, AutomaticWeightsFollowTheTriangulationAlikeInCoreAndOutOfCore) 
     for (std::size_t i = 0; i < a.positions.size(); ++i)
         worst = std::max(worst, std::abs(a.positions[i] - b.positions[i]));
     EXPECT_LT(worst, 1e-4 * gls::mean_edge_length(sheet));
+}
+
+// A CAD part's fans carry every halo across it, so it stays one patch whatever the budget: a
+// run whose patch needed more than the budget says so; under the default budget it does not.
+TEST_F(RunLayer, APatchAboveTheMemoryBudgetIsWarnedAbout) {
+    gls::SynthOptions synth;
+    synth.shape = gls::SynthShape::plate;
+    synth.vertices = 3000;
+    gls::write_synthetic(synth, path("plate.ply"), "");
+    gls::RunOptions options;
+    options.mode = gls::RunMode::out_of_core;
+    auto budget_warnings = [](const gls::RunReport& report) {
+        return std::count_if(report.warnings.begin(), report.warnings.end(), [](const std::string& w) {
+            return w.find("more than the memory budget") != std::string::npos;
+        });
+    };
+    EXPECT_EQ(budget_warnings(gls::smooth_file(path("plate.ply"), path("a.ply"), options)), 0);
+    options.memory_budget = 1 << 20;
+    const gls::RunReport tight = gls::smooth_file(path("plate.ply"), path("b.ply"), options);
+    EXPECT_EQ(tight.patches, 1u);
+    EXPECT_EQ(budget_warnings(tight), 1);
 }
 
 // A scan whose confidence marks a noisier half: weighting by it comes closer to the clean
