@@ -147,21 +147,20 @@ void add_triangulation_warning(RunReport& report) {
     const double share = static_cast<double>(report.thin_faces) / static_cast<double>(report.faces);
     if (share <= irregular_thin_share) return;
     const bool smoothed = report.weights == LaplacianWeights::smoothed_cotangent;
+    const char* what = smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the "
+                                  "shape; sharp rims still round and round holes may widen by several percent; "
+                                  "remeshing to even triangles does better"
+                       : report.weights == LaplacianWeights::uniform
+                           ? "uniform weights pull vertices along the surface there, widening holes and shrinking "
+                             "the part"
+                           : "the noise bends these triangles' angles and lengths, and weights from them shrink the "
+                             "part";
     char text[512];
     std::snprintf(text, sizeof text,
                   "%.0f%% of the faces are long thin triangles (longest side over %g times its altitude, as CAD "
-                  "exports have), where the noise estimate in mean edge lengths means little: %s",
-                  100 * share, thin_face_aspect,
-                  smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the shape; "
-                             "sharp rims still round and round holes may widen by several percent; remeshing to "
-                             "even triangles does better"
-                  : report.weights == LaplacianWeights::uniform
-                      ? "uniform weights pull vertices along the surface there, widening holes and shrinking the "
-                        "part; --weights auto (the default) uses smoothed-cotangent on such meshes, remeshing does "
-                        "better still"
-                      : "the noise bends these triangles' angles and lengths, and weights from them shrink the part; "
-                        "--weights auto (the default) uses smoothed-cotangent on such meshes, remeshing does better "
-                        "still");
+                  "exports have), where the noise estimate in mean edge lengths means little: %s%s",
+                  100 * share, thin_face_aspect, what,
+                  smoothed ? "" : "; --weights auto (the default) does better, remeshing better still");
     report.warnings.emplace_back(text);
 }
 

@@ -59,7 +59,8 @@ enum class SolverKind : std::uint8_t { conjugate_gradient, direct };
 /// solves' worth); automatic picks IC(0) below lambda 0.02, where Jacobi needs hundreds.
 enum class Preconditioner : std::uint8_t { automatic, jacobi, incomplete_cholesky };
 struct SmoothOptions;
-/// Whether the CG solve of `options` uses IC(0) (automatic: lambda < 0.02).
+/// Whether the CG solve of `options` uses IC(0) (automatic: lambda < 0.02; the solve still
+/// keeps Jacobi where a fan's hub would make the assembled matrix too large).
 bool uses_incomplete_cholesky(const SmoothOptions& options);
 
 /// The smallest lambda at which the barycenter term still holds a mesh in place: below it,

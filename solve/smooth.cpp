@@ -18,9 +18,9 @@ struct Stage {
     SolveReport report;
 };
 
-// Row i of the assembled normal matrix reaches the neighbours of i's neighbours, so it holds
-// at most sum_j (deg j + 1)^2 entries: about 49 per vertex on a scan, but d^2 for a CAD fan's
-// hub of d neighbours (a 1M-vertex plate's 40k-neighbour hubs: 10^10, far beyond memory).
+// Each vertex j couples every pair of its closed ring in the assembled normal matrix, so the
+// matrix holds at most sum_j (deg j + 1)^2 entries: about 49 per vertex on a scan, but d^2 for
+// a CAD fan's hub of d neighbours (a 1M-vertex plate's 83k-neighbour hubs: 10^10 and more).
 // Refused above both of these (a small mesh with a hub assembles in little memory anyway).
 constexpr double max_assembled_entries_per_vertex = 400;
 constexpr double max_assembled_entries = 1e8;  // 1.2 GB
@@ -93,10 +93,10 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
         if (creases) op.add_crease_rows(*creases, options.creases.normal_weight, options.creases.trusted_weight);
         const std::vector<double> b = op.data_term(data);
         // IC(0) factors the scalar system; the crease rows couple the columns.
-        if (options.preconditioner == Preconditioner::incomplete_cholesky && !creases)
-            check_assembly_fits(adjacency, "the IC(0) preconditioner (--preconditioner ic)");
         // Chosen automatically, IC(0) gives way to Jacobi where the matrix would not fit.
-        const bool use_ic = uses_incomplete_cholesky(options) && !creases && assembly_fits(adjacency);
+        const bool asked = options.preconditioner == Preconditioner::incomplete_cholesky;
+        if (asked && !creases) check_assembly_fits(adjacency, "the IC(0) preconditioner (--preconditioner ic)");
+        const bool use_ic = uses_incomplete_cholesky(options) && !creases && (asked || assembly_fits(adjacency));
         std::unique_ptr<IncompleteCholesky> ic;
         std::vector<std::uint32_t> vertex_of_unknown;
         if (use_ic) {

@@ -65,17 +65,20 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     std::vector<std::vector<Side>> sides(settings.patches);        // global ids
     std::vector<std::vector<BoundaryEnd>> ends(settings.patches);  // the sides' vertices
     std::uint64_t patches_done = 0;
+    FirstError error;
 #pragma omp parallel for schedule(dynamic, 1)
-    for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
-        const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
-        for (const auto& [a, b] : core_boundary_sides(patch)) {
-            sides[q].emplace_back(patch.vertices[a].id, patch.vertices[b].id);
-            for (const std::uint32_t end : {a, b})
-                ends[q].push_back({patch.vertices[end], patch.confidence.empty() ? 0.0 : patch.confidence[end]});
-        }
+    for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q)
+        error.run([&] {
+            const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
+            for (const auto& [a, b] : core_boundary_sides(patch)) {
+                sides[q].emplace_back(patch.vertices[a].id, patch.vertices[b].id);
+                for (const std::uint32_t end : {a, b})
+                    ends[q].push_back({patch.vertices[end], patch.confidence.empty() ? 0.0 : patch.confidence[end]});
+            }
 #pragma omp critical(gls_boundary_progress)
-        report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
-    }
+            report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
+        });
+    error.rethrow();
     // The boundary vertices, ascending, with their positions and flags from the patches.
     std::vector<BoundaryEnd> vertices;
     for (auto& patch_ends : ends) {

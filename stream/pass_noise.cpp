@@ -16,18 +16,21 @@ NoiseEstimate noise_pass(const WorkDirectory& work, const Settings& settings, co
     const std::string patch_directory = work.file("patches");
     std::vector<std::vector<std::pair<std::uint32_t, double>>> samples(settings.patches);
     std::uint64_t done = 0;
+    FirstError error;
 #pragma omp parallel for schedule(dynamic, 1)
-    for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q) {
-        const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
-        const VertexFaces incidence = vertex_faces(patch.mesh);
-        for (std::uint32_t i = 0; i < patch.vertices.size(); ++i) {
-            const VertexRecord& vertex = patch.vertices[i];
-            if ((vertex.flags & home_flag) && vertex.id % stride == 0)
-                samples[q].emplace_back(vertex.id, noise_residual(patch.mesh, incidence, i));
-        }
+    for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q)
+        error.run([&] {
+            const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
+            const VertexFaces incidence = vertex_faces(patch.mesh);
+            for (std::uint32_t i = 0; i < patch.vertices.size(); ++i) {
+                const VertexRecord& vertex = patch.vertices[i];
+                if ((vertex.flags & home_flag) && vertex.id % stride == 0)
+                    samples[q].emplace_back(vertex.id, noise_residual(patch.mesh, incidence, i));
+            }
 #pragma omp critical(gls_noise_progress)
-        report_progress(options, "noise", static_cast<double>(++done) / settings.patches);
-    }
+            report_progress(options, "noise", static_cast<double>(++done) / settings.patches);
+        });
+    error.rethrow();
     std::vector<std::pair<std::uint32_t, double>> merged;
     for (auto& patch_samples : samples) merged.insert(merged.end(), patch_samples.begin(), patch_samples.end());
     std::sort(merged.begin(), merged.end());

@@ -157,22 +157,27 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
         NestedLevels(const NestedLevels&) = delete;
         NestedLevels& operator=(const NestedLevels&) = delete;
     } nested;
+    FirstError error;
 #pragma omp parallel num_threads(in_flight)
     {
         omp_set_num_threads(std::max(1, threads / in_flight));
         std::unique_ptr<PositionCache> cache;
         if (pass > 1)
-            cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget.previous_cache(in_flight));
+            error.run([&] {
+                cache = std::make_unique<PositionCache>(previous, manifest.vertices, budget.previous_cache(in_flight));
+            });
 #pragma omp for schedule(dynamic, 1)
-        for (std::int64_t k = 0; k < static_cast<std::int64_t>(patches.size()); ++k) {
-            const std::uint32_t patch = patches[k];
-            const std::string result = patch_path(pass_directory, patch, "res");
-            if (!fs::exists(result))
-                solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
+        for (std::int64_t k = 0; k < static_cast<std::int64_t>(patches.size()); ++k)
+            error.run([&] {
+                const std::uint32_t patch = patches[k];
+                const std::string result = patch_path(pass_directory, patch, "res");
+                if (!fs::exists(result))
+                    solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
 #pragma omp critical(gls_patch_progress)
-            report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
-        }
+                report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
+            });
     }
+    error.rethrow();
     report.solve_seconds += seconds_since(start);
 }
 

@@ -295,6 +295,25 @@ TEST_F(RunLayer, APatchAboveTheMemoryBudgetIsWarnedAbout) {
     EXPECT_EQ(budget_warnings(tight), 1);
 }
 
+// An error inside the out-of-core passes' threads reaches the caller as the exception it is
+// (one leaving an OpenMP region would end the process): IC(0) asked for on a fan's hub.
+TEST_F(RunLayer, AnErrorInAPatchSolveReachesTheCaller) {
+    gls::SynthOptions synth;
+    synth.shape = gls::SynthShape::cylinder;
+    synth.vertices = 16000;  // hubs of 7999 neighbours
+    gls::write_synthetic(synth, path("cylinder.ply"), "");
+    gls::RunOptions options;
+    options.mode = gls::RunMode::out_of_core;
+    options.patches.smooth.preconditioner = gls::Preconditioner::incomplete_cholesky;
+    try {
+        gls::smooth_file(path("cylinder.ply"), path("out.ply"), options);
+        ADD_FAILURE() << "no error";
+    } catch (const gls::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("fan's hub"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(path("out.ply")));
+}
+
 // A scan whose confidence marks a noisier half: weighting by it comes closer to the clean
 // surface than ignoring it, in core and out of core alike.
 TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {

@@ -2,7 +2,10 @@
 // (see driver.cpp for the sequence and for what each spill file holds).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
+#include <exception>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -13,6 +16,33 @@
 #include "work.h"
 
 namespace gls::stream_detail {
+
+/// The first exception the threads of a parallel pass throw, for the calling thread to
+/// rethrow: one leaving an OpenMP region would terminate the process instead.
+class FirstError {
+public:
+    /// Runs `work` unless a thread has failed already; keeps its exception if it is the first.
+    template <typename Work>
+    void run(Work&& work) noexcept {
+        if (failed_.load(std::memory_order_relaxed)) return;
+        try {
+            work();
+        } catch (...) {
+            const std::lock_guard<std::mutex> lock(mutex_);
+            if (!error_) error_ = std::current_exception();
+            failed_.store(true, std::memory_order_relaxed);
+        }
+    }
+    /// Throws the kept exception, if any (after the parallel region).
+    void rethrow() const {
+        if (error_) std::rethrow_exception(error_);
+    }
+
+private:
+    std::atomic<bool> failed_{false};
+    std::mutex mutex_;
+    std::exception_ptr error_;
+};
 
 /// What the read pass learns about the input.
 struct InputScan {
