@@ -76,7 +76,6 @@ void record_input(const InputScan& scan, Manifest& manifest, bool checksum) {
     manifest.has_faces = scan.has_faces;
     manifest.output_normals = scan.output_normals;
     manifest.settings.any_feature = scan.any_feature;
-    manifest.settings.weights = resolve_weights(manifest.settings.smooth.weights, scan.thin_faces, scan.polygons);
     if (scan.confidence)
         manifest.settings.confidence_mean = confidence_mean(scan.confidence_sum, scan.vertices, scan.name);
     if (checksum) {

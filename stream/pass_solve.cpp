@@ -69,7 +69,6 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
     const PatchSystem system = patch_system(input, incidence, ring, boundary, held, settings);
 
     SmoothOptions options = settings.smooth;
-    options.weights = settings.weights;
     options.smooth_boundaries = false;  // done for the whole scan first
     options.progress = nullptr;
     const SmoothResult solved = smooth(system.mesh, system.constraints, options);
@@ -157,6 +156,8 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
         NestedLevels(const NestedLevels&) = delete;
         NestedLevels& operator=(const NestedLevels&) = delete;
     } nested;
+    Settings settings = manifest.settings;
+    settings.smooth.weights = weights_used(manifest);
     FirstError error;
 #pragma omp parallel num_threads(in_flight)
     {
@@ -171,8 +172,7 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
             error.run([&] {
                 const std::uint32_t patch = patches[k];
                 const std::string result = patch_path(pass_directory, patch, "res");
-                if (!fs::exists(result))
-                    solve_patch(patch_directory, patch, result, cache.get(), boundary, manifest.settings);
+                if (!fs::exists(result)) solve_patch(patch_directory, patch, result, cache.get(), boundary, settings);
 #pragma omp critical(gls_patch_progress)
                 report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
             });

@@ -91,7 +91,6 @@ void manifest_fields(M& manifest, Field field) {
     field("blend_rings", manifest.settings.blend_rings);
     field("any_feature", manifest.settings.any_feature);
     field("confidence_mean", manifest.settings.confidence_mean);
-    field("weights_used", manifest.settings.weights);
     for_each_smoothing_field(manifest.settings.smooth,
                              [&](const char* key, const char*, auto& value) { field(key, value); });
 }
@@ -235,11 +234,15 @@ void check_same_run(const Manifest& found, const Manifest& planned, const std::s
     differs("patch size", planned.patch_vertices != 0 && found.patch_vertices != planned.patch_vertices);
 }
 
+LaplacianWeights weights_used(const Manifest& manifest) {
+    return resolve_weights(manifest.settings.smooth.weights, manifest.thin_faces, manifest.faces);
+}
+
 void fill_report(const Manifest& manifest, StreamReport& report) {
     report.vertices = manifest.vertices;
     report.faces = manifest.faces;
     report.thin_faces = manifest.thin_faces;
-    report.weights = manifest.settings.weights;
+    report.weights = weights_used(manifest);
     report.noise_h = manifest.noise_h;
     report.patches = manifest.settings.patches;
     report.patch_vertices = manifest.patch_vertices;

@@ -26,8 +26,6 @@ struct Settings {
     /// The mean of the input's confidence property, which every confidence is divided by; 0: none.
     double confidence_mean = 0;
     SmoothOptions smooth;
-    /// smooth.weights resolved over the whole scan's faces (resolve_weights()).
-    LaplacianWeights weights = LaplacianWeights::uniform;
 };
 
 /// Positions of the boundary vertices after the curve solve, held by every patch.

@@ -67,6 +67,9 @@ Manifest load_manifest(const std::string& directory);
 void check_same_run(const Manifest& found, const Manifest& planned, const std::string& directory);
 /// The figures a manifest holds, copied into a report.
 void fill_report(const Manifest& manifest, StreamReport& report);
+/// The weighting the patches use: the requested one resolved over the whole scan's faces
+/// (resolve_weights()), so that every patch, shard and rank uses the same.
+LaplacianWeights weights_used(const Manifest& manifest);
 
 void save_boundary(const std::string& path, const Boundary& boundary);
 Boundary load_boundary(const std::string& path);
