@@ -101,7 +101,7 @@ gls_library(io io/ply.cpp io/ply_header.cpp io/ply_decode.cpp io/ply_encode.cpp 
 target_link_libraries(gls_io PUBLIC gls_core PRIVATE ZLIB::ZLIB)
 
 # solve: the GLS system and its solvers (the point features' PCL part in module pcl).
-gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp solve/creases.cpp)
+gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp solve/lambda.cpp solve/creases.cpp)
 target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::cholmod)
 
 # partition: sparse-grid spatial patches (the OpenVDB grid in module vdb).

@@ -1,7 +1,8 @@
 // gls_lambda: the barycenter weight that brings a noisy scan closest to its clean surface, per
-// noise level, on synthetic shapes with known noise: the measurements behind --lambda auto.
+// noise level, on synthetic shapes with known noise, against the one --lambda auto chooses.
 // Prints the RMS distance to the clean surface (in h) for each lambda of a grid, the best
-// lambda per shape and noise, and the noise each scan's estimate gives.
+// lambda per shape and noise, the noise each scan's estimate gives, and the lambda
+// choose_barycenter_weight() picks without the clean surface, with its distance.
 //   gls_lambda [--vertices 40000]
 #include <cstdio>
 #include <cstdlib>
@@ -21,7 +22,7 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(vertices));
     std::printf("%-7s %5s %8s", "shape", "noise", "estimate");
     for (double lambda : lambdas) std::printf(" %7g", lambda);
-    std::printf("   best\n");
+    std::printf("   best   auto  auto_rms\n");
     const char* names[] = {"torus", "sphere", "cube", "sheet", "eight"};
     for (auto shape :
          {gls::SynthShape::torus, gls::SynthShape::sphere, gls::SynthShape::sheet, gls::SynthShape::eight}) {
@@ -31,8 +32,8 @@ int main(int argc, char** argv) {
             synth.vertices = vertices;
             synth.noise = noise;
             const gls::SynthMeshes meshes = gls::make_synthetic(synth);
-            const double estimate = gls::estimate_noise(meshes.noisy).sigma_h();
-            std::printf("%-7s %5.2f %8.4f", names[static_cast<int>(shape)], noise, estimate);
+            const gls::NoiseEstimate estimate = gls::estimate_noise(meshes.noisy);
+            std::printf("%-7s %5.2f %8.4f", names[static_cast<int>(shape)], noise, estimate.sigma_h());
             double best = 1e300, best_lambda = 0;
             for (double lambda : lambdas) {
                 gls::SmoothOptions options;
@@ -46,7 +47,13 @@ int main(int argc, char** argv) {
                     best_lambda = lambda;
                 }
             }
-            std::printf("   %g\n", best_lambda);
+            gls::SmoothOptions chosen;
+            chosen.barycenter_weight =
+                gls::choose_barycenter_weight(meshes.noisy, estimate, gls::LaplacianWeights::automatic).lambda;
+            gls::Mesh result = meshes.noisy;
+            result.positions = gls::smooth(meshes.noisy, {}, chosen).positions;
+            std::printf("   %-5g %6.4f %7.4f\n", best_lambda, chosen.barycenter_weight,
+                        gls::compare_meshes(result, meshes.clean).surface_rms_h);
             std::fflush(stdout);
         }
     }

@@ -137,6 +137,9 @@ class Bench:
         rows.append(("gls --features auto",) + self.gls_run(noisy, clean, ["--features", "auto"]))
         rows.append(("gls --weights uniform",) + self.gls_run(noisy, clean, ["--weights", "uniform"]))
         rows.append(("gls --weights cotangent",) + self.gls_run(noisy, clean, ["--weights", "cotangent"]))
+        rows.append(("gls --lambda auto",) + self.gls_run(noisy, clean, ["--lambda", "auto"]))
+        rows.append(("gls --lambda auto --features auto",) +
+                    self.gls_run(noisy, clean, ["--lambda", "auto", "--features", "auto"]))
         peers = []
         if self.openmesh:
             peers.append(("OpenMesh Jacobi Laplace", 20, lambda n: self.openmesh_run(noisy, clean, n)))
@@ -220,9 +223,11 @@ def main():
                 method, normal, surf, offset = published[key]
                 print("| best published: %s (PEERS.md) | %.2f | %.3f | %+.4f | |" % (method, normal, surf, offset))
             print()
-            others = rows[4:] + ([(published[key][0] + " (PEERS.md)",) + published[key][1:] + (None,)]
-                                 if key in published else [])
-            summary.append((name, rows[1], min(rows[1:4], key=lambda row: row[1]),
+            variants = [row for row in rows if row[0].startswith("gls")]
+            others = [row for row in rows[1:] if not row[0].startswith("gls")]
+            if key in published:
+                others.append((published[key][0] + " (PEERS.md)",) + published[key][1:] + (None,))
+            summary.append((name, rows[1], min(variants, key=lambda row: row[1]),
                             min(others, key=lambda row: row[1]), min(others, key=lambda row: row[2])))
             sys.stdout.flush()
         print("## Summary\n")

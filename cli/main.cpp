@@ -239,15 +239,22 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
     gls::SmoothOptions& options = run.patches.smooth;
     const gls::SmoothOptions defaults;
     table.value("--lambda", "L",
-                "barycenter weight lambda (default " + number_text(defaults.barycenter_weight) +
-                    "). Larger keeps more detail, smaller smooths more. Paper: 0.3 bird, 0.1 \"8\" shape, 0.06 "
-                    "dragon, 0.05 Venus, 0.03 dog. Below " +
-                    number_text(gls::min_barycenter_weight) +
+                "barycenter weight lambda (default " + number_text(defaults.barycenter_weight) + ")" +
+                    (staged ? "" : " or auto") +
+                    ". Larger keeps more detail, smaller smooths more. Paper: 0.3 bird, 0.1 \"8\" shape, 0.06 "
+                    "dragon, 0.05 Venus, 0.03 dog." +
+                    (staged ? std::string()
+                            : "\nauto (in core only): the lambda from 0.02 to 0.5 with the least estimated error along "
+                              "the normals for the noise the scan shows (Stein's unbiased risk estimate; 10-20x the "
+                              "time of a plain solve; " +
+                                  number_text(defaults.barycenter_weight) + " on CAD fans).\n") +
+                    " Below " + number_text(gls::min_barycenter_weight) +
                     " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
                     "at least " +
                     number_text(gls::min_barycenter_weight) + ".",
-                [&options](const std::string& option, const std::string& value) {
-                    options.barycenter_weight = parse_double(option, value);
+                [&options, &run](const std::string& option, const std::string& value) {
+                    run.choose_barycenter_weight = value == "auto";
+                    if (!run.choose_barycenter_weight) options.barycenter_weight = parse_double(option, value);
                 });
     table.value("--omega", "W",
                 "feature-vertex weight omega (default " + number_text(defaults.feature_weight) +
@@ -423,6 +430,7 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
             "gls: " + counted(r.vertices, "vertex", "vertices") + ", " + counted(r.faces, "face", "faces") + decoded +
             (r.welded_corners ? " (" + counted(r.welded_corners, "STL corner", "STL corners") + " welded)" : "") +
             ", noise " + fixed_text(r.noise_h, 3) + " h, " +
+            (r.lambda_chosen ? "lambda " + fixed_text(r.lambda, 3) + " (auto), " : "") +
             (r.weights == gls::LaplacianWeights::uniform ? ""
                                                          : gls::weights_name(r.weights) + std::string(" weights, "));
         if (r.out_of_core)

@@ -97,7 +97,7 @@ void rethrow(const SharedCallback& callback) {
 }
 
 py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, const Indices& indices, double lam,
-                           double omega, const std::string& weights, const std::string& features,
+                           bool choose_lam, double omega, const std::string& weights, const std::string& features,
                            const py::object& feature_mask, const py::object& fixed_mask, int threads,
                            const py::object& progress) {
     const gls::Mesh mesh = mesh_of(vertices, offsets, indices);
@@ -113,6 +113,9 @@ py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, cons
     options.progress = progress_of(callback);
     const std::vector<double> positions = released(threads, [&] {
         if (features == "pinned-auto") constraints.feature = gls::detect_features(mesh);
+        if (choose_lam)
+            options.barycenter_weight =
+                gls::choose_barycenter_weight(mesh, gls::estimate_noise(mesh), options.weights).lambda;
         return gls::smooth(mesh, constraints, options).positions;
     });
     rethrow(callback);
@@ -142,7 +145,11 @@ std::string smooth_file(const std::string& input, const std::string& output, con
     SharedCallback callback;
     for (const auto& [key_object, value] : given) {
         const std::string key = key_object.cast<std::string>();
-        if (key == "lam") smoothing.barycenter_weight = value.cast<double>();
+        if (key == "lam" && py::isinstance<py::str>(value)) {
+            if (value.cast<std::string>() != "auto")
+                throw gls::InputError("lam: '" + value.cast<std::string>() + "' is not a number or auto");
+            options.choose_barycenter_weight = true;
+        } else if (key == "lam") smoothing.barycenter_weight = value.cast<double>();
         else if (key == "omega") smoothing.feature_weight = value.cast<double>();
         else if (key == "weights") smoothing.weights = gls::weights_from_name(value.cast<std::string>());
         else if (key == "features") options.features = value.cast<std::string>();
@@ -203,8 +210,8 @@ PYBIND11_MODULE(_gls, m) {
         }
     });
     m.def("smooth", &smooth, py::arg("vertices"), py::arg("offsets"), py::arg("indices"), py::arg("lam"),
-          py::arg("omega"), py::arg("weights"), py::arg("features"), py::arg("feature_mask"), py::arg("fixed_mask"),
-          py::arg("threads"), py::arg("progress"));
+          py::arg("choose_lam"), py::arg("omega"), py::arg("weights"), py::arg("features"), py::arg("feature_mask"),
+          py::arg("fixed_mask"), py::arg("threads"), py::arg("progress"));
     m.def("detect_features", &detect_features, py::arg("vertices"), py::arg("offsets"), py::arg("indices"),
           py::arg("kind"));
     m.def("smooth_file", &smooth_file, py::arg("input"), py::arg("output"), py::arg("options"));

@@ -98,6 +98,10 @@ StreamOptions stream_options(const RunOptions& options, std::uint64_t vertex_cou
         throw InputError(std::string("--features pinned-auto needs the whole mesh in memory") +
                          (staged ? ", which a staged or MPI run never holds" : " (--in-core)") +
                          "; --features auto (creases) works everywhere, or give features as FILE or prop:NAME");
+    if (options.choose_barycenter_weight)
+        throw InputError(std::string("--lambda auto solves over the whole mesh, which needs it in memory") +
+                         (staged ? ", and a staged or MPI run never holds it" : " (--in-core)") +
+                         "; out of core give a number, e.g. the one --lambda auto chooses on a part of the scan");
     StreamOptions stream;
     stream.patches = options.patches;
     stream.memory_budget = budget;
@@ -193,6 +197,7 @@ RunReport from_stream(const StreamReport& r) {
     report.thin_faces = r.thin_faces;
     report.weights = r.weights;
     report.noise_h = r.noise_h;
+    report.lambda = r.lambda;
     report.faces_from = r.faces_from;
     report.feature_vertices = r.feature_vertices;
     report.fixed_vertices = r.fixed_vertices;
@@ -293,17 +298,28 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.faces = mesh.face_count();
     report.thin_faces = thin_faces(mesh);
     report.weights = resolve_weights(options.patches.smooth.weights, report.thin_faces, report.faces);
-    report.noise_h = estimate_noise(mesh).sigma_h();
+    const NoiseEstimate noise = estimate_noise(mesh);
+    report.noise_h = noise.sigma_h();
     phase(options, "read " + std::to_string(report.vertices) + " vertices, " + std::to_string(report.faces) +
                        " faces (" + report.input_format + ")");
     report.seconds.read = seconds_since(clock);
+
+    SmoothOptions smoothing = options.patches.smooth;
+    smoothing.weights = report.weights;
+    clock = std::chrono::steady_clock::now();
+    if (options.choose_barycenter_weight) {
+        phase(options, "choosing lambda");
+        smoothing.barycenter_weight = choose_barycenter_weight(mesh, noise, report.weights).lambda;
+        report.lambda_chosen = true;
+        phase(options, "lambda " + std::to_string(smoothing.barycenter_weight));
+    }
+    report.lambda = smoothing.barycenter_weight;
+    report.seconds.lambda = seconds_since(clock);
 
     clock = std::chrono::steady_clock::now();
     const Constraints constraints = constraints_in_core(options, ply, mesh, in_name);
     report.seconds.features = seconds_since(clock);
     phase(options, "smoothing");
-    SmoothOptions smoothing = options.patches.smooth;
-    smoothing.weights = report.weights;
     smoothing.progress = options.progress;
     const SmoothResult result = smooth(mesh, constraints, smoothing);
     phase(options, "solved: " + std::to_string(result.iterations) + " iterations");
@@ -490,7 +506,8 @@ namespace {
 JsonObject options_json(const RunOptions& o) {
     JsonObject json;
     SmoothOptions smooth = o.patches.smooth;
-    for_each_smoothing_field(smooth, [&json](const char* key, const char*, auto& value) {
+    const bool chosen = o.choose_barycenter_weight;
+    for_each_smoothing_field(smooth, [&json, chosen](const char* key, const char*, auto& value) {
         using T = std::decay_t<decltype(value)>;
         if constexpr (std::is_same_v<T, LaplacianWeights>) json.text(key, weights_name(value));
         else if constexpr (std::is_same_v<T, Preconditioner>)
@@ -498,8 +515,10 @@ JsonObject options_json(const RunOptions& o) {
                            : value == Preconditioner::jacobi  ? "jacobi"
                                                               : "ic");
         else if constexpr (std::is_same_v<T, bool>) json.boolean(key, value);
-        else if constexpr (std::is_floating_point_v<T>) json.number(key, value);
-        else json.integer(key, static_cast<std::int64_t>(value));
+        else if constexpr (std::is_floating_point_v<T>) {
+            if (chosen && std::string(key) == "lambda") json.text(key, "auto");
+            else json.number(key, value);
+        } else json.integer(key, static_cast<std::int64_t>(value));
     });
     json.text("solver", smooth.solver == SolverKind::direct ? "direct" : "cg");
     json.text("features", o.features).text("fixed", o.fixed_file).text("confidence", o.confidence);
@@ -524,6 +543,7 @@ std::string report_json(const RunReport& r) {
     };
     JsonObject seconds, iterations, json;
     seconds.number("read", r.seconds.read);
+    applies(seconds, "lambda", !streamed, r.seconds.lambda);
     applies(seconds, "features", !streamed, r.seconds.features);
     applies(seconds, "partition", streamed, r.seconds.partition);
     applies(seconds, "boundary", streamed, r.seconds.boundary);
@@ -535,6 +555,7 @@ std::string report_json(const RunReport& r) {
     iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
     json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
     json.count("thin_faces", r.thin_faces).text("weights_used", weights_name(r.weights)).number("noise_h", r.noise_h);
+    json.number("lambda", r.lambda).boolean("lambda_chosen", r.lambda_chosen);
     json.count("welded_corners", r.welded_corners);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);

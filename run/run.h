@@ -34,6 +34,9 @@ struct RunOptions {
     /// PLY vertex property (scanner confidence, quality, intensity) weighting each vertex's data
     /// terms, normalised to a mean of 1 (Constraints::confidence); "" = none.
     std::string confidence;
+    /// `--lambda auto`: lambda chosen from the scan by choose_barycenter_weight() instead of
+    /// patches.smooth.barycenter_weight (in core only: it solves over the whole mesh).
+    bool choose_barycenter_weight = false;
     std::uint64_t memory_budget = 0;  ///< peak resident bytes of the process; 0 = default_memory_budget()
     std::string work_directory;       ///< temporaries and spill files go inside; "" = $TMPDIR or /tmp
     bool keep_work = false;           ///< keep the spill files (their directory is reported)
@@ -61,6 +64,8 @@ struct RunReport {
     /// The scan's noise, estimated from local fits (estimate_noise()), in units of its mean
     /// side length with the noise's lengthening taken out.
     double noise_h = 0;
+    double lambda = 0;           ///< the barycenter weight used: the option's, or the one chosen
+    bool lambda_chosen = false;  ///< by choose_barycenter_weight() (--lambda auto)
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Sides found sharp (--features auto); in core only: patches count their halos' too.
     std::uint64_t crease_sides = 0;
@@ -72,8 +77,8 @@ struct RunReport {
     double mean_iterations = 0, residual = 0, tolerance = 0;
     std::uint64_t memory_budget = 0, disk_estimate_bytes = 0;
     struct Seconds {
-        double read = 0, features = 0, partition = 0, boundary = 0, assemble = 0, solve = 0, patch_solves = 0,
-               blend = 0, write = 0, total = 0;
+        double read = 0, lambda = 0, features = 0, partition = 0, boundary = 0, assemble = 0, solve = 0,
+               patch_solves = 0, blend = 0, write = 0, total = 0;
     } seconds;
     std::string work_directory;  ///< where the spill files were kept, if they were
     /// What the caller should tell the user (an unconverged solve, held halo vertices), worded.

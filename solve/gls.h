@@ -259,6 +259,36 @@ struct NoiseEstimate {
 };
 NoiseEstimate estimate_noise(const Mesh& mesh);
 
+/// How choose_barycenter_weight() searches: a geometric grid of lambdas.
+struct LambdaOptions {
+    double smallest = 0.02;   ///< below it CG needs about 1/lambda iterations and out-of-core halos widen
+    double largest = 0.5;     ///< above it GLS barely smooths
+    int candidates = 9;       ///< grid points from smallest to largest, geometric
+    double tolerance = 1e-4;  ///< CG stop for the risk's solves, relative to the noise's size
+    std::vector<double> grid() const;
+};
+
+struct LambdaChoice {
+    double lambda = 0;  ///< the grid's best, refined by a parabola through it and its neighbours
+    std::vector<double> candidates;
+    /// Per candidate: the estimated mean squared error along the normals, in h^2 (h = noise.h);
+    /// NaN for candidates below the best's lower neighbour, which the search skips.
+    std::vector<double> risk_h2;
+    std::uint64_t sample_vertices = 0;  ///< vertices the risk was summed over (those in a face)
+};
+
+/// The barycenter weight lambda (`--lambda auto`) that minimises Stein's unbiased estimate of
+/// plain GLS's mean squared error along the normals (Stein 1981), given the noise estimate
+/// `noise` and the weighting `weights` (automatic is resolved from the mesh); the hat matrix's
+/// trace from random signs (Hutchinson 1989). Two CG solves over the whole mesh per candidate
+/// (to a looser tolerance than the smoothing's), from the largest lambda down: 10-20x one plain
+/// solve. Features, fixed vertices and confidence are left out of the choice. On a mesh of more
+/// than irregular_thin_share thin faces (a CAD fan, where the estimate says nothing about the
+/// noise) it is SmoothOptions' default, and `risk_h2` is empty. Deterministic for any thread
+/// count.
+LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noise, LaplacianWeights weights,
+                                      const LambdaOptions& options = {});
+
 // --- Building blocks, exposed for patch solvers and tests --------------------------------
 
 /// The first step of smooth(): open boundary loops (sides used by one face) smoothed as curves

@@ -60,6 +60,7 @@ struct StreamReport {
     std::uint64_t thin_faces = 0;                          ///< faces with face_aspect() above thin_face_aspect
     LaplacianWeights weights = LaplacianWeights::uniform;  ///< the weighting the patches used
     double noise_h = 0;                                    ///< estimate_noise() of the scan, in its h
+    double lambda = 0;                                     ///< the barycenter weight the patches used
     std::uint64_t patches = 0;
     std::uint64_t patch_vertices = 0;  ///< the core size aimed at
     int halo_rings = 0, passes = 0;

@@ -243,6 +243,7 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.faces = manifest.faces;
     report.thin_faces = manifest.thin_faces;
     report.weights = weights_used(manifest);
+    report.lambda = manifest.settings.smooth.barycenter_weight;
     report.noise_h = manifest.noise_h;
     report.patches = manifest.settings.patches;
     report.patch_vertices = manifest.patch_vertices;

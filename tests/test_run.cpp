@@ -316,6 +316,37 @@ TEST_F(RunLayer, AnErrorInAPatchSolveReachesTheCaller) {
 
 // A scan whose confidence marks a noisier half: weighting by it comes closer to the clean
 // surface than ignoring it, in core and out of core alike.
+// --lambda auto: chosen in core, reported, replayable as the number it chose; refused where
+// the whole mesh is never in memory, with a message that says what to do.
+TEST_F(RunLayer, LambdaAutoIsChosenInCoreAndRefusedOutOfCore) {
+    gls::RunOptions options;
+    options.choose_barycenter_weight = true;
+    const gls::RunReport chosen = gls::smooth_file(path("in.ply"), path("auto.ply"), options);
+    EXPECT_TRUE(chosen.lambda_chosen);
+    EXPECT_GE(chosen.lambda, gls::LambdaOptions().smallest);
+    EXPECT_LE(chosen.lambda, gls::LambdaOptions().largest);
+    EXPECT_NE(chosen.lambda, gls::SmoothOptions().barycenter_weight);
+    const std::string json = gls::report_json(chosen);
+    EXPECT_NE(json.find("\"lambda_chosen\":true"), std::string::npos) << json;
+    EXPECT_NE(json.find("\"lambda\":\"auto\""), std::string::npos) << "the options replay as auto: " << json;
+    options.choose_barycenter_weight = false;
+    options.patches.smooth.barycenter_weight = chosen.lambda;
+    const gls::RunReport given = gls::smooth_file(path("in.ply"), path("given.ply"), options);
+    EXPECT_FALSE(given.lambda_chosen);
+    EXPECT_EQ(given.lambda, chosen.lambda);
+    EXPECT_EQ(read(path("auto.ply")), read(path("given.ply")));
+    options.choose_barycenter_weight = true;
+    options.mode = gls::RunMode::out_of_core;
+    try {
+        gls::smooth_file(path("in.ply"), path("ooc.ply"), options);
+        ADD_FAILURE() << "out of core, --lambda auto must be refused";
+    } catch (const gls::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("--lambda auto"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(path("ooc.ply")));
+    EXPECT_THROW(gls::partition_file(path("in.ply"), path("work"), options), gls::InputError);
+}
+
 TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
     gls::SynthOptions synth;
     synth.vertices = 20000;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "core/geometry.h"
 #include "meshes.h"
 #include "solve/gls.h"
 #include "tools/compare.h"
@@ -787,6 +788,103 @@ TEST(Noise, EstimateIsWithinFivePercentOfTheTruth) {
                 << "the estimate does not depend on the units";
         }
     }
+}
+
+}  // namespace
+
+namespace {
+
+// The mean squared error along the normals of x^ (`result`) against the clean positions, in
+// h^2: what choose_barycenter_weight() estimates without the clean mesh.
+double normal_error_h2(const Mesh& result, const Mesh& clean, double h) {
+    std::vector<double> normals(result.positions.size(), 0.0);
+    for (std::uint64_t f = 0; f < result.face_count(); ++f) {
+        std::vector<const double*> corners;
+        for (std::uint64_t c = result.face_offsets[f]; c < result.face_offsets[f + 1]; ++c)
+            corners.push_back(&result.positions[3 * std::uint64_t{result.face_indices[c]}]);
+        double n[3] = {0, 0, 0};
+        gls::add_face_normal(corners.data(), corners.size(), n);
+        for (std::uint64_t c = result.face_offsets[f]; c < result.face_offsets[f + 1]; ++c)
+            for (int d = 0; d < 3; ++d) normals[3 * std::uint64_t{result.face_indices[c]} + d] += n[d];
+    }
+    gls::normalize_normals(normals.data(), result.vertex_count());
+    double sum = 0;
+    for (std::uint64_t v = 0; v < result.vertex_count(); ++v) {
+        double along = 0;
+        for (int d = 0; d < 3; ++d)
+            along += normals[3 * v + d] * (result.positions[3 * v + d] - clean.positions[3 * v + d]);
+        sum += along * along;
+    }
+    return sum / static_cast<double>(result.vertex_count()) / (h * h);
+}
+
+// Stein's estimate against the true error it estimates, candidate by candidate, and the chosen
+// lambda against the grid's best by the distance to the clean surface, at low and high noise.
+TEST(Lambda, RiskEstimateTracksTheTrueErrorAndTheChoiceIsNearTheBest) {
+    for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sphere}) {
+        for (double sigma : {0.05, 0.3}) {
+            gls::SynthOptions synth;
+            synth.shape = shape;
+            synth.vertices = 4000;
+            synth.noise = sigma;
+            const gls::SynthMeshes meshes = gls::make_synthetic(synth);
+            // The synthesised sigma, so that the estimate's own error (tested above) stays out.
+            gls::NoiseEstimate noise = gls::estimate_noise(meshes.noisy);
+            noise.sigma = sigma * meshes.mean_edge_length;
+            const gls::LambdaChoice choice =
+                gls::choose_barycenter_weight(meshes.noisy, noise, gls::LaplacianWeights::automatic);
+            ASSERT_EQ(choice.risk_h2.size(), choice.candidates.size());
+            EXPECT_EQ(choice.sample_vertices, meshes.noisy.vertex_count()) << "a closed mesh counts every vertex";
+            EXPECT_GE(choice.lambda, gls::LambdaOptions().smallest);
+            EXPECT_LE(choice.lambda, gls::LambdaOptions().largest);
+            double best = 1e300;
+            int evaluated = 0;
+            for (std::size_t k = 0; k < choice.candidates.size(); ++k) {
+                SmoothOptions options = with(choice.candidates[k], gls::SolverKind::conjugate_gradient);
+                options.weights = gls::LaplacianWeights::uniform;
+                const Mesh result = positions_of(meshes.noisy, gls::smooth(meshes.noisy, {}, options).positions);
+                best = std::min(best, gls::compare_meshes(result, meshes.clean).surface_rms_h);
+                if (std::isnan(choice.risk_h2[k])) continue;
+                ++evaluated;
+                // Unbiased: off by the realisation's own spread, sum_i s_i^2 against N sigma^2, whose
+                // standard deviation is sqrt(2 / N) sigma^2 per vertex (3 of them allowed).
+                const double truth = normal_error_h2(result, meshes.clean, noise.h);
+                const double spread = std::sqrt(2.0 / static_cast<double>(choice.sample_vertices)) * sigma * sigma;
+                EXPECT_NEAR(choice.risk_h2[k], truth, 0.1 * truth + 3 * spread)
+                    << int(shape) << " " << sigma << " lambda " << choice.candidates[k];
+            }
+            EXPECT_GE(evaluated, 2);
+            SmoothOptions chosen = with(choice.lambda, gls::SolverKind::conjugate_gradient);
+            const Mesh result = positions_of(meshes.noisy, gls::smooth(meshes.noisy, {}, chosen).positions);
+            EXPECT_LE(gls::compare_meshes(result, meshes.clean).surface_rms_h, 1.05 * best)
+                << int(shape) << " " << sigma << " chose " << choice.lambda;
+        }
+    }
+}
+
+TEST(Lambda, ChoiceIsTheSameOnAnyThreadCountAndTheDefaultOnCadFans) {
+    gls::SynthOptions synth;
+    synth.vertices = 4000;
+    synth.noise = 0.1;
+    const gls::SynthMeshes meshes = gls::make_synthetic(synth);
+    const gls::NoiseEstimate noise = gls::estimate_noise(meshes.noisy);
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    const gls::LambdaChoice one = gls::choose_barycenter_weight(meshes.noisy, noise, gls::LaplacianWeights::uniform);
+    omp_set_num_threads(std::max(2, threads));
+    const gls::LambdaChoice two = gls::choose_barycenter_weight(meshes.noisy, noise, gls::LaplacianWeights::uniform);
+    omp_set_num_threads(threads);
+    EXPECT_EQ(one.lambda, two.lambda);
+    EXPECT_EQ(one.risk_h2.size(), two.risk_h2.size());
+
+    synth.shape = gls::SynthShape::plate;
+    synth.vertices = 3000;
+    synth.noise = 0.3;
+    const gls::SynthMeshes plate = gls::make_synthetic(synth);
+    const gls::LambdaChoice fans =
+        gls::choose_barycenter_weight(plate.noisy, gls::estimate_noise(plate.noisy), gls::LaplacianWeights::automatic);
+    EXPECT_EQ(fans.lambda, SmoothOptions().barycenter_weight) << "the noise estimate says nothing on fans";
+    EXPECT_TRUE(fans.risk_h2.empty());
 }
 
 }  // namespace

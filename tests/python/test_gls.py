@@ -33,6 +33,19 @@ def test_smooth_gives_the_cli_result_to_the_last_bit(noisy, tmp_path):
     assert np.array_equal(single, smoothed.astype(np.float32)), "one thread = all threads"
 
 
+def test_lam_auto_is_the_cli_choice(noisy, tmp_path):
+    mesh = gls.read_ply(noisy)
+    subprocess.run([GLS, "smooth", str(noisy), str(tmp_path / "cli.ply"), "-q", "--lambda", "auto"], check=True)
+    cli = gls.read_ply(tmp_path / "cli.ply")["vertices"]
+    smoothed = gls.smooth(mesh["vertices"], mesh["faces"], lam="auto")
+    assert np.array_equal(smoothed.astype(np.float32), cli.astype(np.float32))
+    assert not np.array_equal(smoothed, gls.smooth(mesh["vertices"], mesh["faces"]))
+    report = gls.smooth_file(str(noisy), str(tmp_path / "file.ply"), lam="auto")
+    assert report["lambda_chosen"] and 0.02 <= report["lambda"] <= 0.5
+    with pytest.raises(ValueError):
+        gls.smooth(mesh["vertices"], mesh["faces"], lam="best")
+
+
 def test_polygon_lists_fixed_vertices_and_options(noisy):
     mesh = gls.read_ply(noisy)
     faces = [list(face) for face in mesh["faces"]]

@@ -1,0 +1,139 @@
+// Choosing lambda from the scan: Stein's unbiased risk estimate (Stein 1981) of GLS's
+// mean squared error along the normals, given the noise estimate, with the hat matrix's trace
+// from Hutchinson's random-sign estimator (Hutchinson 1989). GLS without features is a linear
+// smoother x^ = H v (H = lambda^2 M^-1 Z^T Z on each coordinate), so for noise of variance
+// sigma^2 along the normals
+//   E sum_i (n_i . (x^_i - x_i))^2 = E sum_i (n_i . (x^_i - v_i))^2 - N sigma^2 + 2 sigma^2 tr H,
+// the same for noise in random directions (only its normal part enters). Open boundaries are
+// smoothed as curves and held, as smooth() does, so their vertices count too. The sums run
+// over the whole mesh: on balls cut out of it the estimate missed GLS's shrinkage of curved
+// closed shapes (a global mode), by 15-25% of the risk at small lambda.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "../core/geometry.h"
+#include "gls.h"
+
+namespace gls {
+namespace {
+
+// +-1 from the vertex and coordinate alone (a SplitMix64 hash), whatever the thread count.
+double random_sign(std::uint64_t vertex, int coordinate) {
+    std::uint64_t z = 3 * vertex + static_cast<std::uint64_t>(coordinate) + 0x9e3779b97f4a7c15ULL;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return (z ^ (z >> 31)) & 1 ? 1.0 : -1.0;
+}
+
+// Area-weighted vertex normals of `mesh` at positions `x`.
+void vertex_normals(const Mesh& mesh, const std::vector<double>& x, std::vector<double>& normals) {
+    normals.assign(x.size(), 0.0);
+    std::vector<const double*> corners;
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        corners.clear();
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            corners.push_back(&x[3 * std::uint64_t{mesh.face_indices[c]}]);
+        double normal[3] = {0, 0, 0};
+        add_face_normal(corners.data(), corners.size(), normal);
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            for (int k = 0; k < 3; ++k) normals[3 * std::uint64_t{mesh.face_indices[c]} + k] += normal[k];
+    }
+    normalize_normals(normals.data(), x.size() / 3);
+}
+
+}  // namespace
+
+std::vector<double> LambdaOptions::grid() const {
+    std::vector<double> lambdas;
+    for (int k = 0; k < candidates; ++k)
+        lambdas.push_back(candidates == 1 ? smallest : smallest * std::pow(largest / smallest, k / (candidates - 1.0)));
+    return lambdas;
+}
+
+LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noise, LaplacianWeights weights,
+                                      const LambdaOptions& options) {
+    LambdaChoice choice;
+    choice.candidates = options.grid();
+    const std::uint64_t n = mesh.vertex_count(), thin = thin_faces(mesh);
+    // On a CAD fan the noise estimate means nothing (long thin faces are not noise): the default.
+    if (static_cast<double>(thin) > irregular_thin_share * static_cast<double>(mesh.face_count())) {
+        choice.lambda = SmoothOptions().barycenter_weight;
+        return choice;
+    }
+    const Adjacency adjacency = build_adjacency(mesh);
+    const std::vector<double> w =
+        laplacian_weights(mesh, mesh.positions, adjacency, resolve_weights(weights, thin, mesh.face_count()));
+    // As smooth() does it: open boundaries smoothed as curves (a linear smoother too), then held.
+    Mesh curves = boundary_curves(mesh, adjacency);
+    std::vector<double> probe(3 * n), d(3 * n, 0.0), y(3 * n, 0.0), x(3 * n), mv, normals;
+    for (std::uint64_t v = 0; v < n; ++v) {
+        for (int c = 0; c < 3; ++c) probe[3 * v + c] = random_sign(v, c);
+        choice.sample_vertices += adjacency.offsets[v + 1] > adjacency.offsets[v];
+    }
+    const double sigma2 = noise.sigma * noise.sigma, h2 = noise.h > 0 ? noise.h * noise.h : 1.0;
+    const double count = static_cast<double>(std::max<std::uint64_t>(choice.sample_vertices, 1));
+    CgSettings settings;
+    settings.tolerance = options.tolerance;
+    choice.risk_h2.assign(choice.candidates.size(), std::numeric_limits<double>::quiet_NaN());
+    const std::vector<std::uint8_t> no_features;
+    // From the largest lambda (the fewest iterations) down, each candidate starting from the
+    // last one's solutions; the risk is taken to have one minimum, so the search stops once it
+    // rises again.
+    std::size_t best = choice.candidates.size() - 1;
+    for (std::size_t k = choice.candidates.size(); k-- > 0;) {
+        const NormalOperator op(mesh, adjacency, w, no_features, choice.candidates[k], 0.0);
+        std::vector<std::uint8_t> held;
+        if (curves.face_count() > 0) {
+            SmoothOptions curve_options;
+            curve_options.barycenter_weight = choice.candidates[k];
+            curves.positions = mesh.positions;
+            const BoundaryCurves data_rim = smooth_curves(curves, {}, curve_options);
+            curves.positions = probe;
+            const BoundaryCurves probe_rim = smooth_curves(curves, {}, curve_options);
+            held = data_rim.boundary;
+            for (std::uint64_t i = 0; i < 3 * n; ++i)
+                if (held[i / 3]) {
+                    d[i] = data_rim.positions[i] - mesh.positions[i];
+                    y[i] = probe_rim.positions[i];
+                }
+        }
+        // The displacement d = x^ - v solves M d = b - M v, a right-hand side of the noise's
+        // size, so the relative tolerance is one of the noise wherever the mesh lies.
+        std::vector<double> b = op.data_term(mesh.positions);
+        op.apply(mesh.positions, mv);
+        for (std::uint64_t i = 0; i < 3 * n; ++i) b[i] -= mv[i];
+        solve_cg(op, b, held, d, settings);
+        solve_cg(op, op.data_term(probe), held, y, settings);
+        for (std::uint64_t i = 0; i < 3 * n; ++i) x[i] = mesh.positions[i] + d[i];
+        vertex_normals(mesh, x, normals);
+        double fit = 0, trace = 0;
+        for (std::uint64_t v = 0; v < n; ++v) {
+            if (adjacency.offsets[v + 1] == adjacency.offsets[v]) continue;
+            double along = 0;
+            for (int c = 0; c < 3; ++c) {
+                along += normals[3 * v + c] * d[3 * v + c];
+                trace += probe[3 * v + c] * y[3 * v + c] / 3.0;
+            }
+            fit += along * along;
+        }
+        choice.risk_h2[k] = (fit - count * sigma2 + 2 * sigma2 * trace) / count / h2;
+        if (choice.risk_h2[k] < choice.risk_h2[best]) best = k;
+        if (k < best) break;
+    }
+    // The grid's best, refined by the parabola through it and its neighbours in log lambda.
+    choice.lambda = choice.candidates[best];
+    if (best > 0 && best + 1 < choice.candidates.size()) {
+        const double r0 = choice.risk_h2[best - 1], r1 = choice.risk_h2[best], r2 = choice.risk_h2[best + 1];
+        const double curvature = r0 - 2 * r1 + r2;
+        // On an even grid in log lambda the vertex lies (r0 - r2) / (2 curvature) steps from the middle.
+        if (curvature > 0) {
+            const double step = std::log(choice.candidates[best + 1] / choice.candidates[best]);
+            const double offset = std::clamp((r0 - r2) / (2 * curvature), -1.0, 1.0);
+            choice.lambda = choice.candidates[best] * std::exp(offset * step);
+        }
+    }
+    return choice;
+}
+
+}  // namespace gls
