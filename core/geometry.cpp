@@ -43,6 +43,22 @@ void normalize_normals(double* normals, std::uint64_t n) {
     }
 }
 
+std::vector<double> vertex_normals(const Mesh& mesh, const std::vector<double>& positions) {
+    std::vector<double> normals(positions.size(), 0.0);
+    std::vector<const double*> corners;
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        corners.clear();
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            corners.push_back(&positions[3 * std::size_t{mesh.face_indices[c]}]);
+        double normal[3] = {0, 0, 0};
+        add_face_normal(corners.data(), corners.size(), normal);
+        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+            for (int k = 0; k < 3; ++k) normals[3 * std::size_t{mesh.face_indices[c]} + k] += normal[k];
+    }
+    normalize_normals(normals.data(), positions.size() / 3);
+    return normals;
+}
+
 double BoundingBox::diagonal() const {
     if (empty()) return 0.0;
     return std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +

@@ -31,6 +31,10 @@ std::uint64_t thin_faces(const Mesh& mesh);
 /// Scales each of `n` 3-vectors to unit length (zero stays zero).
 void normalize_normals(double* normals, std::uint64_t n);
 
+/// Area-weighted vertex normals of `mesh`'s faces at `positions` (3n): unit, zero for a vertex
+/// in no face.
+std::vector<double> vertex_normals(const Mesh& mesh, const std::vector<double>& positions);
+
 /// Axis-aligned bounding box of positions, grown one position at a time.
 struct BoundingBox {
     double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL};

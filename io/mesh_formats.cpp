@@ -87,23 +87,6 @@ std::string shortest(double value) {
     return error == std::errc() ? std::string(buffer, end) : std::to_string(value);
 }
 
-// Area-weighted vertex normals of `mesh` at `positions` (unit, zero for a vertex in no face).
-std::vector<double> vertex_normals(const Mesh& mesh, const std::vector<double>& positions) {
-    std::vector<double> normals(positions.size(), 0.0);
-    std::vector<const double*> corners;
-    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
-        corners.clear();
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            corners.push_back(&positions[3 * std::size_t{mesh.face_indices[c]}]);
-        double normal[3] = {0, 0, 0};
-        add_face_normal(corners.data(), corners.size(), normal);
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            for (int k = 0; k < 3; ++k) normals[3 * std::size_t{mesh.face_indices[c]} + k] += normal[k];
-    }
-    normalize_normals(normals.data(), mesh.vertex_count());
-    return normals;
-}
-
 void add_face(Mesh& mesh, const std::vector<std::uint32_t>& corners) {
     mesh.face_indices.insert(mesh.face_indices.end(), corners.begin(), corners.end());
     mesh.face_offsets.push_back(mesh.face_indices.size());

@@ -390,21 +390,7 @@ void store_positions(PlyFile& ply, const Mesh& mesh, const std::vector<double>& 
     PlyElement& vertices = ply.elements[static_cast<std::size_t>(index)];
     if (positions.size() != 3 * vertices.count) throw InputError("store_positions: position count does not match");
     std::vector<double> normals;
-    if (has_normals(vertices)) {
-        normals.assign(positions.size(), 0.0);
-        std::vector<const double*> corners;
-        for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
-            const std::uint64_t begin = mesh.face_offsets[f], end = mesh.face_offsets[f + 1];
-            corners.clear();
-            for (std::uint64_t c = begin; c < end; ++c)
-                corners.push_back(&positions[3 * std::size_t{mesh.face_indices[c]}]);
-            double nf[3] = {0, 0, 0};
-            add_face_normal(corners.data(), corners.size(), nf);
-            for (std::uint64_t c = begin; c < end; ++c)
-                for (int k = 0; k < 3; ++k) normals[3 * std::size_t{mesh.face_indices[c]} + k] += nf[k];
-        }
-        normalize_normals(normals.data(), vertices.count);
-    }
+    if (has_normals(vertices)) normals = vertex_normals(mesh, positions);
     store_chunk_positions(vertices, positions.data(), normals.empty() ? nullptr : normals.data());
 }
 

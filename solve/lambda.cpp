@@ -26,22 +26,6 @@ double random_sign(std::uint64_t vertex, int coordinate) {
     return (z ^ (z >> 31)) & 1 ? 1.0 : -1.0;
 }
 
-// Area-weighted vertex normals of `mesh` at positions `x`.
-void vertex_normals(const Mesh& mesh, const std::vector<double>& x, std::vector<double>& normals) {
-    normals.assign(x.size(), 0.0);
-    std::vector<const double*> corners;
-    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
-        corners.clear();
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            corners.push_back(&x[3 * std::uint64_t{mesh.face_indices[c]}]);
-        double normal[3] = {0, 0, 0};
-        add_face_normal(corners.data(), corners.size(), normal);
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            for (int k = 0; k < 3; ++k) normals[3 * std::uint64_t{mesh.face_indices[c]} + k] += normal[k];
-    }
-    normalize_normals(normals.data(), x.size() / 3);
-}
-
 }  // namespace
 
 std::vector<double> LambdaOptions::grid() const {
@@ -66,7 +50,7 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
         laplacian_weights(mesh, mesh.positions, adjacency, resolve_weights(weights, thin, mesh.face_count()));
     // As smooth() does it: open boundaries smoothed as curves (a linear smoother too), then held.
     Mesh curves = boundary_curves(mesh, adjacency);
-    std::vector<double> probe(3 * n), d(3 * n, 0.0), y(3 * n, 0.0), x(3 * n), mv, normals;
+    std::vector<double> probe(3 * n), d(3 * n, 0.0), y(3 * n, 0.0), x(3 * n), mv;
     for (std::uint64_t v = 0; v < n; ++v) {
         for (int c = 0; c < 3; ++c) probe[3 * v + c] = random_sign(v, c);
         choice.sample_vertices += adjacency.offsets[v + 1] > adjacency.offsets[v];
@@ -106,7 +90,7 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
         solve_cg(op, b, held, d, settings);
         solve_cg(op, op.data_term(probe), held, y, settings);
         for (std::uint64_t i = 0; i < 3 * n; ++i) x[i] = mesh.positions[i] + d[i];
-        vertex_normals(mesh, x, normals);
+        const std::vector<double> normals = vertex_normals(mesh, x);
         double fit = 0, trace = 0;
         for (std::uint64_t v = 0; v < n; ++v) {
             if (adjacency.offsets[v + 1] == adjacency.offsets[v]) continue;

@@ -797,17 +797,7 @@ namespace {
 // The mean squared error along the normals of x^ (`result`) against the clean positions, in
 // h^2: what choose_barycenter_weight() estimates without the clean mesh.
 double normal_error_h2(const Mesh& result, const Mesh& clean, double h) {
-    std::vector<double> normals(result.positions.size(), 0.0);
-    for (std::uint64_t f = 0; f < result.face_count(); ++f) {
-        std::vector<const double*> corners;
-        for (std::uint64_t c = result.face_offsets[f]; c < result.face_offsets[f + 1]; ++c)
-            corners.push_back(&result.positions[3 * std::uint64_t{result.face_indices[c]}]);
-        double n[3] = {0, 0, 0};
-        gls::add_face_normal(corners.data(), corners.size(), n);
-        for (std::uint64_t c = result.face_offsets[f]; c < result.face_offsets[f + 1]; ++c)
-            for (int d = 0; d < 3; ++d) normals[3 * std::uint64_t{result.face_indices[c]} + d] += n[d];
-    }
-    gls::normalize_normals(normals.data(), result.vertex_count());
+    const std::vector<double> normals = gls::vertex_normals(result, result.positions);
     double sum = 0;
     for (std::uint64_t v = 0; v < result.vertex_count(); ++v) {
         double along = 0;
