@@ -234,6 +234,16 @@ void add_process_options(OptionTable& table, ProcessSettings& settings) {
                [&settings] { settings.progress = true; });
 }
 
+// `parse(name)` of a library name table (weights_from_name(), ...), its error as a usage error.
+template <typename Parse>
+auto named(Parse parse, const std::string& name) {
+    try {
+        return parse(name);
+    } catch (const gls::InputError& e) {
+        throw UsageError(std::string("--") + e.what());
+    }
+}
+
 // The paper's options, in the terms of gls smooth.
 void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged) {
     gls::SmoothOptions& options = run.patches.smooth;
@@ -245,8 +255,8 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                     "dragon, 0.05 Venus, 0.03 dog." +
                     (staged ? std::string()
                             : "\nauto (in core only): the lambda from 0.02 to 0.5 with the least estimated error along "
-                              "the normals for the noise the scan shows (Stein's unbiased risk estimate; 10-20x the "
-                              "time of a plain solve; " +
+                              "the normals for the noise the scan shows (Stein's unbiased risk estimate; 2-7x the "
+                              "time of a run with a given lambda; " +
                                   number_text(defaults.barycenter_weight) + " on CAD fans).\n") +
                     " Below " + number_text(gls::min_barycenter_weight) +
                     " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
@@ -280,17 +290,12 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 "terms: low-confidence vertices are smoothed more (normalised to a mean of 1, so lambda keeps its "
                 "meaning)",
                 [&run](const std::string&, const std::string& value) { run.confidence = value; });
-    table.value("--weights", "W",
-                "auto (default) | uniform | cotangent | edge | smoothed-cotangent : umbrella weights, normalised to "
-                "1. auto: uniform (the paper's, best on scans), or smoothed-cotangent (cotangent weights of a copy "
-                "smoothed twice) when over 10% of the faces are long thin triangles, as CAD exports have",
-                [&options](const std::string&, const std::string& w) {
-                    try {
-                        options.weights = gls::weights_from_name(w);
-                    } catch (const gls::InputError& e) {
-                        throw UsageError(std::string("--") + e.what());
-                    }
-                });
+    table.value(
+        "--weights", "W",
+        "auto (default) | uniform | cotangent | edge | smoothed-cotangent : umbrella weights, normalised to "
+        "1. auto: uniform (the paper's, best on scans), or smoothed-cotangent (cotangent weights of a copy "
+        "smoothed twice) when over 10% of the faces are long thin triangles, as CAD exports have",
+        [&options](const std::string&, const std::string& w) { options.weights = named(gls::weights_from_name, w); });
     if (!staged)
         table.value("--solver", "S",
                     "cg (default, Jacobi-preconditioned conjugate gradients) | direct (sparse Cholesky: exact, slow "
@@ -305,10 +310,7 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 "(incomplete Cholesky IC(0) of the assembled matrix: about 5x fewer iterations at lambda 0.01, a "
                 "setup of a few Jacobi solves' worth, sequential within a patch)",
                 [&options](const std::string&, const std::string& k) {
-                    if (k == "auto") options.preconditioner = gls::Preconditioner::automatic;
-                    else if (k == "jacobi") options.preconditioner = gls::Preconditioner::jacobi;
-                    else if (k == "ic") options.preconditioner = gls::Preconditioner::incomplete_cholesky;
-                    else throw UsageError("--preconditioner: '" + k + "' is not auto, jacobi or ic");
+                    options.preconditioner = named(gls::preconditioner_from_name, k);
                 });
     table.value("--tolerance", "T",
                 "CG relative residual to stop at (default " + number_text(defaults.tolerance) +

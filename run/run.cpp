@@ -309,7 +309,9 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     clock = std::chrono::steady_clock::now();
     if (options.choose_barycenter_weight) {
         phase(options, "choosing lambda");
-        smoothing.barycenter_weight = choose_barycenter_weight(mesh, noise, report.weights).lambda;
+        LambdaOptions search;
+        search.progress = options.progress;
+        smoothing.barycenter_weight = choose_barycenter_weight(mesh, noise, report.weights, search).lambda;
         report.lambda_chosen = true;
         phase(options, "lambda " + std::to_string(smoothing.barycenter_weight));
     }
@@ -365,6 +367,13 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     return report;
 }
 
+// in_core_bytes() and, with --lambda auto, the choice's vectors beside the mesh (1M-vertex
+// torus: a peak of 492 MB against 375 MB with a given lambda).
+std::uint64_t needed_in_core(const RunOptions& options, std::uint64_t vertices, std::uint64_t faces) {
+    return in_core_bytes(vertices, faces, options.patches.smooth) +
+           (options.choose_barycenter_weight ? 120 * vertices : 0);
+}
+
 // Stays in core whatever the budget: the direct solve (asked for by name), range grids and
 // triangle strips (decoded whole: a strip record can hold every triangle), and lambda below
 // the minimum (only in core can every component be checked).
@@ -390,7 +399,7 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
                              " files are smoothed in core; convert to PLY to smooth out of core");
         report = smooth_in_core(input, in_name, output, options, budget);
         report.options = given;
-        const std::uint64_t needed = in_core_bytes(report.vertices, report.faces, options.patches.smooth);
+        const std::uint64_t needed = needed_in_core(options, report.vertices, report.faces);
         if (needed > working_budget(budget))
             report.warnings.push_back("the run needed about " + std::to_string(needed >> 20) + " MiB, over the " +
                                       std::to_string(budget >> 20) + " MiB budget: " + mesh_format_name(other) +
@@ -415,7 +424,7 @@ RunReport smooth_file(const std::string& input, const std::string& output, const
         vertex_count = counts.vertices;
         if (options.mode == RunMode::automatic)
             out_of_core = !in_core_only(options.patches.smooth, counts.faces_from) &&
-                          in_core_bytes(counts.vertices, counts.faces, options.patches.smooth) > working_budget(budget);
+                          needed_in_core(options, counts.vertices, counts.faces) > working_budget(budget);
         if (out_of_core)
             phase(options, "out of core: " + std::to_string(vertex_count) + " vertices, budget " +
                                std::to_string(budget >> 20) + " MiB");
@@ -510,10 +519,7 @@ JsonObject options_json(const RunOptions& o) {
     for_each_smoothing_field(smooth, [&json, chosen](const char* key, const char*, auto& value) {
         using T = std::decay_t<decltype(value)>;
         if constexpr (std::is_same_v<T, LaplacianWeights>) json.text(key, weights_name(value));
-        else if constexpr (std::is_same_v<T, Preconditioner>)
-            json.text(key, value == Preconditioner::automatic ? "auto"
-                           : value == Preconditioner::jacobi  ? "jacobi"
-                                                              : "ic");
+        else if constexpr (std::is_same_v<T, Preconditioner>) json.text(key, preconditioner_name(value));
         else if constexpr (std::is_same_v<T, bool>) json.boolean(key, value);
         else if constexpr (std::is_floating_point_v<T>) {
             if (chosen && std::string(key) == "lambda") json.text(key, "auto");

@@ -177,19 +177,24 @@ std::vector<double> presmoothed(const Adjacency& adjacency, const std::vector<do
 
 }  // namespace
 
-const char* weights_name(LaplacianWeights kind) {
-    for (const auto& [value, name] : weight_names)
-        if (value == kind) return name;
-    return "unknown";
-}
+const char* weights_name(LaplacianWeights kind) { return detail::name_in(weight_names, kind); }
 
-LaplacianWeights weights_from_name(const std::string& name) {
-    std::string choices;
-    for (const auto& [value, known] : weight_names) {
-        if (name == known) return value;
-        choices += std::string(choices.empty() ? "" : ", ") + known;
-    }
-    throw InputError("weights: '" + name + "' is not one of " + choices);
+LaplacianWeights weights_from_name(const std::string& name) { return detail::value_in(weight_names, name, "weights"); }
+
+namespace {
+
+constexpr std::pair<Preconditioner, const char*> preconditioner_names[] = {
+    {Preconditioner::automatic, "auto"},
+    {Preconditioner::jacobi, "jacobi"},
+    {Preconditioner::incomplete_cholesky, "ic"},
+};
+
+}  // namespace
+
+const char* preconditioner_name(Preconditioner kind) { return detail::name_in(preconditioner_names, kind); }
+
+Preconditioner preconditioner_from_name(const std::string& name) {
+    return detail::value_in(preconditioner_names, name, "preconditioner");
 }
 
 std::vector<double> laplacian_weights(const Mesh& mesh, const std::vector<double>& positions,

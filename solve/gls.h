@@ -62,6 +62,10 @@ struct SmoothOptions;
 /// Whether the CG solve of `options` uses IC(0) (automatic: lambda < 0.02; the solve still
 /// keeps Jacobi where a fan's hub would make the assembled matrix too large).
 bool uses_incomplete_cholesky(const SmoothOptions& options);
+/// The preconditioner's name in options and reports: auto, jacobi, ic.
+const char* preconditioner_name(Preconditioner kind);
+/// The preconditioner named `name`; throws gls::InputError naming the choices.
+Preconditioner preconditioner_from_name(const std::string& name);
 
 /// The smallest lambda at which the barycenter term still holds a mesh in place: below it,
 /// lambda^2 vanishes against the Laplacian's entries in double precision (at 1e-12 the solve
@@ -265,6 +269,7 @@ struct LambdaOptions {
     double largest = 0.5;     ///< above it GLS barely smooths
     int candidates = 9;       ///< grid points from smallest to largest, geometric
     double tolerance = 1e-4;  ///< CG stop for the risk's solves, relative to the noise's size
+    Progress progress;        ///< ("choosing lambda", share of the candidates done) after each one
     std::vector<double> grid() const;
 };
 
@@ -281,11 +286,11 @@ struct LambdaChoice {
 /// plain GLS's mean squared error along the normals (Stein 1981), given the noise estimate
 /// `noise` and the weighting `weights` (automatic is resolved from the mesh); the hat matrix's
 /// trace from random signs (Hutchinson 1989). Two CG solves over the whole mesh per candidate
-/// (to a looser tolerance than the smoothing's), from the largest lambda down: 10-20x one plain
-/// solve. Features, fixed vertices and confidence are left out of the choice. On a mesh of more
-/// than irregular_thin_share thin faces (a CAD fan, where the estimate says nothing about the
-/// noise) it is SmoothOptions' default, and `risk_h2` is empty. Deterministic for any thread
-/// count.
+/// (to a looser tolerance than the smoothing's), from the largest lambda down: on a 1M-vertex
+/// torus 7.5x one plain solve (21.9 s against 2.9 s) and about 120 bytes per vertex. Features, fixed vertices and
+/// confidence are left out of the choice. On a mesh of more than irregular_thin_share thin faces (a CAD fan, where the
+/// estimate says nothing about the noise) it is SmoothOptions' default, and `risk_h2` is empty. Deterministic for any
+/// thread count.
 LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noise, LaplacianWeights weights,
                                       const LambdaOptions& options = {});
 

@@ -103,6 +103,9 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
         }
         choice.risk_h2[k] = (fit - count * sigma2 + 2 * sigma2 * trace) / count / h2;
         if (choice.risk_h2[k] < choice.risk_h2[best]) best = k;
+        if (options.progress)
+            options.progress("choosing lambda", static_cast<double>(choice.candidates.size() - k) /
+                                                    static_cast<double>(choice.candidates.size()));
         if (k < best) break;
     }
     // The grid's best, refined by the parabola through it and its neighbours in log lambda.

@@ -220,6 +220,10 @@ TEST(Gls, WeightingsAreNamedAndAutomaticFollowsTheThinFaces) {
     EXPECT_EQ(gls::resolve_weights(W::automatic, 0, 0), W::uniform);
     EXPECT_EQ(gls::resolve_weights(W::cotangent, 0, 100), W::cotangent);
     EXPECT_EQ(gls::resolve_weights(W::uniform, 100, 100), W::uniform);
+    using P = gls::Preconditioner;
+    for (P kind : {P::automatic, P::jacobi, P::incomplete_cholesky})
+        EXPECT_EQ(gls::preconditioner_from_name(gls::preconditioner_name(kind)), kind);
+    EXPECT_THROW(gls::preconditioner_from_name("ilu"), gls::InputError);
 }
 
 // A CAD fan's hub puts every pair of its neighbours into the assembled matrix: the direct
