@@ -311,6 +311,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
         phase(options, "choosing lambda");
         LambdaOptions search;
         search.progress = options.progress;
+        search.smooth_boundaries = smoothing.smooth_boundaries;
         smoothing.barycenter_weight = choose_barycenter_weight(mesh, noise, report.weights, search).lambda;
         report.lambda_chosen = true;
         phase(options, "lambda " + std::to_string(smoothing.barycenter_weight));

@@ -265,11 +265,12 @@ NoiseEstimate estimate_noise(const Mesh& mesh);
 
 /// How choose_barycenter_weight() searches: a geometric grid of lambdas.
 struct LambdaOptions {
-    double smallest = 0.02;   ///< below it CG needs about 1/lambda iterations and out-of-core halos widen
-    double largest = 0.5;     ///< above it GLS barely smooths
-    int candidates = 9;       ///< grid points from smallest to largest, geometric
-    double tolerance = 1e-4;  ///< CG stop for the risk's solves, relative to the noise's size
-    Progress progress;        ///< ("choosing lambda", share of the candidates done) after each one
+    double smallest = 0.02;         ///< below it CG needs about 1/lambda iterations and out-of-core halos widen
+    double largest = 0.5;           ///< above it GLS barely smooths
+    int candidates = 9;             ///< grid points from smallest to largest, geometric
+    double tolerance = 1e-4;        ///< CG stop for the risk's solves, relative to the noise's size
+    bool smooth_boundaries = true;  ///< as SmoothOptions::smooth_boundaries: curves first, then held
+    Progress progress;              ///< ("choosing lambda", share of the candidates done) after each one
     std::vector<double> grid() const;
 };
 
@@ -287,10 +288,13 @@ struct LambdaChoice {
 /// `noise` and the weighting `weights` (automatic is resolved from the mesh); the hat matrix's
 /// trace from random signs (Hutchinson 1989). Two CG solves over the whole mesh per candidate
 /// (to a looser tolerance than the smoothing's), from the largest lambda down: on a 1M-vertex
-/// torus 7.5x one plain solve (21.9 s against 2.9 s) and about 120 bytes per vertex. Features, fixed vertices and
-/// confidence are left out of the choice. On a mesh of more than irregular_thin_share thin faces (a CAD fan, where the
-/// estimate says nothing about the noise) it is SmoothOptions' default, and `risk_h2` is empty. Deterministic for any
-/// thread count.
+/// torus 7.5x one plain solve (21.9 s against 2.9 s) and about 120 bytes per vertex. Features,
+/// fixed vertices and confidence are left out of the choice. On a mesh of more than
+/// irregular_thin_share thin faces (a CAD fan, where the estimate says nothing about the
+/// noise), on one without faces and where a risk is not finite it is SmoothOptions' default,
+/// with `risk_h2` empty; with sigma 0, the least smoothing (`largest`). Throws InputError for a
+/// grid that is not 0 < smallest <= largest with a candidate, SolverError where a solve does not
+/// converge. Deterministic for any thread count.
 LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noise, LaplacianWeights weights,
                                       const LambdaOptions& options = {});
 

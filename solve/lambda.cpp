@@ -12,7 +12,7 @@
 #include <cmath>
 #include <limits>
 
-#include "../core/geometry.h"
+#include "core/geometry.h"
 #include "gls.h"
 
 namespace gls {
@@ -37,19 +37,25 @@ std::vector<double> LambdaOptions::grid() const {
 
 LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noise, LaplacianWeights weights,
                                       const LambdaOptions& options) {
+    if (!(options.smallest > 0) || !(options.largest >= options.smallest) || options.candidates < 1)
+        throw InputError("choosing lambda: the grid needs 0 < smallest <= largest and a candidate");
     LambdaChoice choice;
     choice.candidates = options.grid();
-    const std::uint64_t n = mesh.vertex_count(), thin = thin_faces(mesh);
-    // On a CAD fan the noise estimate means nothing (long thin faces are not noise): the default.
-    if (static_cast<double>(thin) > irregular_thin_share * static_cast<double>(mesh.face_count())) {
+    const auto fallback = [&choice] {
         choice.lambda = SmoothOptions().barycenter_weight;
+        choice.risk_h2.clear();
         return choice;
-    }
+    };
+    const std::uint64_t n = mesh.vertex_count(), thin = thin_faces(mesh);
+    // On a CAD fan the noise estimate means nothing (long thin faces are not noise).
+    if (mesh.face_count() == 0 ||
+        static_cast<double>(thin) > irregular_thin_share * static_cast<double>(mesh.face_count()))
+        return fallback();
     const Adjacency adjacency = build_adjacency(mesh);
     const std::vector<double> w =
         laplacian_weights(mesh, mesh.positions, adjacency, resolve_weights(weights, thin, mesh.face_count()));
     // As smooth() does it: open boundaries smoothed as curves (a linear smoother too), then held.
-    Mesh curves = boundary_curves(mesh, adjacency);
+    Mesh curves = options.smooth_boundaries ? boundary_curves(mesh, adjacency) : Mesh();
     std::vector<double> probe(3 * n), d(3 * n, 0.0), y(3 * n, 0.0), x(3 * n), mv;
     for (std::uint64_t v = 0; v < n; ++v) {
         for (int c = 0; c < 3; ++c) probe[3 * v + c] = random_sign(v, c);
@@ -87,8 +93,11 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
         std::vector<double> b = op.data_term(mesh.positions);
         op.apply(mesh.positions, mv);
         for (std::uint64_t i = 0; i < 3 * n; ++i) b[i] -= mv[i];
-        solve_cg(op, b, held, d, settings);
-        solve_cg(op, op.data_term(probe), held, y, settings);
+        for (const SolveReport& solve :
+             {solve_cg(op, b, held, d, settings), solve_cg(op, op.data_term(probe), held, y, settings)})
+            if (!(solve.residual <= 100 * options.tolerance))
+                throw SolverError("choosing lambda: the system at lambda " + std::to_string(choice.candidates[k]) +
+                                  " was not solved (relative residual " + std::to_string(solve.residual) + ")");
         for (std::uint64_t i = 0; i < 3 * n; ++i) x[i] = mesh.positions[i] + d[i];
         const std::vector<double> normals = vertex_normals(mesh, x);
         double fit = 0, trace = 0;
@@ -102,12 +111,14 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
             fit += along * along;
         }
         choice.risk_h2[k] = (fit - count * sigma2 + 2 * sigma2 * trace) / count / h2;
+        if (!std::isfinite(choice.risk_h2[k])) return fallback();
         if (choice.risk_h2[k] < choice.risk_h2[best]) best = k;
         if (options.progress)
             options.progress("choosing lambda", static_cast<double>(choice.candidates.size() - k) /
                                                     static_cast<double>(choice.candidates.size()));
         if (k < best) break;
     }
+    if (options.progress) options.progress("choosing lambda", 1.0);
     // The grid's best, refined by the parabola through it and its neighbours in log lambda.
     choice.lambda = choice.candidates[best];
     if (best > 0 && best + 1 < choice.candidates.size()) {

@@ -314,10 +314,9 @@ TEST_F(RunLayer, AnErrorInAPatchSolveReachesTheCaller) {
     EXPECT_FALSE(fs::exists(path("out.ply")));
 }
 
-// A scan whose confidence marks a noisier half: weighting by it comes closer to the clean
-// surface than ignoring it, in core and out of core alike.
-// --lambda auto: chosen in core, reported, replayable as the number it chose; refused where
-// the whole mesh is never in memory, with a message that says what to do.
+// --lambda auto: chosen in core, reported (its options replay as auto), the same bytes as the
+// number it chose given by hand; refused where the whole mesh is never in memory, with a
+// message that says what to do.
 TEST_F(RunLayer, LambdaAutoIsChosenInCoreAndRefusedOutOfCore) {
     gls::RunOptions options;
     options.choose_barycenter_weight = true;
@@ -347,6 +346,8 @@ TEST_F(RunLayer, LambdaAutoIsChosenInCoreAndRefusedOutOfCore) {
     EXPECT_THROW(gls::partition_file(path("in.ply"), path("work"), options), gls::InputError);
 }
 
+// A scan whose confidence marks a noisier half: weighting by it comes closer to the clean
+// surface than ignoring it, in core and out of core alike.
 TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
     gls::SynthOptions synth;
     synth.vertices = 20000;

@@ -815,7 +815,7 @@ double normal_error_h2(const Mesh& result, const Mesh& clean, double h) {
 // Stein's estimate against the true error it estimates, candidate by candidate, and the chosen
 // lambda against the grid's best by the distance to the clean surface, at low and high noise.
 TEST(Lambda, RiskEstimateTracksTheTrueErrorAndTheChoiceIsNearTheBest) {
-    for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sphere}) {
+    for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sphere, gls::SynthShape::sheet}) {
         for (double sigma : {0.05, 0.3}) {
             gls::SynthOptions synth;
             synth.shape = shape;
@@ -828,7 +828,7 @@ TEST(Lambda, RiskEstimateTracksTheTrueErrorAndTheChoiceIsNearTheBest) {
             const gls::LambdaChoice choice =
                 gls::choose_barycenter_weight(meshes.noisy, noise, gls::LaplacianWeights::automatic);
             ASSERT_EQ(choice.risk_h2.size(), choice.candidates.size());
-            EXPECT_EQ(choice.sample_vertices, meshes.noisy.vertex_count()) << "a closed mesh counts every vertex";
+            EXPECT_EQ(choice.sample_vertices, meshes.noisy.vertex_count()) << "every vertex in a face counts";
             EXPECT_GE(choice.lambda, gls::LambdaOptions().smallest);
             EXPECT_LE(choice.lambda, gls::LambdaOptions().largest);
             double best = 1e300;
@@ -869,7 +869,15 @@ TEST(Lambda, ChoiceIsTheSameOnAnyThreadCountAndTheDefaultOnCadFans) {
     const gls::LambdaChoice two = gls::choose_barycenter_weight(meshes.noisy, noise, gls::LaplacianWeights::uniform);
     omp_set_num_threads(threads);
     EXPECT_EQ(one.lambda, two.lambda);
-    EXPECT_EQ(one.risk_h2.size(), two.risk_h2.size());
+    ASSERT_EQ(one.risk_h2.size(), two.risk_h2.size());
+    for (std::size_t k = 0; k < one.risk_h2.size(); ++k)
+        if (!std::isnan(one.risk_h2[k]) || !std::isnan(two.risk_h2[k])) {
+            EXPECT_EQ(one.risk_h2[k], two.risk_h2[k]);
+        }
+    gls::LambdaOptions empty;
+    empty.candidates = 0;
+    EXPECT_THROW(gls::choose_barycenter_weight(meshes.noisy, noise, gls::LaplacianWeights::uniform, empty),
+                 gls::InputError);
 
     synth.shape = gls::SynthShape::plate;
     synth.vertices = 3000;
