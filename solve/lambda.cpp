@@ -26,6 +26,93 @@ double random_sign(std::uint64_t vertex, int coordinate) {
     return (z ^ (z >> 31)) & 1 ? 1.0 : -1.0;
 }
 
+// The risk of plain GLS at one lambda after another, each solve starting from the last one's
+// solutions, which lie close.
+class Risk {
+public:
+    Risk(const Mesh& mesh, LaplacianWeights weights, std::uint64_t thin, const NoiseEstimate& noise,
+         const LambdaOptions& options)
+        : mesh_(mesh),
+          adjacency_(build_adjacency(mesh)),
+          weights_(
+              laplacian_weights(mesh, mesh.positions, adjacency_, resolve_weights(weights, thin, mesh.face_count()))),
+          // As smooth() does it: open boundaries smoothed as curves (linear too), then held.
+          curves_(options.smooth_boundaries ? boundary_curves(mesh, adjacency_) : Mesh()),
+          n_(mesh.vertex_count()),
+          probe_(3 * n_),
+          d_(3 * n_, 0.0),
+          y_(3 * n_, 0.0),
+          sigma2_(noise.sigma * noise.sigma),
+          h2_(noise.h > 0 ? noise.h * noise.h : 1.0) {
+        for (std::uint64_t v = 0; v < n_; ++v) {
+            for (int c = 0; c < 3; ++c) probe_[3 * v + c] = random_sign(v, c);
+            counted_ += adjacency_.offsets[v + 1] > adjacency_.offsets[v];
+        }
+        settings_.tolerance = options.tolerance;
+    }
+
+    std::uint64_t counted() const { return counted_; }
+
+    // The estimated mean squared error along the normals at `lambda`, in h^2.
+    double at(double lambda) {
+        const NormalOperator op(mesh_, adjacency_, weights_, {}, lambda, 0.0);
+        const std::vector<std::uint8_t> held = hold_rims(lambda);
+        // The displacement d = x^ - v solves M d = b - M v, a right-hand side of the noise's
+        // size, so the relative tolerance is one of the noise wherever the mesh lies.
+        std::vector<double> b = op.data_term(mesh_.positions), mv;
+        op.apply(mesh_.positions, mv);
+        for (std::uint64_t i = 0; i < 3 * n_; ++i) b[i] -= mv[i];
+        for (const SolveReport& solve :
+             {solve_cg(op, b, held, d_, settings_), solve_cg(op, op.data_term(probe_), held, y_, settings_)})
+            if (!(solve.residual <= 100 * settings_.tolerance))
+                throw SolverError("choosing lambda: the system at lambda " + std::to_string(lambda) +
+                                  " was not solved (relative residual " + std::to_string(solve.residual) + ")");
+        std::vector<double> x(3 * n_);
+        for (std::uint64_t i = 0; i < 3 * n_; ++i) x[i] = mesh_.positions[i] + d_[i];
+        const std::vector<double> normals = vertex_normals(mesh_, x);
+        double fit = 0, trace = 0;
+        for (std::uint64_t v = 0; v < n_; ++v) {
+            if (adjacency_.offsets[v + 1] == adjacency_.offsets[v]) continue;
+            double along = 0;
+            for (int c = 0; c < 3; ++c) {
+                along += normals[3 * v + c] * d_[3 * v + c];
+                trace += probe_[3 * v + c] * y_[3 * v + c] / 3.0;
+            }
+            fit += along * along;
+        }
+        const double count = static_cast<double>(std::max<std::uint64_t>(counted_, 1));
+        return (fit - count * sigma2_ + 2 * sigma2_ * trace) / count / h2_;
+    }
+
+private:
+    // The boundary vertices (none without curves), with d and y set there to the curves'
+    // smoothing of the data and of the probe at `lambda`.
+    std::vector<std::uint8_t> hold_rims(double lambda) {
+        if (curves_.face_count() == 0) return {};
+        SmoothOptions curve_options;
+        curve_options.barycenter_weight = lambda;
+        curves_.positions = mesh_.positions;
+        const BoundaryCurves data = smooth_curves(curves_, {}, curve_options);
+        curves_.positions = probe_;
+        const BoundaryCurves probe = smooth_curves(curves_, {}, curve_options);
+        for (std::uint64_t i = 0; i < 3 * n_; ++i)
+            if (data.boundary[i / 3]) {
+                d_[i] = data.positions[i] - mesh_.positions[i];
+                y_[i] = probe.positions[i];
+            }
+        return data.boundary;
+    }
+
+    const Mesh& mesh_;
+    const Adjacency adjacency_;
+    const std::vector<double> weights_;
+    Mesh curves_;
+    std::uint64_t n_, counted_ = 0;
+    std::vector<double> probe_, d_, y_;  // +-1 signs u; x^ - v; H u
+    double sigma2_, h2_;
+    CgSettings settings_;
+};
+
 }  // namespace
 
 std::vector<double> LambdaOptions::grid() const {
@@ -46,71 +133,19 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
         choice.risk_h2.clear();
         return choice;
     };
-    const std::uint64_t n = mesh.vertex_count(), thin = thin_faces(mesh);
+    const std::uint64_t thin = thin_faces(mesh);
     // On a CAD fan the noise estimate means nothing (long thin faces are not noise).
     if (mesh.face_count() == 0 ||
         static_cast<double>(thin) > irregular_thin_share * static_cast<double>(mesh.face_count()))
         return fallback();
-    const Adjacency adjacency = build_adjacency(mesh);
-    const std::vector<double> w =
-        laplacian_weights(mesh, mesh.positions, adjacency, resolve_weights(weights, thin, mesh.face_count()));
-    // As smooth() does it: open boundaries smoothed as curves (a linear smoother too), then held.
-    Mesh curves = options.smooth_boundaries ? boundary_curves(mesh, adjacency) : Mesh();
-    std::vector<double> probe(3 * n), d(3 * n, 0.0), y(3 * n, 0.0), x(3 * n), mv;
-    for (std::uint64_t v = 0; v < n; ++v) {
-        for (int c = 0; c < 3; ++c) probe[3 * v + c] = random_sign(v, c);
-        choice.sample_vertices += adjacency.offsets[v + 1] > adjacency.offsets[v];
-    }
-    const double sigma2 = noise.sigma * noise.sigma, h2 = noise.h > 0 ? noise.h * noise.h : 1.0;
-    const double count = static_cast<double>(std::max<std::uint64_t>(choice.sample_vertices, 1));
-    CgSettings settings;
-    settings.tolerance = options.tolerance;
+    Risk risk(mesh, weights, thin, noise, options);
+    choice.sample_vertices = risk.counted();
     choice.risk_h2.assign(choice.candidates.size(), std::numeric_limits<double>::quiet_NaN());
-    const std::vector<std::uint8_t> no_features;
-    // From the largest lambda (the fewest iterations) down, each candidate starting from the
-    // last one's solutions; the risk is taken to have one minimum, so the search stops once it
-    // rises again.
+    // From the largest lambda (the fewest iterations) down; the risk is taken to have one
+    // minimum, so the search stops once it rises again.
     std::size_t best = choice.candidates.size() - 1;
     for (std::size_t k = choice.candidates.size(); k-- > 0;) {
-        const NormalOperator op(mesh, adjacency, w, no_features, choice.candidates[k], 0.0);
-        std::vector<std::uint8_t> held;
-        if (curves.face_count() > 0) {
-            SmoothOptions curve_options;
-            curve_options.barycenter_weight = choice.candidates[k];
-            curves.positions = mesh.positions;
-            const BoundaryCurves data_rim = smooth_curves(curves, {}, curve_options);
-            curves.positions = probe;
-            const BoundaryCurves probe_rim = smooth_curves(curves, {}, curve_options);
-            held = data_rim.boundary;
-            for (std::uint64_t i = 0; i < 3 * n; ++i)
-                if (held[i / 3]) {
-                    d[i] = data_rim.positions[i] - mesh.positions[i];
-                    y[i] = probe_rim.positions[i];
-                }
-        }
-        // The displacement d = x^ - v solves M d = b - M v, a right-hand side of the noise's
-        // size, so the relative tolerance is one of the noise wherever the mesh lies.
-        std::vector<double> b = op.data_term(mesh.positions);
-        op.apply(mesh.positions, mv);
-        for (std::uint64_t i = 0; i < 3 * n; ++i) b[i] -= mv[i];
-        for (const SolveReport& solve :
-             {solve_cg(op, b, held, d, settings), solve_cg(op, op.data_term(probe), held, y, settings)})
-            if (!(solve.residual <= 100 * options.tolerance))
-                throw SolverError("choosing lambda: the system at lambda " + std::to_string(choice.candidates[k]) +
-                                  " was not solved (relative residual " + std::to_string(solve.residual) + ")");
-        for (std::uint64_t i = 0; i < 3 * n; ++i) x[i] = mesh.positions[i] + d[i];
-        const std::vector<double> normals = vertex_normals(mesh, x);
-        double fit = 0, trace = 0;
-        for (std::uint64_t v = 0; v < n; ++v) {
-            if (adjacency.offsets[v + 1] == adjacency.offsets[v]) continue;
-            double along = 0;
-            for (int c = 0; c < 3; ++c) {
-                along += normals[3 * v + c] * d[3 * v + c];
-                trace += probe[3 * v + c] * y[3 * v + c] / 3.0;
-            }
-            fit += along * along;
-        }
-        choice.risk_h2[k] = (fit - count * sigma2 + 2 * sigma2 * trace) / count / h2;
+        choice.risk_h2[k] = risk.at(choice.candidates[k]);
         if (!std::isfinite(choice.risk_h2[k])) return fallback();
         if (choice.risk_h2[k] < choice.risk_h2[best]) best = k;
         if (options.progress)

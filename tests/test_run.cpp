@@ -45,6 +45,17 @@ protected:
         options.patches.patch_vertices = patch_vertices;
         return {in_core, gls::smooth_file(path(input), path("b.ply"), options)};
     }
+    // The message of the InputError that `run` throws; a failure if it throws none.
+    template <typename Run>
+    static std::string input_error(Run run) {
+        try {
+            run();
+        } catch (const gls::InputError& e) {
+            return e.what();
+        }
+        ADD_FAILURE() << "no InputError";
+        return "";
+    }
     static std::string read(const std::string& file) {
         std::ifstream in(file, std::ios::binary);
         std::stringstream text;
@@ -305,12 +316,8 @@ TEST_F(RunLayer, AnErrorInAPatchSolveReachesTheCaller) {
     gls::RunOptions options;
     options.mode = gls::RunMode::out_of_core;
     options.patches.smooth.preconditioner = gls::Preconditioner::incomplete_cholesky;
-    try {
-        gls::smooth_file(path("cylinder.ply"), path("out.ply"), options);
-        ADD_FAILURE() << "no error";
-    } catch (const gls::InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("fan's hub"), std::string::npos) << e.what();
-    }
+    const std::string message = input_error([&] { gls::smooth_file(path("cylinder.ply"), path("out.ply"), options); });
+    EXPECT_NE(message.find("fan's hub"), std::string::npos) << message;
     EXPECT_FALSE(fs::exists(path("out.ply")));
 }
 
@@ -336,12 +343,8 @@ TEST_F(RunLayer, LambdaAutoIsChosenInCoreAndRefusedOutOfCore) {
     EXPECT_EQ(read(path("auto.ply")), read(path("given.ply")));
     options.choose_barycenter_weight = true;
     options.mode = gls::RunMode::out_of_core;
-    try {
-        gls::smooth_file(path("in.ply"), path("ooc.ply"), options);
-        ADD_FAILURE() << "out of core, --lambda auto must be refused";
-    } catch (const gls::InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("--lambda auto"), std::string::npos) << e.what();
-    }
+    const std::string message = input_error([&] { gls::smooth_file(path("in.ply"), path("ooc.ply"), options); });
+    EXPECT_NE(message.find("--lambda auto"), std::string::npos) << message;
     EXPECT_FALSE(fs::exists(path("ooc.ply")));
     EXPECT_THROW(gls::partition_file(path("in.ply"), path("work"), options), gls::InputError);
 }
@@ -430,12 +433,8 @@ TEST_F(RunLayer, ConfidenceMarkingANoisierHalfImprovesTheResult) {
     gls::write_ply(bad, path("bad.ply"), gls::PlyFormat::binary_little_endian);
     for (auto mode : {gls::RunMode::in_core, gls::RunMode::out_of_core}) {
         options.mode = mode;
-        try {
-            gls::smooth_file(path("bad.ply"), path("o.ply"), options);
-            ADD_FAILURE() << "accepted a negative confidence";
-        } catch (const gls::InputError& e) {
-            EXPECT_NE(std::string(e.what()).find("bad.ply: vertex 123 has confidence"), std::string::npos) << e.what();
-        }
+        const std::string message = input_error([&] { gls::smooth_file(path("bad.ply"), path("o.ply"), options); });
+        EXPECT_NE(message.find("bad.ply: vertex 123 has confidence"), std::string::npos) << message;
     }
     EXPECT_FALSE(fs::exists(path("o.ply")));
 }
