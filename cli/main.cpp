@@ -249,22 +249,26 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
     gls::SmoothOptions& options = run.patches.smooth;
     const gls::SmoothOptions defaults;
     table.value("--lambda", "L",
-                "barycenter weight lambda (default " + number_text(defaults.barycenter_weight) + ")" +
-                    (staged ? "" : " or auto") +
+                "barycenter weight lambda: auto (the default), a number" + std::string(staged ? "" : ", or sure") +
                     ". Larger keeps more detail, smaller smooths more. Paper: 0.3 bird, 0.1 \"8\" shape, 0.06 "
-                    "dragon, 0.05 Venus, 0.03 dog." +
+                    "dragon, 0.05 Venus, 0.03 dog.\nauto: from the noise the scan shows, " +
+                    number_text(gls::noise_lambda_scale) + " / noise (in mean edge lengths) within [" +
+                    number_text(defaults.barycenter_weight) +
+                    ", 1]: lighter noise is smoothed less; from 0.24 h of noise up, and on CAD fans, " +
+                    number_text(defaults.barycenter_weight) + "." +
                     (staged ? std::string()
-                            : "\nauto (in core only): the lambda from 0.02 to 0.5 with the least estimated error along "
-                              "the normals for the noise the scan shows (Stein's unbiased risk estimate; 2-7x the "
-                              "time of a run with a given lambda; " +
-                                  number_text(defaults.barycenter_weight) + " on CAD fans).\n") +
-                    " Below " + number_text(gls::min_barycenter_weight) +
+                            : "\nsure (in core only): the lambda from 0.02 to 0.5 with the least estimated error "
+                              "along the normals (Stein's unbiased risk estimate; 2-7x the time).") +
+                    "\nBelow " + number_text(gls::min_barycenter_weight) +
                     " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
                     "at least " +
                     number_text(gls::min_barycenter_weight) + ".",
                 [&options, &run](const std::string& option, const std::string& value) {
-                    run.choose_barycenter_weight = value == "auto";
-                    if (!run.choose_barycenter_weight) options.barycenter_weight = parse_double(option, value);
+                    run.lambda_rule = value == "auto"   ? gls::LambdaRule::noise
+                                      : value == "sure" ? gls::LambdaRule::risk
+                                                        : gls::LambdaRule::given;
+                    if (run.lambda_rule == gls::LambdaRule::given)
+                        options.barycenter_weight = parse_double(option, value);
                 });
     table.value("--omega", "W",
                 "feature-vertex weight omega (default " + number_text(defaults.feature_weight) +
@@ -432,7 +436,9 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
             "gls: " + counted(r.vertices, "vertex", "vertices") + ", " + counted(r.faces, "face", "faces") + decoded +
             (r.welded_corners ? " (" + counted(r.welded_corners, "STL corner", "STL corners") + " welded)" : "") +
             ", noise " + fixed_text(r.noise_h, 3) + " h, " +
-            (r.lambda_chosen ? "lambda " + fixed_text(r.lambda, 3) + " (auto), " : "") +
+            "lambda " + fixed_text(r.lambda, 3) +
+            (r.lambda_rule == gls::LambdaRule::given ? std::string(", ")
+                                                     : std::string(" (") + gls::lambda_rule_name(r.lambda_rule) + "), ") +
             (r.weights == gls::LaplacianWeights::uniform ? ""
                                                          : gls::weights_name(r.weights) + std::string(" weights, "));
         if (r.out_of_core)

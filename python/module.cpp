@@ -97,7 +97,7 @@ void rethrow(const SharedCallback& callback) {
 }
 
 py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, const Indices& indices, double lam,
-                           bool choose_lam, double omega, const std::string& weights, const std::string& features,
+                           const std::string& lam_rule, double omega, const std::string& weights, const std::string& features,
                            const py::object& feature_mask, const py::object& fixed_mask, int threads,
                            const py::object& progress) {
     const gls::Mesh mesh = mesh_of(vertices, offsets, indices);
@@ -113,9 +113,13 @@ py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, cons
     options.progress = progress_of(callback);
     const std::vector<double> positions = released(threads, [&] {
         if (features == "pinned-auto") constraints.feature = gls::detect_features(mesh);
-        if (choose_lam)
+        if (lam_rule == "sure")
             options.barycenter_weight =
                 gls::choose_barycenter_weight(mesh, gls::estimate_noise(mesh), options.weights).lambda;
+        if (lam_rule == "auto" && mesh.face_count() > 0)
+            options.barycenter_weight =
+                gls::barycenter_weight_for_noise(gls::estimate_noise(mesh).sigma_h(),
+                                                 static_cast<double>(gls::thin_faces(mesh)) / mesh.face_count());
         return gls::smooth(mesh, constraints, options).positions;
     });
     rethrow(callback);
@@ -146,10 +150,14 @@ std::string smooth_file(const std::string& input, const std::string& output, con
     for (const auto& [key_object, value] : given) {
         const std::string key = key_object.cast<std::string>();
         if (key == "lam" && py::isinstance<py::str>(value)) {
-            if (value.cast<std::string>() != "auto")
-                throw gls::InputError("lam: '" + value.cast<std::string>() + "' is not a number or auto");
-            options.choose_barycenter_weight = true;
-        } else if (key == "lam") smoothing.barycenter_weight = value.cast<double>();
+            const std::string rule = value.cast<std::string>();
+            if (rule != "auto" && rule != "sure")
+                throw gls::InputError("lam: '" + rule + "' is not a number, auto or sure");
+            options.lambda_rule = rule == "auto" ? gls::LambdaRule::noise : gls::LambdaRule::risk;
+        } else if (key == "lam") {
+            smoothing.barycenter_weight = value.cast<double>();
+            options.lambda_rule = gls::LambdaRule::given;
+        }
         else if (key == "omega") smoothing.feature_weight = value.cast<double>();
         else if (key == "weights") smoothing.weights = gls::weights_from_name(value.cast<std::string>());
         else if (key == "features") options.features = value.cast<std::string>();
@@ -210,7 +218,7 @@ PYBIND11_MODULE(_gls, m) {
         }
     });
     m.def("smooth", &smooth, py::arg("vertices"), py::arg("offsets"), py::arg("indices"), py::arg("lam"),
-          py::arg("choose_lam"), py::arg("omega"), py::arg("weights"), py::arg("features"), py::arg("feature_mask"),
+          py::arg("lam_rule"), py::arg("omega"), py::arg("weights"), py::arg("features"), py::arg("feature_mask"),
           py::arg("fixed_mask"), py::arg("threads"), py::arg("progress"));
     m.def("detect_features", &detect_features, py::arg("vertices"), py::arg("offsets"), py::arg("indices"),
           py::arg("kind"));

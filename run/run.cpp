@@ -19,6 +19,10 @@
 
 namespace gls {
 
+const char* lambda_rule_name(LambdaRule rule) {
+    return rule == LambdaRule::noise ? "auto" : rule == LambdaRule::risk ? "sure" : "given";
+}
+
 std::vector<std::uint64_t> read_vertex_indices(const std::string& path, std::uint64_t vertices) {
     std::ifstream in(path);
     if (!in) throw IoError(path + ": cannot open: " + std::strerror(errno));
@@ -98,12 +102,14 @@ StreamOptions stream_options(const RunOptions& options, std::uint64_t vertex_cou
         throw InputError(std::string("--features pinned-auto needs the whole mesh in memory") +
                          (staged ? ", which a staged or MPI run never holds" : " (--in-core)") +
                          "; --features auto (creases) works everywhere, or give features as FILE or prop:NAME");
-    if (options.choose_barycenter_weight)
-        throw InputError(std::string("--lambda auto solves over the whole mesh, which needs it in memory") +
+    if (options.lambda_rule == LambdaRule::risk)
+        throw InputError(std::string("--lambda sure solves over the whole mesh, which needs it in memory") +
                          (staged ? ", and a staged or MPI run never holds it" : " (--in-core)") +
-                         "; out of core give a number, e.g. the one --lambda auto chooses on a part of the scan");
+                         "; out of core use --lambda auto (from the noise) or give a number, e.g. the one --lambda "
+                         "sure chooses on a part of the scan");
     StreamOptions stream;
     stream.patches = options.patches;
+    stream.patches.lambda_from_noise = options.lambda_rule == LambdaRule::noise;
     stream.memory_budget = budget;
     stream.work_directory = options.work_directory;
     stream.keep_work = options.keep_work;
@@ -198,6 +204,7 @@ RunReport from_stream(const StreamReport& r) {
     report.weights = r.weights;
     report.noise_h = r.noise_h;
     report.lambda = r.lambda;
+    report.lambda_rule = r.lambda_from_noise ? LambdaRule::noise : LambdaRule::given;
     report.faces_from = r.faces_from;
     report.feature_vertices = r.feature_vertices;
     report.fixed_vertices = r.fixed_vertices;
@@ -307,14 +314,17 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     SmoothOptions smoothing = options.patches.smooth;
     smoothing.weights = report.weights;
     clock = std::chrono::steady_clock::now();
-    if (options.choose_barycenter_weight) {
+    report.lambda_rule = options.lambda_rule;
+    if (options.lambda_rule == LambdaRule::risk) {
         phase(options, "choosing lambda");
         LambdaOptions search;
         search.progress = options.progress;
         search.smooth_boundaries = smoothing.smooth_boundaries;
         smoothing.barycenter_weight = choose_barycenter_weight(mesh, noise, report.weights, search).lambda;
-        report.lambda_chosen = true;
         phase(options, "lambda " + std::to_string(smoothing.barycenter_weight));
+    } else if (options.lambda_rule == LambdaRule::noise) {
+        smoothing.barycenter_weight = barycenter_weight_for_noise(
+            report.noise_h, report.faces ? static_cast<double>(report.thin_faces) / static_cast<double>(report.faces) : 0.0);
     }
     report.lambda = smoothing.barycenter_weight;
     report.seconds.lambda = seconds_since(clock);
@@ -368,11 +378,11 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     return report;
 }
 
-// in_core_bytes() and, with --lambda auto, the choice's vectors beside the mesh (1M-vertex
+// in_core_bytes() and, with --lambda sure, the choice's vectors beside the mesh (1M-vertex
 // torus: a peak of 492 MB against 375 MB with a given lambda).
 std::uint64_t needed_in_core(const RunOptions& options, std::uint64_t vertices, std::uint64_t faces) {
     return in_core_bytes(vertices, faces, options.patches.smooth) +
-           (options.choose_barycenter_weight ? 120 * vertices : 0);
+           (options.lambda_rule == LambdaRule::risk ? 120 * vertices : 0);
 }
 
 // Stays in core whatever the budget: the direct solve (asked for by name), range grids and
@@ -516,14 +526,14 @@ namespace {
 JsonObject options_json(const RunOptions& o) {
     JsonObject json;
     SmoothOptions smooth = o.patches.smooth;
-    const bool chosen = o.choose_barycenter_weight;
-    for_each_smoothing_field(smooth, [&json, chosen](const char* key, const char*, auto& value) {
+    const LambdaRule rule = o.lambda_rule;
+    for_each_smoothing_field(smooth, [&json, rule](const char* key, const char*, auto& value) {
         using T = std::decay_t<decltype(value)>;
         if constexpr (std::is_same_v<T, LaplacianWeights>) json.text(key, weights_name(value));
         else if constexpr (std::is_same_v<T, Preconditioner>) json.text(key, preconditioner_name(value));
         else if constexpr (std::is_same_v<T, bool>) json.boolean(key, value);
         else if constexpr (std::is_floating_point_v<T>) {
-            if (chosen && std::string(key) == "lambda") json.text(key, "auto");
+            if (rule != LambdaRule::given && std::string(key) == "lambda") json.text(key, lambda_rule_name(rule));
             else json.number(key, value);
         } else json.integer(key, static_cast<std::int64_t>(value));
     });
@@ -562,7 +572,7 @@ std::string report_json(const RunReport& r) {
     iterations.integer("max", r.max_iterations).number("mean", r.mean_iterations);
     json.count("vertices", r.vertices).count("faces", r.faces).text("faces_from", r.faces_from);
     json.count("thin_faces", r.thin_faces).text("weights_used", weights_name(r.weights)).number("noise_h", r.noise_h);
-    json.number("lambda", r.lambda).boolean("lambda_chosen", r.lambda_chosen);
+    json.number("lambda", r.lambda).text("lambda_rule", lambda_rule_name(r.lambda_rule));
     json.count("welded_corners", r.welded_corners);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);

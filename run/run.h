@@ -20,6 +20,15 @@ enum class RunMode {
     out_of_core,  ///< patches through spill files, within the budget for any size
 };
 
+/// Where a run's lambda (the barycenter weight) comes from.
+enum class LambdaRule : std::uint8_t {
+    given,  ///< patches.smooth.barycenter_weight (`--lambda 0.05`)
+    noise,  ///< barycenter_weight_for_noise() of the scan's noise estimate (`--lambda auto`), everywhere
+    risk,   ///< choose_barycenter_weight(), Stein's unbiased risk estimate (`--lambda sure`), in core only
+};
+/// The rule's name in reports: "given", or the CLI's word, "auto" or "sure".
+const char* lambda_rule_name(LambdaRule rule);
+
 struct RunOptions {
     /// The paper's smoothing options and the patch decomposition (used out of core).
     PatchOptions patches;
@@ -34,9 +43,8 @@ struct RunOptions {
     /// PLY vertex property (scanner confidence, quality, intensity) weighting each vertex's data
     /// terms, normalised to a mean of 1 (Constraints::confidence); "" = none.
     std::string confidence;
-    /// `--lambda auto`: lambda chosen from the scan by choose_barycenter_weight() instead of
-    /// patches.smooth.barycenter_weight (in core only: it solves over the whole mesh).
-    bool choose_barycenter_weight = false;
+    /// Lambda from the noise estimate by default; `given` uses patches.smooth.barycenter_weight.
+    LambdaRule lambda_rule = LambdaRule::noise;
     std::uint64_t memory_budget = 0;  ///< peak resident bytes of the process; 0 = default_memory_budget()
     std::string work_directory;       ///< temporaries and spill files go inside; "" = $TMPDIR or /tmp
     bool keep_work = false;           ///< keep the spill files (their directory is reported)
@@ -64,8 +72,8 @@ struct RunReport {
     /// The scan's noise, estimated from local fits (estimate_noise()), in units of its mean
     /// side length with the noise's lengthening taken out.
     double noise_h = 0;
-    double lambda = 0;           ///< the barycenter weight used: the option's, or the one chosen
-    bool lambda_chosen = false;  ///< by choose_barycenter_weight() (--lambda auto)
+    double lambda = 0;                         ///< the barycenter weight used: the option's, or the one chosen
+    LambdaRule lambda_rule = LambdaRule::given;  ///< how it was chosen
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Sides found sharp (--features auto); in core only: patches count their halos' too.
     std::uint64_t crease_sides = 0;

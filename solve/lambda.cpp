@@ -169,4 +169,11 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
     return choice;
 }
 
+double barycenter_weight_for_noise(double noise_h, double thin_share) {
+    const double paper = SmoothOptions{}.barycenter_weight;
+    if (thin_share > irregular_thin_share) return paper;
+    if (!(noise_h > 0)) return 1.0;  // no noise seen: the least smoothing
+    return std::clamp(noise_lambda_scale / noise_h, paper, 1.0);
+}
+
 }  // namespace gls

@@ -29,6 +29,9 @@ struct PatchOptions {
     std::uint64_t patch_vertices = 0;
     int halo_rings = 0;  ///< R; 0 = default_halo_rings(lambda)
     int passes = 1;      ///< additive Schwarz passes (>= 1)
+    /// lambda = barycenter_weight_for_noise() of the scan's noise estimate (`--lambda auto`)
+    /// instead of smooth.barycenter_weight; the halo is planned for its least value, 0.05.
+    bool lambda_from_noise = false;
 };
 
 /// Halo width for about 1e-4 mean edge lengths after one pass: ceil(4.8 / sqrt(lambda)) rings
@@ -61,6 +64,7 @@ struct StreamReport {
     LaplacianWeights weights = LaplacianWeights::uniform;  ///< the weighting the patches used
     double noise_h = 0;                                    ///< estimate_noise() of the scan, in its h
     double lambda = 0;                                     ///< the barycenter weight the patches used
+    bool lambda_from_noise = false;                        ///< PatchOptions::lambda_from_noise
     std::uint64_t patches = 0;
     std::uint64_t patch_vertices = 0;  ///< the core size aimed at
     int halo_rings = 0, passes = 0;

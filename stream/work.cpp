@@ -91,6 +91,7 @@ void manifest_fields(M& manifest, Field field) {
     field("blend_rings", manifest.settings.blend_rings);
     field("any_feature", manifest.settings.any_feature);
     field("confidence_mean", manifest.settings.confidence_mean);
+    field("lambda_from_noise", manifest.settings.lambda_from_noise);
     for_each_smoothing_field(manifest.settings.smooth,
                              [&](const char* key, const char*, auto& value) { field(key, value); });
 }
@@ -148,13 +149,17 @@ Manifest plan(const StreamOptions& options) {
     Manifest manifest;
     manifest.version = GLS_VERSION;
     Settings& settings = manifest.settings;
+    // barycenter_weight_for_noise() is never below the paper's default.
+    const double least_lambda =
+        patching.lambda_from_noise ? SmoothOptions{}.barycenter_weight : patching.smooth.barycenter_weight;
     settings.rings = patching.halo_rings > 0
                          ? patching.halo_rings
-                         : default_halo_rings(patching.smooth.barycenter_weight) +
+                         : default_halo_rings(least_lambda) +
                                (patching.smooth.smooth_creases ? crease_rings(patching.smooth.creases) + 1 : 0);
     settings.blend_rings = std::max(1, settings.rings / 4);
     settings.smooth = patching.smooth;
     settings.smooth.progress = nullptr;
+    settings.lambda_from_noise = patching.lambda_from_noise;
     manifest.passes = patching.passes;
     manifest.output_format = options.output_format;
     manifest.patch_vertices = patching.patch_vertices;
@@ -223,6 +228,9 @@ void check_same_run(const Manifest& found, const Manifest& planned, const std::s
     std::vector<std::string> values;
     for_each_smoothing_field(a, [&](const char*, const char*, auto& value) { values.push_back(manifest_text(value)); });
     SmoothOptions b = planned.settings.smooth;
+    differs("lambda rule (a number or auto)", found.settings.lambda_from_noise != planned.settings.lambda_from_noise);
+    // From the noise pass, which the plan has not run.
+    if (planned.settings.lambda_from_noise) b.barycenter_weight = a.barycenter_weight;
     std::size_t k = 0;
     for_each_smoothing_field(
         b, [&](const char*, const char* what, auto& value) { differs(what, values[k++] != manifest_text(value)); });
@@ -244,6 +252,7 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.thin_faces = manifest.thin_faces;
     report.weights = weights_used(manifest);
     report.lambda = manifest.settings.smooth.barycenter_weight;
+    report.lambda_from_noise = manifest.settings.lambda_from_noise;
     report.noise_h = manifest.noise_h;
     report.patches = manifest.settings.patches;
     report.patch_vertices = manifest.patch_vertices;

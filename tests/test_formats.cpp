@@ -20,7 +20,13 @@ protected:
         options.vertices = 2000;
         options.noise = 0.2;
         sphere_ = gls::make_synthetic(options).noisy;
-        expected_ = gls::smooth(sphere_, {}, gls::SmoothOptions{}).positions;
+        expected_ = smoothed(sphere_);
+    }
+    // The library's result, with the lambda `gls smooth` takes from the noise.
+    static std::vector<double> smoothed(const gls::Mesh& mesh) {
+        gls::SmoothOptions smoothing;
+        smoothing.barycenter_weight = gls::barycenter_weight_for_noise(gls::estimate_noise(mesh).sigma_h());
+        return gls::smooth(mesh, {}, smoothing).positions;
     }
     static std::string number(double value) {
         char buffer[40];
@@ -89,7 +95,7 @@ TEST_F(Formats, ObjKeepsEveryLineAndSmoothsExactlyAsTheLibrary) {
 TEST_F(Formats, StlIsWeldedAndWrittenBackInItsEncoding) {
     gls::Mesh floats = sphere_;
     for (double& x : floats.positions) x = static_cast<float>(x);
-    expected_ = gls::smooth(floats, {}, gls::SmoothOptions{}).positions;
+    expected_ = smoothed(floats);
     std::string binary(80, ' ');
     binary.replace(0, 12, "scanner head");
     const auto facets = static_cast<std::uint32_t>(floats.face_count());

@@ -147,6 +147,7 @@ TEST_F(RunLayer, ErrorKindsCanBeToldApart) {
     EXPECT_THROW(gls::smooth_file(path("in.ply"), path("o.ply"), options), gls::InputError);
     options.features = "none";
     // lambda 0 and nothing held: every component is singular.
+    options.lambda_rule = gls::LambdaRule::given;
     options.patches.smooth.barycenter_weight = 0;
     EXPECT_THROW(gls::smooth_file(path("in.ply"), path("o.ply"), options), gls::SolverError);
     EXPECT_FALSE(fs::exists(path("o.ply")));
@@ -321,30 +322,67 @@ TEST_F(RunLayer, AnErrorInAPatchSolveReachesTheCaller) {
     EXPECT_FALSE(fs::exists(path("out.ply")));
 }
 
-// --lambda auto: chosen in core, reported (its options replay as auto), the same bytes as the
+// --lambda auto, the default: lambda from the noise estimate, the same in core, out of core
+// (32+ patches) and staged, nearer the clean surface than the input.
+TEST_F(RunLayer, LambdaAutoFollowsTheNoiseAlikeInEveryMode) {
+    gls::SynthOptions synth;
+    synth.vertices = 20000;
+    synth.noise = 0.05;
+    gls::write_synthetic(synth, path("light.ply"), path("light_clean.ply"));
+    auto mesh = [&](const char* name) { return gls::extract_mesh(gls::read_ply(path(name)), name); };
+    const auto [in_core, streamed] = both_modes("light.ply", 600);
+    EXPECT_EQ(in_core.lambda_rule, gls::LambdaRule::noise);
+    EXPECT_EQ(streamed.lambda_rule, gls::LambdaRule::noise);
+    EXPECT_GE(streamed.patches, 32u);
+    EXPECT_DOUBLE_EQ(in_core.lambda, gls::barycenter_weight_for_noise(in_core.noise_h));
+    EXPECT_DOUBLE_EQ(streamed.lambda, in_core.lambda);
+    EXPECT_GT(in_core.lambda, 0.15) << "noise " << in_core.noise_h << " h";
+    const gls::Mesh a = mesh("a.ply"), b = mesh("b.ply"), clean = mesh("light_clean.ply");
+    double worst = 0;
+    for (std::size_t i = 0; i < a.positions.size(); ++i)
+        worst = std::max(worst, std::abs(a.positions[i] - b.positions[i]));
+    EXPECT_LT(worst, 1e-4 * gls::mean_edge_length(a));
+    EXPECT_LT(gls::compare_meshes(a, clean).surface_rms_h, gls::compare_meshes(mesh("light.ply"), clean).surface_rms_h);
+    EXPECT_NE(gls::report_json(in_core).find("\"lambda\":\"auto\""), std::string::npos);
+
+    // Heavier noise keeps the paper's 0.05; a staged partition plans for it and can be rerun.
+    synth.noise = 0.5;
+    gls::write_synthetic(synth, path("heavy.ply"), "");
+    const gls::RunReport heavy = gls::smooth_file(path("heavy.ply"), path("heavy_out.ply"), gls::RunOptions());
+    EXPECT_GT(heavy.noise_h, 0.24);
+    EXPECT_EQ(heavy.lambda, gls::SmoothOptions().barycenter_weight);
+    gls::RunOptions paper;
+    paper.lambda_rule = gls::LambdaRule::given;
+    gls::partition_file(path("light.ply"), path("work"), gls::RunOptions());
+    EXPECT_NO_THROW(gls::partition_file(path("light.ply"), path("work"), gls::RunOptions()));
+    EXPECT_THROW(gls::partition_file(path("light.ply"), path("work"), paper), gls::InputError)
+        << "a given lambda is another run";
+}
+
+// --lambda sure: chosen in core, reported (its options replay as sure), the same bytes as the
 // number it chose given by hand; refused where the whole mesh is never in memory, with a
 // message that says what to do.
-TEST_F(RunLayer, LambdaAutoIsChosenInCoreAndRefusedOutOfCore) {
+TEST_F(RunLayer, LambdaSureIsChosenInCoreAndRefusedOutOfCore) {
     gls::RunOptions options;
-    options.choose_barycenter_weight = true;
-    const gls::RunReport chosen = gls::smooth_file(path("in.ply"), path("auto.ply"), options);
-    EXPECT_TRUE(chosen.lambda_chosen);
+    options.lambda_rule = gls::LambdaRule::risk;
+    const gls::RunReport chosen = gls::smooth_file(path("in.ply"), path("sure.ply"), options);
+    EXPECT_EQ(chosen.lambda_rule, gls::LambdaRule::risk);
     EXPECT_GE(chosen.lambda, gls::LambdaOptions().smallest);
     EXPECT_LE(chosen.lambda, gls::LambdaOptions().largest);
     EXPECT_NE(chosen.lambda, gls::SmoothOptions().barycenter_weight);
     const std::string json = gls::report_json(chosen);
-    EXPECT_NE(json.find("\"lambda_chosen\":true"), std::string::npos) << json;
-    EXPECT_NE(json.find("\"lambda\":\"auto\""), std::string::npos) << "the options replay as auto: " << json;
-    options.choose_barycenter_weight = false;
+    EXPECT_NE(json.find("\"lambda_rule\":\"sure\""), std::string::npos) << json;
+    EXPECT_NE(json.find("\"lambda\":\"sure\""), std::string::npos) << "the options replay as sure: " << json;
+    options.lambda_rule = gls::LambdaRule::given;
     options.patches.smooth.barycenter_weight = chosen.lambda;
     const gls::RunReport given = gls::smooth_file(path("in.ply"), path("given.ply"), options);
-    EXPECT_FALSE(given.lambda_chosen);
+    EXPECT_EQ(given.lambda_rule, gls::LambdaRule::given);
     EXPECT_EQ(given.lambda, chosen.lambda);
-    EXPECT_EQ(read(path("auto.ply")), read(path("given.ply")));
-    options.choose_barycenter_weight = true;
+    EXPECT_EQ(read(path("sure.ply")), read(path("given.ply")));
+    options.lambda_rule = gls::LambdaRule::risk;
     options.mode = gls::RunMode::out_of_core;
     const std::string message = input_error([&] { gls::smooth_file(path("in.ply"), path("ooc.ply"), options); });
-    EXPECT_NE(message.find("--lambda auto"), std::string::npos) << message;
+    EXPECT_NE(message.find("--lambda sure"), std::string::npos) << message;
     EXPECT_FALSE(fs::exists(path("ooc.ply")));
     EXPECT_THROW(gls::partition_file(path("in.ply"), path("work"), options), gls::InputError);
 }

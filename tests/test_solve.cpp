@@ -889,4 +889,24 @@ TEST(Lambda, ChoiceIsTheSameOnAnyThreadCountAndTheDefaultOnCadFans) {
     EXPECT_TRUE(fans.risk_h2.empty());
 }
 
+// The default lambda from the noise: never below the paper's 0.05 (reached from 0.24 h up),
+// never above 1, smaller for more noise, and 0.05 on CAD fans whatever the estimate says.
+TEST(Lambda, FromTheNoiseFallsWithTheNoiseWithinItsRange) {
+    const double paper = SmoothOptions().barycenter_weight;
+    double last = 2;
+    for (double noise = 0; noise < 2; noise += 0.005) {
+        const double lambda = gls::barycenter_weight_for_noise(noise);
+        EXPECT_LE(lambda, last) << noise;
+        EXPECT_GE(lambda, paper);
+        EXPECT_LE(lambda, 1.0);
+        last = lambda;
+    }
+    EXPECT_EQ(gls::barycenter_weight_for_noise(0), 1.0);
+    EXPECT_EQ(gls::barycenter_weight_for_noise(0.24), paper);
+    EXPECT_EQ(gls::barycenter_weight_for_noise(0.5), paper);
+    EXPECT_NEAR(gls::barycenter_weight_for_noise(0.05), gls::noise_lambda_scale / 0.05, 1e-15);
+    EXPECT_EQ(gls::barycenter_weight_for_noise(0.05, 0.4), paper) << "fans";
+    EXPECT_GT(gls::barycenter_weight_for_noise(0.05, 0.1), paper) << "10% thin faces is not yet a fan";
+}
+
 }  // namespace

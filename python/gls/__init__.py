@@ -77,7 +77,7 @@ def _is_open3d(mesh):
     return hasattr(mesh, "vertices") and hasattr(mesh, "triangles")
 
 
-def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=None, weights="auto",
+def smooth(vertices, faces=None, *, lam="auto", omega=5.0, features=None, fixed=None, weights="auto",
            threads=None, progress=None):
     """Smooths a mesh by Global Laplacian Smoothing.
 
@@ -85,8 +85,9 @@ def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=No
         left out and a new mesh of the same kind is returned, its vertex normals recomputed if
         it had them).
     faces: (m, 3) (or (m, k)) integer array, or a list of polygons of 3 or more corners.
-    lam: lambda, the barycenter weight (larger keeps more detail; paper 0.03-0.3), or "auto":
-        chosen from the noise the mesh shows by Stein's unbiased risk estimate (as --lambda auto).
+    lam: lambda, the barycenter weight (larger keeps more detail; paper 0.03-0.3); "auto" (the
+        default, as gls smooth): from the noise the mesh shows, 0.012 / noise within [0.05, 1];
+        or "sure": the one with the least error by Stein's unbiased risk estimate (--lambda sure).
     omega: the feature weight (5 almost interpolates feature vertices).
     features: None; "auto" (sharp creases kept sharp and denoised); "pinned-auto" (the paper's
         point features, held); or a boolean mask (n,) or index list of feature vertices.
@@ -122,11 +123,11 @@ def smooth(vertices, faces=None, *, lam=0.05, omega=5.0, features=None, fixed=No
         mode = features
     else:
         feature_mask = _mask(features, n, "features")
-    choose = isinstance(lam, str)
-    if choose and lam != "auto":
-        raise ValueError("lam: '%s' is not a number or auto" % lam)
+    rule = lam if isinstance(lam, str) else "given"
+    if rule not in ("auto", "sure", "given"):
+        raise ValueError("lam: '%s' is not a number, auto or sure" % lam)
     result = _gls.smooth(np.ascontiguousarray(array, dtype=np.float64), offsets, indices,
-                         0.0 if choose else float(lam), choose, float(omega),
+                         0.0 if rule != "given" else float(lam), rule, float(omega),
                          weights, mode, feature_mask, _mask(fixed, n, "fixed"), int(threads or 0), progress)
     return result.astype(array.dtype, copy=False)
 
@@ -150,7 +151,7 @@ def smooth_file(inp, out, **options):
     """Smooths file ``inp`` into ``out`` as ``gls smooth`` does (PLY, OBJ, OFF or STL; PLY out
     of core when it does not fit the memory budget) and returns the run's report as a dict.
 
-    Options: lam (a number or "auto"), omega, weights, features ("none", "auto", "pinned-auto", an index FILE or
+    Options: lam (a number, "auto" (the default) or "sure"), omega, weights, features ("none", "auto", "pinned-auto", an index FILE or
     "prop:NAME"), fixed (index FILE), confidence (PLY property), memory_budget (bytes or
     "512M"), mode ("auto", "in-core", "out-of-core"), tmp, patch_vertices, halo_rings, threads,
     ascii, progress.

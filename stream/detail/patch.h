@@ -25,6 +25,8 @@ struct Settings {
     bool any_feature = false;
     /// The mean of the input's confidence property, which every confidence is divided by; 0: none.
     double confidence_mean = 0;
+    /// PatchOptions::lambda_from_noise: smooth.barycenter_weight is set from the noise pass.
+    bool lambda_from_noise = false;
     SmoothOptions smooth;
 };
 

@@ -14,11 +14,15 @@ int main(int argc, char** argv) {
     try {
         gls::PlyFile ply = gls::read_ply(argv[1]);
         const gls::Mesh mesh = gls::extract_mesh(ply, argv[1]);
-        const gls::SmoothResult result = gls::smooth(mesh, {}, gls::SmoothOptions{});
+        // gls smooth's default lambda, from the noise (the sphere has no CAD fans).
+        gls::SmoothOptions options;
+        options.barycenter_weight = gls::barycenter_weight_for_noise(gls::estimate_noise(mesh).sigma_h());
+        const gls::SmoothResult result = gls::smooth(mesh, {}, options);
         gls::store_positions(ply, mesh, result.positions);
         gls::write_ply(ply, argv[2], ply.format);
         // The other stages link too: the out-of-core driver on the same mesh, and the comparison.
         gls::PatchOptions patches;
+        patches.smooth = options;
         patches.patch_vertices = 500;
         const gls::SmoothResult streamed = gls::smooth_patches(mesh, {}, patches);
         gls::Mesh in_core = mesh, out_of_core = mesh;

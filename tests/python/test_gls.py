@@ -33,15 +33,19 @@ def test_smooth_gives_the_cli_result_to_the_last_bit(noisy, tmp_path):
     assert np.array_equal(single, smoothed.astype(np.float32)), "one thread = all threads"
 
 
-def test_lam_auto_is_the_cli_choice(noisy, tmp_path):
+def test_lam_sure_and_auto_are_the_cli_choices(noisy, tmp_path):
     mesh = gls.read_ply(noisy)
-    subprocess.run([GLS, "smooth", str(noisy), str(tmp_path / "cli.ply"), "-q", "--lambda", "auto"], check=True)
+    subprocess.run([GLS, "smooth", str(noisy), str(tmp_path / "cli.ply"), "-q", "--lambda", "sure"], check=True)
     cli = gls.read_ply(tmp_path / "cli.ply")["vertices"]
-    smoothed = gls.smooth(mesh["vertices"], mesh["faces"], lam="auto")
+    smoothed = gls.smooth(mesh["vertices"], mesh["faces"], lam="sure")
     assert np.array_equal(smoothed.astype(np.float32), cli.astype(np.float32))
     assert not np.array_equal(smoothed, gls.smooth(mesh["vertices"], mesh["faces"]))
-    report = gls.smooth_file(str(noisy), str(tmp_path / "file.ply"), lam="auto")
-    assert report["lambda_chosen"] and 0.02 <= report["lambda"] <= 0.5
+    report = gls.smooth_file(str(noisy), str(tmp_path / "file.ply"), lam="sure")
+    assert report["lambda_rule"] == "sure" and 0.02 <= report["lambda"] <= 0.5
+    report = gls.smooth_file(str(noisy), str(tmp_path / "file.ply"))
+    assert report["lambda_rule"] == "auto" and report["options"]["lambda"] == "auto"
+    assert np.array_equal(gls.smooth(mesh["vertices"], mesh["faces"], lam=report["lambda"]),
+                          gls.smooth(mesh["vertices"], mesh["faces"])), "auto is the number it reports"
     with pytest.raises(ValueError):
         gls.smooth(mesh["vertices"], mesh["faces"], lam="best")
 
