@@ -254,7 +254,7 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                     "dragon, 0.05 Venus, 0.03 dog.\nauto: from the noise the scan shows, " +
                     number_text(gls::noise_lambda_scale) + " / noise (in mean edge lengths) within [" +
                     number_text(defaults.barycenter_weight) +
-                    ", 1]: lighter noise is smoothed less; from 0.24 h of noise up, and on CAD fans, " +
+                    ", 1]: lighter noise is smoothed less; from 0.18 h of noise up, and on CAD fans, " +
                     number_text(defaults.barycenter_weight) + "." +
                     (staged ? std::string()
                             : "\nsure (in core only): the lambda from 0.02 to 0.5 with the least estimated error "

@@ -286,15 +286,16 @@ struct LambdaChoice {
 /// The barycenter weight lambda for a scan whose noise estimate is `noise_h` (estimate_noise(),
 /// in mean edge lengths): lambda = noise_lambda_scale / noise_h within [0.05, 1] (`--lambda
 /// auto`, the run's default). Lighter noise is smoothed less, so fine detail survives; from
-/// 0.24 h up it is the paper's 0.05, as before (and no smaller, so that CG's iteration count and
-/// the out-of-core halo stay those of 0.05). Measured (bench/lambda_noise.py) on 8 scans with
-/// noise of 0.02-0.5 h along the normals and in random directions, where the best lambda falls
-/// from about 1 at 0.02 h to 0.05-0.1 at 0.5 h: the scale is the largest at which no smooth
-/// organic scan loses more than 4% normal error against 0.05. Meshes with more than
-/// irregular_thin_share thin faces (CAD fans, whose noise estimate says nothing) keep 0.05:
-/// pass `thin_share` (thin faces / faces).
+/// 0.18 h up it is the paper's 0.05, as before (and no smaller, so that CG's iteration count and
+/// the out-of-core halo stay those of 0.05). Measured by bench/lambda_noise.py on 8 meshes of
+/// ../shared/data with noise of 0.02-0.5 h along the normals and in random directions (96
+/// cases), where the best lambda falls from about 1 at 0.02 h to 0.05-0.2 at 0.5 h, more for
+/// detailed meshes than for smooth ones at the same estimate: the scale is the largest at which
+/// no case ends with a larger normal error or distance to the clean surface than with 0.05.
+/// Meshes with more than irregular_thin_share thin faces (CAD fans, whose noise estimate says
+/// nothing) keep 0.05: pass `thin_share` (thin faces / faces).
 double barycenter_weight_for_noise(double noise_h, double thin_share = 0);
-constexpr double noise_lambda_scale = 0.012;
+constexpr double noise_lambda_scale = 0.009;
 
 /// The barycenter weight lambda (`--lambda sure`) that minimises Stein's unbiased estimate of
 /// plain GLS's mean squared error along the normals (Stein 1981), given the noise estimate

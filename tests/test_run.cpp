@@ -349,7 +349,7 @@ TEST_F(RunLayer, LambdaAutoFollowsTheNoiseAlikeInEveryMode) {
     synth.noise = 0.5;
     gls::write_synthetic(synth, path("heavy.ply"), "");
     const gls::RunReport heavy = gls::smooth_file(path("heavy.ply"), path("heavy_out.ply"), gls::RunOptions());
-    EXPECT_GT(heavy.noise_h, 0.24);
+    EXPECT_GT(heavy.noise_h, 0.18);
     EXPECT_EQ(heavy.lambda, gls::SmoothOptions().barycenter_weight);
     gls::RunOptions paper;
     paper.lambda_rule = gls::LambdaRule::given;

@@ -889,7 +889,7 @@ TEST(Lambda, ChoiceIsTheSameOnAnyThreadCountAndTheDefaultOnCadFans) {
     EXPECT_TRUE(fans.risk_h2.empty());
 }
 
-// The default lambda from the noise: never below the paper's 0.05 (reached from 0.24 h up),
+// The default lambda from the noise: never below the paper's 0.05 (reached from 0.18 h up),
 // never above 1, smaller for more noise, and 0.05 on CAD fans whatever the estimate says.
 TEST(Lambda, FromTheNoiseFallsWithTheNoiseWithinItsRange) {
     const double paper = SmoothOptions().barycenter_weight;
@@ -902,7 +902,7 @@ TEST(Lambda, FromTheNoiseFallsWithTheNoiseWithinItsRange) {
         last = lambda;
     }
     EXPECT_EQ(gls::barycenter_weight_for_noise(0), 1.0);
-    EXPECT_EQ(gls::barycenter_weight_for_noise(0.24), paper);
+    EXPECT_EQ(gls::barycenter_weight_for_noise(0.2), paper);
     EXPECT_EQ(gls::barycenter_weight_for_noise(0.5), paper);
     EXPECT_NEAR(gls::barycenter_weight_for_noise(0.05), gls::noise_lambda_scale / 0.05, 1e-15);
     EXPECT_EQ(gls::barycenter_weight_for_noise(0.05, 0.4), paper) << "fans";

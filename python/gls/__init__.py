@@ -86,7 +86,7 @@ def smooth(vertices, faces=None, *, lam="auto", omega=5.0, features=None, fixed=
         it had them).
     faces: (m, 3) (or (m, k)) integer array, or a list of polygons of 3 or more corners.
     lam: lambda, the barycenter weight (larger keeps more detail; paper 0.03-0.3); "auto" (the
-        default, as gls smooth): from the noise the mesh shows, 0.012 / noise within [0.05, 1];
+        default, as gls smooth): from the noise the mesh shows, 0.009 / noise within [0.05, 1];
         or "sure": the one with the least error by Stein's unbiased risk estimate (--lambda sure).
     omega: the feature weight (5 almost interpolates feature vertices).
     features: None; "auto" (sharp creases kept sharp and denoised); "pinned-auto" (the paper's
