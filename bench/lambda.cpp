@@ -1,5 +1,5 @@
 // gls_lambda: the barycenter weight that brings a noisy scan closest to its clean surface, per
-// noise level, on synthetic shapes with known noise, against the one --lambda auto chooses.
+// noise level, on synthetic shapes with known noise, against the one --lambda sure chooses.
 // Prints the RMS distance to the clean surface (in h) for each lambda of a grid, the best
 // lambda per shape and noise, the noise each scan's estimate gives, and the lambda
 // choose_barycenter_weight() picks without the clean surface, with its distance.
@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(vertices));
     std::printf("%-7s %5s %8s", "shape", "noise", "estimate");
     for (double lambda : lambdas) std::printf(" %7g", lambda);
-    std::printf("   best   auto  auto_rms\n");
+    std::printf("   best   sure  sure_rms\n");
     const char* names[] = {"torus", "sphere", "cube", "sheet", "eight"};
     for (auto shape :
          {gls::SynthShape::torus, gls::SynthShape::sphere, gls::SynthShape::sheet, gls::SynthShape::eight}) {

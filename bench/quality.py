@@ -9,8 +9,9 @@ Cases:
     length N(0, sigma), sigma in the clean mesh's mean edge lengths h, seed 1);
   - `gls synth` shapes with noise along the normals at several levels: a torus at 0.05 h
     (low noise), cubes at 0.1 and 0.5 h, the "8", and the CAD-style fanned plate and cylinder.
-Methods: gls defaults; gls --features auto; gls --weights uniform and cotangent; OpenMesh's
-Jacobi Laplace (20 iterations, bench/openmesh_smooth.cpp); Open3D's Taubin (10 iterations, lambda 0.5,
+Methods: gls defaults (lambda from the noise); gls --lambda 0.05 (the default before); gls
+--features auto; gls --weights uniform and cotangent; gls --lambda sure; OpenMesh's Jacobi
+Laplace (20 iterations, bench/openmesh_smooth.cpp); Open3D's Taubin (10 iterations, lambda 0.5,
 mu -0.53) and Laplacian (10 iterations, lambda 0.5). Each peer is also shown at the iteration
 count from {1, 2, 3, 5, 10, 20, 50, 100} that is best for that mesh (chosen with the ground
 truth, which a user does not have: an upper bound on what tuning gets).
@@ -134,12 +135,13 @@ class Bench:
         """Rows (method, normal, surf, offset, seconds) for one noisy mesh."""
         rows = [("noisy input",) + self.figures(noisy, clean) + (None,)]
         rows.append(("gls (defaults)",) + self.gls_run(noisy, clean, []))
+        rows.append(("gls --lambda 0.05 (the default before)",) + self.gls_run(noisy, clean, ["--lambda", "0.05"]))
         rows.append(("gls --features auto",) + self.gls_run(noisy, clean, ["--features", "auto"]))
         rows.append(("gls --weights uniform",) + self.gls_run(noisy, clean, ["--weights", "uniform"]))
         rows.append(("gls --weights cotangent",) + self.gls_run(noisy, clean, ["--weights", "cotangent"]))
-        rows.append(("gls --lambda auto",) + self.gls_run(noisy, clean, ["--lambda", "auto"]))
-        rows.append(("gls --lambda auto --features auto",) +
-                    self.gls_run(noisy, clean, ["--lambda", "auto", "--features", "auto"]))
+        rows.append(("gls --lambda sure",) + self.gls_run(noisy, clean, ["--lambda", "sure"]))
+        rows.append(("gls --lambda sure --features auto",) +
+                    self.gls_run(noisy, clean, ["--lambda", "sure", "--features", "auto"]))
         peers = []
         if self.openmesh:
             peers.append(("OpenMesh Jacobi Laplace", 20, lambda n: self.openmesh_run(noisy, clean, n)))
