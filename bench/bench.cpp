@@ -48,6 +48,7 @@ struct Run {
 Figures run_here(const Run& run, const std::string& in, const std::string& out) {
     omp_set_num_threads(run.threads);
     gls::RunOptions options;
+    options.lambda_rule = gls::LambdaRule::given;
     options.patches.smooth.barycenter_weight = run.lambda;
     options.patches.patch_vertices = run.patch_vertices;
     options.memory_budget = run.budget_mib << 20;

@@ -196,9 +196,9 @@ private:
     std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
-std::string number_text(double value) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%g", value);
+std::string number_text(double value, int significant = 6) {
+    char text[40];
+    std::snprintf(text, sizeof text, "%.*g", significant, value);
     return text;
 }
 
@@ -263,12 +263,20 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                     " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
                     "at least " +
                     number_text(gls::min_barycenter_weight) + ".",
-                [&options, &run](const std::string& option, const std::string& value) {
+                [&options, &run, staged](const std::string& option, const std::string& value) {
+                    if (value == "sure" && staged)
+                        throw UsageError(option + " sure solves over the whole mesh, which a staged run never holds; "
+                                                  "use auto or a number");
                     run.lambda_rule = value == "auto"   ? gls::LambdaRule::noise
                                       : value == "sure" ? gls::LambdaRule::risk
                                                         : gls::LambdaRule::given;
-                    if (run.lambda_rule == gls::LambdaRule::given)
+                    if (run.lambda_rule != gls::LambdaRule::given) return;
+                    try {
                         options.barycenter_weight = parse_double(option, value);
+                    } catch (const UsageError&) {
+                        throw UsageError(option + ": '" + value + "' is not a number or auto" +
+                                         (staged ? "" : " or sure"));
+                    }
                 });
     table.value("--omega", "W",
                 "feature-vertex weight omega (default " + number_text(defaults.feature_weight) +
@@ -436,7 +444,7 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
             "gls: " + counted(r.vertices, "vertex", "vertices") + ", " + counted(r.faces, "face", "faces") + decoded +
             (r.welded_corners ? " (" + counted(r.welded_corners, "STL corner", "STL corners") + " welded)" : "") +
             ", noise " + fixed_text(r.noise_h, 3) + " h, " +
-            "lambda " + fixed_text(r.lambda, 3) +
+            "lambda " + number_text(r.lambda, 3) +
             (r.lambda_rule == gls::LambdaRule::given ? std::string(", ")
                                                      : std::string(" (") + gls::lambda_rule_name(r.lambda_rule) + "), ") +
             (r.weights == gls::LaplacianWeights::uniform ? ""
@@ -463,7 +471,7 @@ int run_smooth(Arguments& args, const gls::MpiSession& mpi) {
     ProcessSettings process;
     std::string report_file;
     OptionTable table;
-    table.heading("Options (defaults are the paper's):");
+    table.heading("Options (defaults are the paper's, with lambda from the noise):");
     add_smoothing_options(table, run, false);
     add_process_options(table, process);
     auto set_mode = [&run](gls::RunMode mode) {

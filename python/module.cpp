@@ -116,10 +116,10 @@ py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, cons
         if (lam_rule == "sure")
             options.barycenter_weight =
                 gls::choose_barycenter_weight(mesh, gls::estimate_noise(mesh), options.weights).lambda;
-        if (lam_rule == "auto" && mesh.face_count() > 0)
-            options.barycenter_weight =
-                gls::barycenter_weight_for_noise(gls::estimate_noise(mesh).sigma_h(),
-                                                 static_cast<double>(gls::thin_faces(mesh)) / mesh.face_count());
+        if (lam_rule == "auto")
+            options.barycenter_weight = gls::barycenter_weight_for_noise(
+                gls::estimate_noise(mesh).sigma_h(),
+                mesh.face_count() ? static_cast<double>(gls::thin_faces(mesh)) / mesh.face_count() : 0.0);
         return gls::smooth(mesh, constraints, options).positions;
     });
     rethrow(callback);

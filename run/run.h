@@ -43,7 +43,8 @@ struct RunOptions {
     /// PLY vertex property (scanner confidence, quality, intensity) weighting each vertex's data
     /// terms, normalised to a mean of 1 (Constraints::confidence); "" = none.
     std::string confidence;
-    /// Lambda from the noise estimate by default; `given` uses patches.smooth.barycenter_weight.
+    /// Lambda from the noise estimate by default, as `gls smooth` does: patches.smooth.barycenter_weight
+    /// is then ignored, and a lambda of one's own needs `given`. Sets patches.lambda_from_noise.
     LambdaRule lambda_rule = LambdaRule::noise;
     std::uint64_t memory_budget = 0;  ///< peak resident bytes of the process; 0 = default_memory_budget()
     std::string work_directory;       ///< temporaries and spill files go inside; "" = $TMPDIR or /tmp

@@ -359,11 +359,14 @@ TEST_F(Cli, StagedShardsInAnyOrderGiveTheSameBytesAsOneProcess) {
 TEST_F(Cli, MpiRanksGiveTheSameBytesAsOneProcess) {
     const std::string mpirun = GLS_MPIRUN;
     if (mpirun.empty()) GTEST_SKIP() << "gls was built without MPI";
-    Outcome run = cli("synth torus --vertices 30000 --noise 0.2 --out " + path("in.ply"));
+    // Light noise, so that the default lambda comes from the noise pass (about 0.09), not 0.05.
+    Outcome run = cli("synth torus --vertices 30000 --noise 0.1 --out " + path("in.ply"));
     ASSERT_EQ(run.code, 0) << run.err;
     const std::string options = " --out-of-core --patch-vertices 2000 --passes 2 --quiet";
-    run = cli("smooth " + path("in.ply") + " " + path("single.ply") + options);
+    run = cli("smooth " + path("in.ply") + " " + path("single.ply") + options + " --report " + path("r.json"));
     ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(read(path("r.json")).find("\"lambda_rule\":\"auto\""), std::string::npos);
+    EXPECT_EQ(read(path("r.json")).find("\"lambda\":0.050000000000000003,"), std::string::npos) << "not 0.05";
     for (int ranks : {1, 2, 3}) {
         const std::string out = path("ranks" + std::to_string(ranks) + ".ply");
         const std::string command = mpirun + " --allow-run-as-root --oversubscribe -n " + std::to_string(ranks) + " " +

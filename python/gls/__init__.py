@@ -124,7 +124,7 @@ def smooth(vertices, faces=None, *, lam="auto", omega=5.0, features=None, fixed=
     else:
         feature_mask = _mask(features, n, "features")
     rule = lam if isinstance(lam, str) else "given"
-    if rule not in ("auto", "sure", "given"):
+    if isinstance(lam, str) and lam not in ("auto", "sure"):
         raise ValueError("lam: '%s' is not a number, auto or sure" % lam)
     result = _gls.smooth(np.ascontiguousarray(array, dtype=np.float64), offsets, indices,
                          0.0 if rule != "given" else float(lam), rule, float(omega),

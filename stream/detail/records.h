@@ -9,7 +9,7 @@
 namespace gls::stream_detail {
 
 /// Version of the work directory's files (manifest keys and the raw records below).
-constexpr int work_format_version = 4;
+constexpr int work_format_version = 5;  // 5: lambda_from_noise
 
 /// VertexRecord::flags bits.
 constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
