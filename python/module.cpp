@@ -97,9 +97,9 @@ void rethrow(const SharedCallback& callback) {
 }
 
 py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, const Indices& indices, double lam,
-                           const std::string& lam_rule, double omega, const std::string& weights, const std::string& features,
-                           const py::object& feature_mask, const py::object& fixed_mask, int threads,
-                           const py::object& progress) {
+                           const std::string& lam_rule, double omega, const std::string& weights,
+                           const std::string& features, const py::object& feature_mask, const py::object& fixed_mask,
+                           int threads, const py::object& progress) {
     const gls::Mesh mesh = mesh_of(vertices, offsets, indices);
     gls::Constraints constraints;
     constraints.feature = mask_of(feature_mask);
@@ -157,8 +157,7 @@ std::string smooth_file(const std::string& input, const std::string& output, con
         } else if (key == "lam") {
             smoothing.barycenter_weight = value.cast<double>();
             options.lambda_rule = gls::LambdaRule::given;
-        }
-        else if (key == "omega") smoothing.feature_weight = value.cast<double>();
+        } else if (key == "omega") smoothing.feature_weight = value.cast<double>();
         else if (key == "weights") smoothing.weights = gls::weights_from_name(value.cast<std::string>());
         else if (key == "features") options.features = value.cast<std::string>();
         else if (key == "fixed") options.fixed_file = value.cast<std::string>();

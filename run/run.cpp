@@ -324,7 +324,8 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
         phase(options, "lambda " + std::to_string(smoothing.barycenter_weight));
     } else if (options.lambda_rule == LambdaRule::noise) {
         smoothing.barycenter_weight = barycenter_weight_for_noise(
-            report.noise_h, report.faces ? static_cast<double>(report.thin_faces) / static_cast<double>(report.faces) : 0.0);
+            report.noise_h,
+            report.faces ? static_cast<double>(report.thin_faces) / static_cast<double>(report.faces) : 0.0);
     }
     report.lambda = smoothing.barycenter_weight;
     report.seconds.lambda = seconds_since(clock);

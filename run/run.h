@@ -73,7 +73,7 @@ struct RunReport {
     /// The scan's noise, estimated from local fits (estimate_noise()), in units of its mean
     /// side length with the noise's lengthening taken out.
     double noise_h = 0;
-    double lambda = 0;                         ///< the barycenter weight used: the option's, or the one chosen
+    double lambda = 0;                           ///< the barycenter weight used: the option's, or the one chosen
     LambdaRule lambda_rule = LambdaRule::given;  ///< how it was chosen
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     /// Sides found sharp (--features auto); in core only: patches count their halos' too.
