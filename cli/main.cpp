@@ -248,37 +248,37 @@ auto named(Parse parse, const std::string& name) {
 void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged) {
     gls::SmoothOptions& options = run.patches.smooth;
     const gls::SmoothOptions defaults;
-    table.value(
-        "--lambda", "L",
-        "barycenter weight lambda: auto (the default), a number" + std::string(staged ? "" : ", or sure") +
-            ". Larger keeps more detail, smaller smooths more. Paper: 0.3 bird, 0.1 \"8\" shape, 0.06 "
-            "dragon, 0.05 Venus, 0.03 dog.\nauto: from the noise the scan shows, " +
-            number_text(gls::noise_lambda_scale) + " / noise (in mean edge lengths) within [" +
-            number_text(defaults.barycenter_weight) +
-            ", 1]: lighter noise is smoothed less; from 0.18 h of noise up, and on CAD fans, " +
-            number_text(defaults.barycenter_weight) + "." +
-            (staged ? std::string()
-                    : "\nsure (in core only): the lambda from 0.02 to 0.5 with the least estimated error "
-                      "along the normals (Stein's unbiased risk estimate; 2-7x the time).") +
-            "\nBelow " + number_text(gls::min_barycenter_weight) +
-            " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
-            "at least " +
-            number_text(gls::min_barycenter_weight) + ".",
-        [&options, &run, staged](const std::string& option, const std::string& value) {
-            if (value == "sure" && staged)
-                throw UsageError(option +
-                                 " sure solves over the whole mesh, which a staged run never holds; "
-                                 "use auto or a number");
-            run.lambda_rule = value == "auto"   ? gls::LambdaRule::noise
-                              : value == "sure" ? gls::LambdaRule::risk
-                                                : gls::LambdaRule::given;
-            if (run.lambda_rule != gls::LambdaRule::given) return;
-            try {
-                options.barycenter_weight = parse_double(option, value);
-            } catch (const UsageError&) {
-                throw UsageError(option + ": '" + value + "' is not a number or auto" + (staged ? "" : " or sure"));
-            }
-        });
+    table.value("--lambda", "L",
+                "barycenter weight lambda: auto (the default), a number" + std::string(staged ? "" : ", or sure") +
+                    ". Larger keeps more detail, smaller smooths more. Paper: 0.3 bird, 0.1 \"8\" shape, 0.06 "
+                    "dragon, 0.05 Venus, 0.03 dog.\nauto: from the noise the scan shows, " +
+                    number_text(gls::noise_lambda_scale) + " / noise (in mean edge lengths) within [" +
+                    number_text(defaults.barycenter_weight) +
+                    ", 1]: lighter noise is smoothed less; from 0.18 h of noise up, and on CAD fans, " +
+                    number_text(defaults.barycenter_weight) + "." +
+                    (staged ? std::string()
+                            : "\nsure (in core only): the lambda from 0.02 to 0.5 with the least estimated error "
+                              "along the normals (Stein's unbiased risk estimate; 2-7x the time).") +
+                    "\nBelow " + number_text(gls::min_barycenter_weight) +
+                    " (and at 0) every connected component needs a feature or fixed vertex; out of core it must be "
+                    "at least " +
+                    number_text(gls::min_barycenter_weight) + ".",
+                [&options, &run, staged](const std::string& option, const std::string& value) {
+                    if (value == "sure" && staged)
+                        throw UsageError(option +
+                                         " sure solves over the whole mesh, which a staged run never holds; "
+                                         "use auto or a number");
+                    run.lambda_rule = value == "auto"   ? gls::LambdaRule::noise
+                                      : value == "sure" ? gls::LambdaRule::risk
+                                                        : gls::LambdaRule::given;
+                    if (run.lambda_rule != gls::LambdaRule::given) return;
+                    try {
+                        options.barycenter_weight = parse_double(option, value);
+                    } catch (const UsageError&) {
+                        throw UsageError(option + ": '" + value + "' is not a number" +
+                                         (staged ? " or auto" : ", auto or sure"));
+                    }
+                });
     table.value("--omega", "W",
                 "feature-vertex weight omega (default " + number_text(defaults.feature_weight) +
                     ": features almost interpolated; 1 lets them drift)",
