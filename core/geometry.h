@@ -24,6 +24,10 @@ constexpr double thin_face_aspect = 10;
 /// A mesh with more thin faces than this share is irregular enough that uniform umbrella
 /// weights pull vertices along the surface (the run warns).
 constexpr double irregular_thin_share = 0.10;
+/// Whether `thin_faces` of `faces` is over irregular_thin_share (a CAD fan); false without faces.
+inline bool irregular_triangulation(std::uint64_t thin_faces, std::uint64_t faces) {
+    return static_cast<double>(thin_faces) > irregular_thin_share * static_cast<double>(faces);
+}
 
 /// How many faces of `mesh` are thin (face_aspect() above thin_face_aspect).
 std::uint64_t thin_faces(const Mesh& mesh);

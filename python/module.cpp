@@ -117,9 +117,8 @@ py::array_t<double> smooth(const Doubles& vertices, const Offsets& offsets, cons
             options.barycenter_weight =
                 gls::choose_barycenter_weight(mesh, gls::estimate_noise(mesh), options.weights).lambda;
         if (lam_rule == "auto")
-            options.barycenter_weight = gls::barycenter_weight_for_noise(
-                gls::estimate_noise(mesh).sigma_h(),
-                mesh.face_count() ? static_cast<double>(gls::thin_faces(mesh)) / mesh.face_count() : 0.0);
+            options.barycenter_weight = gls::barycenter_weight_for_noise(gls::estimate_noise(mesh).sigma_h(),
+                                                                         gls::thin_faces(mesh), mesh.face_count());
         return gls::smooth(mesh, constraints, options).positions;
     });
     rethrow(callback);

@@ -153,9 +153,8 @@ void add_convergence_warning(RunReport& report) {
 // synth plate` at noise 0.3 h (bench/irregular.cpp): RMS distance 0.42 h against 0.24 h before
 // smoothing, holes 49% wider; smoothed cotangent weights (the default there): 0.15 h, 6%.
 void add_triangulation_warning(RunReport& report) {
-    if (report.faces == 0) return;
+    if (!irregular_triangulation(report.thin_faces, report.faces)) return;
     const double share = static_cast<double>(report.thin_faces) / static_cast<double>(report.faces);
-    if (share <= irregular_thin_share) return;
     const bool smoothed = report.weights == LaplacianWeights::smoothed_cotangent;
     const char* what = smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the "
                                   "shape; sharp rims still round and round holes may widen by several percent; "
@@ -323,9 +322,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
         smoothing.barycenter_weight = choose_barycenter_weight(mesh, noise, report.weights, search).lambda;
         phase(options, "lambda " + std::to_string(smoothing.barycenter_weight));
     } else if (options.lambda_rule == LambdaRule::noise) {
-        smoothing.barycenter_weight = barycenter_weight_for_noise(
-            report.noise_h,
-            report.faces ? static_cast<double>(report.thin_faces) / static_cast<double>(report.faces) : 0.0);
+        smoothing.barycenter_weight = barycenter_weight_for_noise(report.noise_h, report.thin_faces, report.faces);
     }
     report.lambda = smoothing.barycenter_weight;
     report.seconds.lambda = seconds_since(clock);

@@ -143,9 +143,8 @@ std::uint64_t Adjacency::entry(std::uint32_t a, std::uint32_t b) const {
 
 LaplacianWeights resolve_weights(LaplacianWeights requested, std::uint64_t thin_faces, std::uint64_t faces) {
     if (requested != LaplacianWeights::automatic) return requested;
-    return static_cast<double>(thin_faces) > irregular_thin_share * static_cast<double>(faces)
-               ? LaplacianWeights::smoothed_cotangent
-               : LaplacianWeights::uniform;
+    return irregular_triangulation(thin_faces, faces) ? LaplacianWeights::smoothed_cotangent
+                                                      : LaplacianWeights::uniform;
 }
 
 namespace {

@@ -293,8 +293,8 @@ struct LambdaChoice {
 /// detailed meshes than for smooth ones at the same estimate: the scale is the largest at which
 /// no case ends with a larger normal error or distance to the clean surface than with 0.05.
 /// Meshes with more than irregular_thin_share thin faces (CAD fans, whose noise estimate says
-/// nothing) keep 0.05: pass `thin_share` (thin faces / faces).
-double barycenter_weight_for_noise(double noise_h, double thin_share = 0);
+/// nothing) keep 0.05: pass the counts of thin faces and of faces.
+double barycenter_weight_for_noise(double noise_h, std::uint64_t thin_faces = 0, std::uint64_t faces = 0);
 constexpr double noise_lambda_scale = 0.009;
 
 /// The barycenter weight lambda (`--lambda sure`) that minimises Stein's unbiased estimate of

@@ -135,9 +135,7 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
     };
     const std::uint64_t thin = thin_faces(mesh);
     // On a CAD fan the noise estimate means nothing (long thin faces are not noise).
-    if (mesh.face_count() == 0 ||
-        static_cast<double>(thin) > irregular_thin_share * static_cast<double>(mesh.face_count()))
-        return fallback();
+    if (mesh.face_count() == 0 || irregular_triangulation(thin, mesh.face_count())) return fallback();
     Risk risk(mesh, weights, thin, noise, options);
     choice.sample_vertices = risk.counted();
     choice.risk_h2.assign(choice.candidates.size(), std::numeric_limits<double>::quiet_NaN());
@@ -169,9 +167,9 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
     return choice;
 }
 
-double barycenter_weight_for_noise(double noise_h, double thin_share) {
+double barycenter_weight_for_noise(double noise_h, std::uint64_t thin_faces, std::uint64_t faces) {
     const double paper = SmoothOptions{}.barycenter_weight;
-    if (thin_share > irregular_thin_share) return paper;
+    if (irregular_triangulation(thin_faces, faces)) return paper;
     if (!(noise_h > 0)) return 1.0;  // no noise seen: the least smoothing
     return std::clamp(noise_lambda_scale / noise_h, paper, 1.0);
 }

@@ -110,9 +110,8 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     report.partition_seconds += seconds_since(route_start);
     manifest.noise_h = noise_pass(work, manifest.settings, scan, options, report).sigma_h();
     if (manifest.settings.lambda_from_noise)
-        manifest.settings.smooth.barycenter_weight = barycenter_weight_for_noise(
-            manifest.noise_h,
-            scan.polygons ? static_cast<double>(scan.thin_faces) / static_cast<double>(scan.polygons) : 0.0);
+        manifest.settings.smooth.barycenter_weight =
+            barycenter_weight_for_noise(manifest.noise_h, scan.thin_faces, scan.polygons);
     const Boundary boundary = boundary_pass(work, manifest.settings, scan, options, report);
 
     record_figures(report, manifest);

@@ -905,8 +905,8 @@ TEST(Lambda, FromTheNoiseFallsWithTheNoiseWithinItsRange) {
     EXPECT_EQ(gls::barycenter_weight_for_noise(0.2), paper);
     EXPECT_EQ(gls::barycenter_weight_for_noise(0.5), paper);
     EXPECT_NEAR(gls::barycenter_weight_for_noise(0.05), gls::noise_lambda_scale / 0.05, 1e-15);
-    EXPECT_EQ(gls::barycenter_weight_for_noise(0.05, 0.4), paper) << "fans";
-    EXPECT_GT(gls::barycenter_weight_for_noise(0.05, 0.1), paper) << "10% thin faces is not yet a fan";
+    EXPECT_EQ(gls::barycenter_weight_for_noise(0.05, 40, 100), paper) << "fans";
+    EXPECT_GT(gls::barycenter_weight_for_noise(0.05, 10, 100), paper) << "10% thin faces is not yet a fan";
 }
 
 }  // namespace
