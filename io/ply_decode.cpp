@@ -18,6 +18,41 @@ using namespace ply_detail;
 
 namespace {
 
+// Copies to `out` the records of `element` (host byte order, with lists) that lie whole in
+// the input's window, at most `limit`; returns how many. 0 where the next one does not fit or
+// has a negative length: the caller then decodes it with its errors.
+std::uint64_t copy_whole_records(const PlyElement& element, std::uint64_t limit, ByteInput& in,
+                                 std::vector<std::uint8_t>& out) {
+    constexpr std::size_t window = std::size_t{1} << 20;
+    const std::size_t available = in.want(window);
+    const std::uint8_t* data = in.data();
+    // The end of the record starting at `at`, or 0 where it does not fit or is malformed.
+    auto record_end = [&](std::size_t at) -> std::size_t {
+        for (const auto& property : element.properties) {
+            if (!property.is_list) {
+                at += ply_type_size(property.type);
+                continue;
+            }
+            const std::size_t cs = ply_type_size(property.count_type);
+            if (at + cs > available) return 0;
+            const std::int64_t n = load_integer(data + at, property.count_type);
+            if (n < 0 || static_cast<std::uint64_t>(n) > available) return 0;
+            at += cs + static_cast<std::size_t>(n) * ply_type_size(property.type);
+        }
+        return at <= available ? at : 0;
+    };
+    std::size_t used = 0;
+    std::uint64_t records = 0;
+    for (; records < limit; ++records) {
+        const std::size_t end = record_end(used);
+        if (end == 0) break;
+        used = end;
+    }
+    out.insert(out.end(), data, data + used);
+    in.advance(used);
+    return records;
+}
+
 // Appends records [first, first + count) of `element` to `out`.
 void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t count, bool swap, ByteInput& in,
                    std::vector<std::uint8_t>& out, const std::string& name) {
@@ -49,7 +84,14 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
             throw InputError(declares(name, element) +
                              ", more than the file can hold (truncated body or count larger than the file)");
     }
-    for (std::uint64_t r = first; r < first + count; ++r) {
+    for (std::uint64_t r = first; r < first + count;) {
+        // Host order: the whole records that lie in the window, copied at once.
+        if (!swap) {
+            const std::uint64_t copied = copy_whole_records(element, first + count - r, in, out);
+            r += copied;
+            if (copied > 0) continue;
+        }
+        // One record property by property, with its errors.
         for (const auto& property : element.properties) {
             auto take = [&](std::size_t size) {
                 if (in.want(size) < size) throw InputError(where(name, element, r) + "truncated body");
@@ -75,6 +117,7 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
             if (swap)
                 for (std::int64_t k = 0; k < n; ++k) byteswap(items + k * is, is);
         }
+        ++r;
     }
 }
 

@@ -2,6 +2,7 @@
 // scanner's grid, vertex properties, and the smoothed positions and normals stored in place.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "../core/geometry.h"
@@ -232,16 +233,28 @@ void append_faces(const PlyElement& faces, const std::string& name, std::uint64_
     const PlyType type = faces.properties[list].type;
     const std::size_t item_size = ply_type_size(type);
     mesh.face_offsets.reserve(mesh.face_offsets.size() + faces.count);
-    mesh.face_indices.reserve(mesh.face_indices.size() + 3 * faces.count);
+    // 32-bit indices (nearly every file) are read without a type switch per corner.
+    const bool wide = type == PlyType::int32 || type == PlyType::uint32;
+    // Sized for triangles up front, grown only for larger polygons, trimmed at the end.
+    std::size_t at = mesh.face_indices.size();
+    mesh.face_indices.resize(at + 3 * faces.count);
     for_each_index_list(faces, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t corners) {
         if (corners < 3)
             throw InputError(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +
                              " corners (at least 3 needed)");
-        for (std::int64_t c = 0; c < corners; ++c)
-            mesh.face_indices.push_back(
-                checked_index(load_integer(items + c * item_size, type), vertex_count, name, "face", first + f));
-        mesh.face_offsets.push_back(mesh.face_indices.size());
+        const auto count = static_cast<std::size_t>(corners);
+        if (at + count > mesh.face_indices.size())
+            mesh.face_indices.resize(std::max(2 * mesh.face_indices.size(), at + count));
+        std::uint32_t* out = mesh.face_indices.data() + at;
+        if (wide) std::memcpy(out, items, count * sizeof(std::uint32_t));
+        for (std::size_t c = 0; c < count; ++c)
+            if (!wide || out[c] >= vertex_count)
+                out[c] =
+                    checked_index(load_integer(items + c * item_size, type), vertex_count, name, "face", first + f);
+        at += count;
+        mesh.face_offsets.push_back(at);
     });
+    mesh.face_indices.resize(at);
 }
 
 namespace {
