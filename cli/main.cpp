@@ -339,6 +339,10 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                "do not smooth open boundaries as curves first (they then move like interior vertices and are pulled "
                "inwards)",
                [&options] { options.smooth_boundaries = false; });
+    table.flag("--no-fan-rims",
+               "on a CAD fan (over 10% long thin triangles), do not smooth the fanned faces' outlines (hole rims, cap "
+               "edges) as curves first (GLS then widens holes and shrinks the part)",
+               [&options] { options.smooth_fan_rims = false; });
     table.flag("--ascii", "output encoding ASCII (default: the input's)",
                [&run] { run.output_format = static_cast<int>(gls::PlyFormat::ascii); });
     table.flag("--binary", "output encoding binary little endian (default: the input's)",
@@ -450,6 +454,7 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
                  : std::string(" (") + gls::lambda_rule_name(r.lambda_rule) + "), ") +
             (r.weights == gls::LaplacianWeights::uniform ? ""
                                                          : gls::weights_name(r.weights) + std::string(" weights, "));
+        if (r.rim_vertices > 0) line += counted(r.rim_vertices, "fan rim vertex", "fan rim vertices") + " held, ";
         if (r.out_of_core)
             line += "out of core in " + counted(r.patches, "patch", "patches") + " (halo " +
                     counted(r.halo_rings, "ring", "rings") + ", " + counted(r.passes, "pass", "passes") + "), up to " +

@@ -53,6 +53,8 @@ void replay_options(const nlohmann::json& options, const std::string& report_fil
             if (!text.empty() && !user_sets(given, flag)) arguments.insert(arguments.end(), {flag, text});
         } else if (key == "smooth_boundaries") {
             if (value == false && !user_sets(given, "--no-boundary")) arguments.push_back("--no-boundary");
+        } else if (key == "smooth_fan_rims") {
+            if (value == false && !user_sets(given, "--no-fan-rims")) arguments.push_back("--no-fan-rims");
         } else if (key == "mode") {
             const std::string mode = value.get<std::string>();
             if (mode != "auto" && !user_sets(given, "--in-core") && !user_sets(given, "--out-of-core"))

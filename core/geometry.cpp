@@ -87,6 +87,26 @@ std::uint64_t thin_faces(const Mesh& mesh) {
     return thin;
 }
 
+std::vector<std::pair<std::uint32_t, std::uint32_t>> fan_rim_sides(const Mesh& mesh) {
+    std::vector<std::uint32_t> faces_at(mesh.vertex_count(), 0);
+    bool any_apex = false;
+    for (const std::uint32_t v : mesh.face_indices) any_apex |= ++faces_at[v] == fan_apex_faces;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
+    if (!any_apex) return sides;
+    auto apex = [&](std::uint32_t v) { return faces_at[v] >= fan_apex_faces; };
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        if (mesh.face_offsets[f + 1] - mesh.face_offsets[f] != 3) continue;
+        const std::uint32_t* corner = &mesh.face_indices[mesh.face_offsets[f]];
+        for (int k = 0; k < 3; ++k) {
+            const std::uint32_t a = corner[(k + 1) % 3], b = corner[(k + 2) % 3];
+            if (apex(corner[k]) && !apex(a) && !apex(b) && a != b) sides.emplace_back(std::min(a, b), std::max(a, b));
+        }
+    }
+    std::sort(sides.begin(), sides.end());
+    sides.erase(std::unique(sides.begin(), sides.end()), sides.end());
+    return sides;
+}
+
 VertexFaces vertex_faces(const Mesh& mesh) {
     const std::uint64_t n = mesh.vertex_count();
     if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "mesh.h"
@@ -31,6 +32,15 @@ inline bool irregular_triangulation(std::uint64_t thin_faces, std::uint64_t face
 
 /// How many faces of `mesh` are thin (face_aspect() above thin_face_aspect).
 std::uint64_t thin_faces(const Mesh& mesh);
+
+/// A vertex of at least this many faces is a fan's apex. Scans have none: the 99 meshes of
+/// ../shared/data have at most 23 faces at a vertex.
+constexpr std::uint64_t fan_apex_faces = 32;
+/// The outlines of fanned faces: the sides opposite a fan apex (fan_apex_faces) in its
+/// triangles, neither end an apex itself. A CAD exporter fans a planar face from one of its
+/// corners, and the side of each fan triangle away from that corner is then an edge of the
+/// face's outline: a hole's rim, a cap's edge. Pairs (a < b), ascending, without repeats.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> fan_rim_sides(const Mesh& mesh);
 
 /// Scales each of `n` 3-vectors to unit length (zero stays zero).
 void normalize_normals(double* normals, std::uint64_t n);

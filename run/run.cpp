@@ -151,14 +151,20 @@ void add_convergence_warning(RunReport& report) {
 // Long thin triangles: uniform weights pull each vertex towards its neighbours' centroid,
 // which is far from it along the surface. Measured on the CAD-style block with holes of `gls
 // synth plate` at noise 0.3 h (bench/irregular.cpp): RMS distance 0.42 h against 0.24 h before
-// smoothing, holes 49% wider; smoothed cotangent weights (the default there): 0.15 h, 6%.
+// smoothing, holes 49% wider; smoothed cotangent weights (the default there): 0.15 h, 6%; and
+// with the fans' rims held (the default): 0.088 h, holes the input's size.
 void add_triangulation_warning(RunReport& report) {
     if (!irregular_triangulation(report.thin_faces, report.faces)) return;
     const double share = static_cast<double>(report.thin_faces) / static_cast<double>(report.faces);
     const bool smoothed = report.weights == LaplacianWeights::smoothed_cotangent;
-    const char* what = smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the "
-                                  "shape; sharp rims still round and round holes may widen by several percent; "
-                                  "remeshing to even triangles does better"
+    const char* what = smoothed && report.rim_vertices > 0
+                           ? "smoothed with cotangent weights of a presmoothed copy, the fans' outlines (hole rims, "
+                             "cap edges) smoothed as curves and held first, which keep the shape and the holes' size; "
+                             "the rims keep the noise that is longer than their spacing; remeshing to even triangles "
+                             "does better"
+                       : smoothed ? "smoothed with cotangent weights of a presmoothed copy, which keep most of the "
+                                    "shape; sharp rims still round and round holes may widen by several percent; "
+                                    "remeshing to even triangles does better"
                        : report.weights == LaplacianWeights::uniform
                            ? "uniform weights pull vertices along the surface there, widening holes and shrinking "
                              "the part"
@@ -208,6 +214,7 @@ RunReport from_stream(const StreamReport& r) {
     report.feature_vertices = r.feature_vertices;
     report.fixed_vertices = r.fixed_vertices;
     report.boundary_vertices = r.boundary_vertices;
+    report.rim_vertices = r.rim_vertices;
     report.boundary_curves = r.boundary_curves;
     report.patches = r.patches;
     report.patch_vertices = r.patch_vertices;
@@ -360,6 +367,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.feature_vertices = result.feature_vertices;
     report.fixed_vertices = result.fixed_vertices;
     report.boundary_vertices = result.boundary_vertices;
+    report.rim_vertices = result.rim_vertices;
     report.boundary_curves = result.boundary_curves;
     report.crease_sides = result.crease_sides;
     report.trusted_faces = result.trusted_faces;
@@ -573,7 +581,8 @@ std::string report_json(const RunReport& r) {
     json.number("lambda", r.lambda).text("lambda_rule", lambda_rule_name(r.lambda_rule));
     json.count("welded_corners", r.welded_corners);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
-    json.count("boundary_vertices", r.boundary_vertices).count("boundary_curves", r.boundary_curves);
+    json.count("boundary_vertices", r.boundary_vertices).count("rim_vertices", r.rim_vertices);
+    json.count("boundary_curves", r.boundary_curves);
     applies(json, "crease_sides", !streamed, static_cast<double>(r.crease_sides));
     applies(json, "trusted_faces", !streamed, static_cast<double>(r.trusted_faces));
     json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");

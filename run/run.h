@@ -76,6 +76,9 @@ struct RunReport {
     double lambda = 0;                           ///< the barycenter weight used: the option's, or the one chosen
     LambdaRule lambda_rule = LambdaRule::given;  ///< how it was chosen
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
+    /// On the outlines of a CAD fan's faces (SmoothOptions::smooth_fan_rims), smoothed as
+    /// curves and held, as boundaries are; 0 on scans.
+    std::uint64_t rim_vertices = 0;
     /// Sides found sharp (--features auto); in core only: patches count their halos' too.
     std::uint64_t crease_sides = 0;
     /// Faces whose filtered normals the solve trusted away from creases (the same; in core only).

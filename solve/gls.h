@@ -135,7 +135,11 @@ struct SmoothOptions {
     std::int64_t max_iterations = 10000;  ///< CG iteration cap; reaching it is reported, not thrown
     Preconditioner preconditioner = Preconditioner::automatic;
     bool smooth_boundaries = true;  ///< smooth open boundary loops as curves first, then fix them
-    bool smooth_creases = false;    ///< keep sharp creases sharp (CreaseOptions)
+    /// On a CAD fan (irregular_triangulation()), smooth the outlines of its fanned faces
+    /// (fan_rim_sides(): hole rims, cap edges) as curves first, then fix them, as boundaries.
+    /// GLS otherwise widens a part's holes and moves even a clean part (issue 13).
+    bool smooth_fan_rims = true;
+    bool smooth_creases = false;  ///< keep sharp creases sharp (CreaseOptions)
     CreaseOptions creases;
     /// Called now and then during long solves with the stage running and how far it is
     /// (0..1), one call at a time; empty = silent.
@@ -155,6 +159,7 @@ void for_each_smoothing_field(Options& options, Visit&& visit) {
     visit("max_iterations", "iteration limit", options.max_iterations);
     visit("preconditioner", "preconditioner", options.preconditioner);
     visit("smooth_boundaries", "boundary handling", options.smooth_boundaries);
+    visit("smooth_fan_rims", "fan rim handling", options.smooth_fan_rims);
     visit("creases", "crease handling", options.smooth_creases);
     visit("crease_angle", "crease angle", options.creases.angle_degrees);
     visit("crease_filter_iterations", "crease filter iterations", options.creases.filter_iterations);
@@ -186,13 +191,14 @@ struct SmoothResult {
     std::vector<double> positions;  ///< 3 * vertex count, smoothed
     std::uint64_t feature_vertices = 0;
     std::uint64_t fixed_vertices = 0;     ///< hard-constrained, including isolated vertices
-    std::uint64_t boundary_vertices = 0;  ///< smoothed as curves, then held fixed
-    std::uint64_t boundary_curves = 0;
-    std::uint64_t crease_sides = 0;   ///< sides found sharp (SmoothOptions::smooth_creases)
-    std::uint64_t trusted_faces = 0;  ///< faces given normal rows away from creases (the same)
-    double crease_seconds = 0;        ///< finding the creases
-    std::int64_t iterations = 0;      ///< CG iterations of the surface solve (0 for direct)
-    double residual = 0;              ///< final relative residual of the surface solve
+    std::uint64_t boundary_vertices = 0;  ///< on open boundaries, smoothed as curves, then held fixed
+    std::uint64_t rim_vertices = 0;       ///< on fan rims only (smooth_fan_rims), the same
+    std::uint64_t boundary_curves = 0;    ///< the curves of both
+    std::uint64_t crease_sides = 0;       ///< sides found sharp (SmoothOptions::smooth_creases)
+    std::uint64_t trusted_faces = 0;      ///< faces given normal rows away from creases (the same)
+    double crease_seconds = 0;            ///< finding the creases
+    std::int64_t iterations = 0;          ///< CG iterations of the surface solve (0 for direct)
+    double residual = 0;                  ///< final relative residual of the surface solve
     double assemble_seconds = 0;
     double solve_seconds = 0;
 };
@@ -314,18 +320,26 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
 
 // --- Building blocks, exposed for patch solvers and tests --------------------------------
 
-/// The first step of smooth(): open boundary loops (sides used by one face) smoothed as curves
-/// by a 1-D GLS, with curve ends and junctions held. `positions` (3n) are the input's except on
-/// the boundary; `boundary` marks boundary vertices (all zero, positions empty if none).
+/// The first step of smooth(): the curves it holds, smoothed by a 1-D GLS with curve ends and
+/// junctions held. They are open boundary loops (sides used by one face;
+/// SmoothOptions::smooth_boundaries) and, where holds_fan_rims(), the outlines of fanned faces
+/// (fan_rim_sides()). `positions` (3n) are the input's except on the curves; `boundary` marks
+/// the curves' vertices (all zero, positions empty if none).
 struct BoundaryCurves {
     std::vector<double> positions;
     std::vector<std::uint8_t> boundary;
     std::uint64_t vertices = 0;
+    std::uint64_t rim_vertices = 0;  ///< of `vertices`, those on fan rims and no open boundary
     std::uint64_t curves = 0;
     std::int64_t iterations = 0;
 };
-BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
-                                      const SmoothOptions& options);
+BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
+                                  const SmoothOptions& options);
+/// Whether smooth() holds fan rims on a mesh with `thin_faces` of `faces`: on a CAD fan
+/// (irregular_triangulation()) with SmoothOptions::smooth_fan_rims.
+inline bool holds_fan_rims(const SmoothOptions& options, std::uint64_t thin_faces, std::uint64_t faces) {
+    return options.smooth_fan_rims && irregular_triangulation(thin_faces, faces);
+}
 /// The same solve on curves given as 2-corner faces (e.g. only a scan's boundary vertices,
 /// gathered out of core); `constraints` refer to `curves`' vertices.
 BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options);

@@ -278,24 +278,55 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     return result;
 }
 
-BoundaryCurves smooth_boundary_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
-                                      const SmoothOptions& options) {
+BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
+                                  const SmoothOptions& options) {
     validate(mesh, constraints, options);
-    return smooth_curves(boundary_curves(mesh, adjacency), constraints, options);
+    Mesh curves;
+    if (options.smooth_boundaries) {
+        curves = boundary_curves(mesh, adjacency);
+    } else {
+        curves.positions = mesh.positions;
+        curves.face_offsets.push_back(0);
+    }
+    std::vector<std::uint8_t> on_boundary(mesh.vertex_count(), 0);
+    for (const std::uint32_t v : curves.face_indices) on_boundary[v] = 1;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> rims;
+    if (options.smooth_fan_rims) rims = fan_rim_sides(mesh);
+    // Only a fan's rims: thin faces counted where a fan's apex was found.
+    if (!rims.empty() && holds_fan_rims(options, thin_faces(mesh), mesh.face_count())) {
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
+        for (std::uint64_t k = 0; k < curves.face_count(); ++k)
+            sides.emplace_back(curves.face_indices[2 * k], curves.face_indices[2 * k + 1]);
+        sides.insert(sides.end(), rims.begin(), rims.end());
+        std::sort(sides.begin(), sides.end());
+        sides.erase(std::unique(sides.begin(), sides.end()), sides.end());
+        curves.face_indices.clear();
+        curves.face_offsets.assign(1, 0);
+        for (const auto& [a, b] : sides) {
+            curves.face_indices.insert(curves.face_indices.end(), {a, b});
+            curves.face_offsets.push_back(curves.face_indices.size());
+        }
+    }
+    BoundaryCurves result = smooth_curves(curves, constraints, options);
+    for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
+        result.rim_vertices += result.boundary[v] && !on_boundary[v];
+    return result;
 }
 
 SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const SmoothOptions& options) {
     validate(mesh, constraints, options);
     const Adjacency adjacency = build_adjacency(mesh);
-    if (!options.smooth_boundaries) return solve_surface(mesh, adjacency, constraints, options);
-    BoundaryCurves boundary = smooth_boundary_curves(mesh, adjacency, constraints, options);
+    if (!options.smooth_boundaries && !options.smooth_fan_rims)
+        return solve_surface(mesh, adjacency, constraints, options);
+    BoundaryCurves boundary = smooth_held_curves(mesh, adjacency, constraints, options);
     if (boundary.vertices == 0) return solve_surface(mesh, adjacency, constraints, options);
     Constraints surface = constraints;
     if (surface.fixed.empty()) surface.fixed.assign(mesh.vertex_count(), 0);
     for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) surface.fixed[v] |= boundary.boundary[v];
     surface.fixed_positions = std::move(boundary.positions);
     SmoothResult result = solve_surface(mesh, adjacency, surface, options);
-    result.boundary_vertices = boundary.vertices;
+    result.boundary_vertices = boundary.vertices - boundary.rim_vertices;
+    result.rim_vertices = boundary.rim_vertices;
     result.boundary_curves = boundary.curves;
     result.fixed_vertices -= boundary.vertices;
     return result;

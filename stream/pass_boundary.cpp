@@ -1,6 +1,6 @@
-// gls stream, boundary pass: the scan's open boundary (sides used by one face), found patch
-// by patch at each side's smaller end, then smoothed as curves in one small system (a scan's
-// boundary has O(sqrt n) vertices) whose result every patch holds.
+// gls stream, boundary pass: the scan's open boundary (sides used by one face) and, on a CAD
+// fan, its fans' rims, found patch by patch at each side's smaller end, then smoothed as curves
+// in one small system (a scan's boundary has O(sqrt n) vertices) whose result every patch holds.
 #include <algorithm>
 #include <chrono>
 
@@ -19,21 +19,31 @@ struct BoundaryEnd {
     double confidence;  // 0 without a confidence property
 };
 
-// The curves over the boundary vertices (ascending ids), solved.
+// The curves over the boundary and rim vertices (ascending ids), solved; sides in global ids.
 BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std::vector<std::uint32_t>& ids,
-                            const std::vector<std::vector<Side>>& sides, const Settings& settings) {
+                            const std::vector<std::vector<Side>>& boundary_sides,
+                            const std::vector<std::vector<Side>>& rim_sides, const Settings& settings) {
     const std::uint64_t m = vertices.size();
     auto index = [&](std::uint32_t id) {
         return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin());
     };
+    // As in core: each side once, (a < b) ascending; boundary vertices marked.
+    std::vector<Side> all;
+    std::vector<std::uint8_t> on_boundary(m, 0);
+    for (const auto* list : {&boundary_sides, &rim_sides})
+        for (const auto& patch_sides : *list)
+            for (const auto& [a, b] : patch_sides) {
+                all.emplace_back(std::min(index(a), index(b)), std::max(index(a), index(b)));
+                if (list == &boundary_sides) on_boundary[all.back().first] = on_boundary[all.back().second] = 1;
+            }
+    std::sort(all.begin(), all.end());
+    all.erase(std::unique(all.begin(), all.end()), all.end());
     Mesh curves;
     curves.face_offsets.push_back(0);
-    for (const auto& patch_sides : sides)
-        for (const auto& side : patch_sides) {
-            curves.face_indices.push_back(index(side.first));
-            curves.face_indices.push_back(index(side.second));
-            curves.face_offsets.push_back(curves.face_indices.size());
-        }
+    for (const auto& [a, b] : all) {
+        curves.face_indices.insert(curves.face_indices.end(), {a, b});
+        curves.face_offsets.push_back(curves.face_indices.size());
+    }
     Constraints constraints;
     curves.positions.resize(3 * m);
     constraints.fixed.assign(m, 0);
@@ -47,7 +57,9 @@ BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std:
         if (settings.confidence_mean > 0)
             constraints.confidence[k] = confidence_weight(vertices[k].confidence, settings.confidence_mean);
     }
-    return smooth_curves(curves, constraints, settings.smooth);
+    BoundaryCurves result = smooth_curves(curves, constraints, settings.smooth);
+    for (std::uint64_t k = 0; k < m; ++k) result.rim_vertices += result.boundary[k] && !on_boundary[k];
+    return result;
 }
 
 }  // namespace
@@ -56,25 +68,35 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
                        const StreamOptions& options, StreamReport& report) {
     const auto start = std::chrono::steady_clock::now();
     Boundary boundary;
-    if (!settings.smooth.smooth_boundaries || scan.unpaired_sides == 0) {
+    const bool boundaries = settings.smooth.smooth_boundaries && scan.unpaired_sides != 0;
+    const bool rims = holds_fan_rims(settings.smooth, scan.thin_faces, scan.polygons);
+    if (!boundaries && !rims) {
         report.boundary_seconds += seconds_since(start);
         return boundary;
     }
     report_progress(options, "boundary", 0);
     const std::string patch_directory = work.file("patches");
-    std::vector<std::vector<Side>> sides(settings.patches);        // global ids
-    std::vector<std::vector<BoundaryEnd>> ends(settings.patches);  // the sides' vertices
+    std::vector<std::vector<Side>> sides(settings.patches), rim_sides(settings.patches);  // global ids
+    std::vector<std::vector<BoundaryEnd>> ends(settings.patches);                         // the sides' vertices
     std::uint64_t patches_done = 0;
     FirstError error;
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q)
         error.run([&] {
             const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
-            for (const auto& [a, b] : core_boundary_sides(patch)) {
-                sides[q].emplace_back(patch.vertices[a].id, patch.vertices[b].id);
+            auto add = [&](std::vector<Side>& to, std::uint32_t a, std::uint32_t b) {
+                to.emplace_back(patch.vertices[a].id, patch.vertices[b].id);
                 for (const std::uint32_t end : {a, b})
                     ends[q].push_back({patch.vertices[end], patch.confidence.empty() ? 0.0 : patch.confidence[end]});
-            }
+            };
+            if (boundaries)
+                for (const auto& [a, b] : core_boundary_sides(patch)) add(sides[q], a, b);
+            // A rim at the home patch of its smaller id, whose faces at it are all loaded.
+            if (rims)
+                for (const auto& [a, b] : fan_rim_sides(patch.mesh)) {
+                    const bool first = patch.vertices[a].id < patch.vertices[b].id;
+                    if (patch.vertices[first ? a : b].flags & home_flag) add(rim_sides[q], a, b);
+                }
 #pragma omp critical(gls_boundary_progress)
             report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
         });
@@ -92,10 +114,11 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
                    vertices.end());
     for (const BoundaryEnd& v : vertices) boundary.ids.push_back(v.record.id);
     if (!vertices.empty()) {
-        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, settings);
+        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, settings);
         boundary.positions = std::move(solved.positions);
         boundary.curves = solved.curves;
-        report.boundary_vertices = solved.vertices;
+        report.boundary_vertices = solved.vertices - solved.rim_vertices;
+        report.rim_vertices = solved.rim_vertices;
         report.boundary_curves = solved.curves;
     }
     report_progress(options, "boundary", 1);

@@ -70,6 +70,7 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
 
     SmoothOptions options = settings.smooth;
     options.smooth_boundaries = false;  // done for the whole scan first
+    options.smooth_fan_rims = false;
     options.progress = nullptr;
     const SmoothResult solved = smooth(system.mesh, system.constraints, options);
     ResultHeader stats = system.stats;

@@ -91,6 +91,7 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
     result.feature_vertices = figures.feature_vertices;
     result.fixed_vertices = figures.fixed_vertices;
     result.boundary_vertices = figures.boundary_vertices;
+    result.rim_vertices = figures.rim_vertices;
     result.boundary_curves = figures.boundary_curves;
     return result;
 }

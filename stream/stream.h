@@ -74,6 +74,7 @@ struct StreamReport {
     std::int64_t iteration_cap = 0;         ///< the CG iteration cap they were solved with
     std::uint64_t max_region_vertices = 0;  ///< largest patch system (core + halo)
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
+    std::uint64_t rim_vertices = 0;  ///< on fan rims only, smoothed as curves then held (SmoothResult's)
     /// Halo vertices whose neighbours lay beyond the loaded halo (edges over 3x the mean
     /// length), held like the rim; 0 on regular scans.
     std::uint64_t truncated_vertices = 0;

@@ -249,6 +249,11 @@ TEST_F(RunLayer, AutomaticWeightsFollowTheTriangulationAlikeInCoreAndOutOfCore) 
     gls::RunOptions uniform;
     uniform.patches.smooth.weights = gls::LaplacianWeights::uniform;
     EXPECT_EQ(gls::smooth_file(path("plate.ply"), path("u.ply"), uniform).weights, gls::LaplacianWeights::uniform);
+    EXPECT_GT(gls::compare_meshes(mesh("u.ply"), clean).surface_rms_h,
+              gls::compare_meshes(mesh("a.ply"), clean).surface_rms_h);
+    // Without its rims held, uniform weights end further from the clean part than its input.
+    uniform.patches.smooth.smooth_fan_rims = false;
+    gls::smooth_file(path("plate.ply"), path("u.ply"), uniform);
     EXPECT_GT(gls::compare_meshes(mesh("u.ply"), clean).surface_rms_h, input_rms);
     EXPECT_EQ(gls::smooth_file(path("in.ply"), path("c.ply"), gls::RunOptions()).weights,
               gls::LaplacianWeights::uniform);
@@ -284,6 +289,43 @@ TEST_F(RunLayer, AutomaticWeightsFollowTheTriangulationAlikeInCoreAndOutOfCore) 
     for (std::size_t i = 0; i < a.positions.size(); ++i)
         worst = std::max(worst, std::abs(a.positions[i] - b.positions[i]));
     EXPECT_LT(worst, 1e-4 * gls::mean_edge_length(sheet));
+}
+
+// Fan rims are found at each side's home patch, so that out of core (here 16 noisy cylinders in
+// a row, each cap a fan, cut into patches across them) holds the same curves as in core, to
+// 1e-4 h.
+TEST_F(RunLayer, FanRimsAreHeldAlikeInCoreAndOutOfCore) {
+    gls::Mesh row;
+    row.face_offsets.push_back(0);
+    for (std::uint64_t k = 0; k < 16; ++k) {
+        gls::SynthOptions synth;
+        synth.shape = gls::SynthShape::cylinder;
+        synth.vertices = 400;
+        synth.noise = 0.3;
+        synth.seed = k + 1;
+        const gls::Mesh cylinder = gls::make_synthetic(synth).noisy;
+        const auto first = static_cast<std::uint32_t>(row.vertex_count());
+        for (std::uint64_t v = 0; v < cylinder.vertex_count(); ++v)
+            for (int c = 0; c < 3; ++c)
+                row.positions.push_back(cylinder.positions[3 * v + c] + (c == 0 ? 2.2 * static_cast<double>(k) : 0));
+        for (const std::uint32_t v : cylinder.face_indices) row.face_indices.push_back(first + v);
+        for (std::uint64_t f = 1; f < cylinder.face_offsets.size(); ++f)
+            row.face_offsets.push_back(row.face_offsets.back() + 3);
+    }
+    gls::write_ply(gls::ply_of_mesh(row, row.positions), path("row.ply"), gls::PlyFormat::binary_little_endian);
+    const auto [in_core, streamed] = both_modes("row.ply", 100);
+    EXPECT_GE(streamed.patches, 4u);
+    EXPECT_EQ(in_core.rim_vertices, row.vertex_count() - 2 * 16);
+    EXPECT_EQ(streamed.rim_vertices, in_core.rim_vertices);
+    EXPECT_EQ(streamed.boundary_curves, in_core.boundary_curves);
+    const std::string json = gls::report_json(streamed);
+    EXPECT_NE(json.find("\"rim_vertices\":" + std::to_string(in_core.rim_vertices)), std::string::npos) << json;
+    auto mesh = [&](const char* name) { return gls::extract_mesh(gls::read_ply(path(name)), name); };
+    const gls::Mesh a = mesh("a.ply"), b = mesh("b.ply");
+    double worst = 0;
+    for (std::size_t i = 0; i < a.positions.size(); ++i)
+        worst = std::max(worst, std::abs(a.positions[i] - b.positions[i]));
+    EXPECT_LT(worst, 1e-4 * gls::mean_edge_length(row));
 }
 
 // A CAD part's fans carry every halo across it, so it stays one patch whatever the budget: a

@@ -234,8 +234,14 @@ TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
     synth.shape = gls::SynthShape::cylinder;
     synth.vertices = 16000;  // two hubs of 7999 neighbours: over 10^8 entries
     const Mesh mesh = gls::make_synthetic(synth).noisy;
+    // The surface's own system: with the rims held (the default), only the hubs are free.
+    auto unheld = [](SmoothOptions options) {
+        options.smooth_fan_rims = false;
+        return options;
+    };
     for (const bool direct : {true, false}) {
-        SmoothOptions options = with(0.05, direct ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient);
+        SmoothOptions options =
+            unheld(with(0.05, direct ? gls::SolverKind::direct : gls::SolverKind::conjugate_gradient));
         options.preconditioner = gls::Preconditioner::incomplete_cholesky;
         try {
             gls::smooth(mesh, {}, options);
@@ -245,10 +251,49 @@ TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
             EXPECT_NE(std::string(e.what()).find("--preconditioner jacobi"), std::string::npos) << e.what();
         }
     }
-    SmoothOptions automatic = with(0.01, gls::SolverKind::conjugate_gradient);
+    SmoothOptions automatic = unheld(with(0.01, gls::SolverKind::conjugate_gradient));
     SmoothOptions jacobi = automatic;
     jacobi.preconditioner = gls::Preconditioner::jacobi;
     EXPECT_EQ(gls::smooth(mesh, {}, automatic).positions, gls::smooth(mesh, {}, jacobi).positions);
+}
+
+// A CAD fan's rims (the sides opposite its apices: the holes' circles) are found on the clean
+// part and the noisy one alike, smoothed as closed curves and held: the part ends nearer the
+// clean surface than its input, without shrinking, its holes their size. Without them held the
+// holes widen; a scan-like mesh has none.
+TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
+    gls::SynthOptions synth;
+    synth.shape = gls::SynthShape::plate;
+    synth.vertices = 3000;
+    synth.noise = 0.3;
+    const gls::SynthMeshes plate = gls::make_synthetic(synth);
+    const std::uint64_t corners = 24, circles = 12, per_circle = (plate.clean.vertex_count() - corners) / circles;
+    const auto rims = gls::fan_rim_sides(plate.clean);
+    EXPECT_EQ(rims.size(), circles * per_circle);
+    EXPECT_EQ(gls::fan_rim_sides(plate.noisy), rims);
+    for (const auto& [a, b] : rims)
+        EXPECT_TRUE(a >= corners && b >= corners && (b - a == 1 || b - a == per_circle - 1));
+
+    const gls::SmoothResult held = gls::smooth(plate.noisy, {}, SmoothOptions());
+    EXPECT_EQ(held.rim_vertices, circles * per_circle);
+    EXPECT_EQ(held.boundary_vertices, 0u);
+    EXPECT_EQ(held.boundary_curves, circles);
+    const auto input = gls::compare_meshes(plate.noisy, plate.clean);
+    const auto result = gls::compare_meshes(positions_of(plate.noisy, held.positions), plate.clean);
+    EXPECT_LT(result.surface_rms_h, 0.5 * input.surface_rms_h);
+    EXPECT_LE(std::abs(result.mean_signed_offset_h), 0.005);
+    const gls::HoleSize holes = gls::hole_size(synth.shape, plate.clean, positions_of(plate.noisy, held.positions));
+    EXPECT_LE(std::abs(holes.radius), 0.01);
+    EXPECT_LT(holes.loop_length, gls::hole_size(synth.shape, plate.clean, plate.noisy).loop_length);
+
+    SmoothOptions unheld;
+    unheld.smooth_fan_rims = false;
+    const gls::SmoothResult free = gls::smooth(plate.noisy, {}, unheld);
+    EXPECT_EQ(free.rim_vertices, 0u);
+    EXPECT_GT(gls::hole_size(synth.shape, plate.clean, positions_of(plate.noisy, free.positions)).radius, 0.03);
+
+    synth.shape = gls::SynthShape::torus;
+    EXPECT_TRUE(gls::fan_rim_sides(gls::make_synthetic(synth).noisy).empty());
 }
 
 TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {

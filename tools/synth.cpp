@@ -3,9 +3,14 @@
 // Gaussian (SplitMix64 + Box-Muller), so it depends only on the seed and the vertex index.
 #include "synth.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include "io/files.h"
 #include "synth_cad.h"
@@ -385,6 +390,58 @@ SynthReport write_synthetic(const SynthOptions& options, const std::string& nois
     noisy_file.commit();
     if (with_clean) clean_file->commit();
     return report;
+}
+
+namespace {
+
+// The axis of the round hole (or cylinder) a clean position lies on, and its radius; false
+// for a position on no circle.
+bool circle_of(SynthShape shape, const double* p, double centre[2], double& radius) {
+    if (shape == SynthShape::plate) {
+        if (p[0] >= 3 || p[1] >= 2) return false;
+        centre[0] = std::floor(p[0]) + 0.5;
+        centre[1] = std::floor(p[1]) + 0.5;
+        radius = 0.3;
+    } else {
+        centre[0] = centre[1] = 0;
+        radius = 1;
+    }
+    return std::abs(std::hypot(p[0] - centre[0], p[1] - centre[1]) - radius) < 1e-4;
+}
+
+}  // namespace
+
+HoleSize hole_size(SynthShape shape, const Mesh& clean, const Mesh& result) {
+    std::map<std::array<double, 3>, std::vector<std::pair<double, std::uint64_t>>> loops;
+    double distance = 0, truth = 0;
+    for (std::uint64_t v = 0; v < clean.vertex_count(); ++v) {
+        double centre[2], radius;
+        const double* p = &clean.positions[3 * v];
+        if (!circle_of(shape, p, centre, radius)) continue;
+        const double* q = &result.positions[3 * v];
+        distance += std::hypot(q[0] - centre[0], q[1] - centre[1]);
+        truth += radius;
+        loops[{centre[0], centre[1], p[2]}].push_back({std::atan2(p[1] - centre[1], p[0] - centre[0]), v});
+    }
+    double length[2] = {0, 0}, area[2] = {0, 0};
+    for (auto& [key, loop] : loops) {
+        std::sort(loop.begin(), loop.end());
+        for (int which = 0; which < 2; ++which) {
+            const Mesh& mesh = which ? result : clean;
+            for (std::size_t k = 0; k < loop.size(); ++k) {
+                const double* a = &mesh.positions[3 * loop[k].second];
+                const double* b = &mesh.positions[3 * loop[(k + 1) % loop.size()].second];
+                length[which] += std::hypot(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+                area[which] += 0.5 * ((a[0] - key[0]) * (b[1] - key[1]) - (b[0] - key[0]) * (a[1] - key[1]));
+            }
+        }
+    }
+    HoleSize size;
+    if (truth == 0) return size;
+    size.radius = distance / truth - 1;
+    size.loop_length = length[1] / length[0] - 1;
+    size.area_radius = std::sqrt(std::abs(area[1] / area[0])) - 1;
+    return size;
 }
 
 }  // namespace gls

@@ -49,4 +49,13 @@ struct SynthReport {
 /// stream in constant memory, so any size fits; "eight" is meshed in memory.
 SynthReport write_synthetic(const SynthOptions& options, const std::string& noisy_path, const std::string& clean_path);
 
+/// The round holes of `SynthShape::plate` (or the rims of `cylinder`) of `result` against those
+/// of `clean` (the same mesh without noise), each as a change (0.01 = 1% larger).
+struct HoleSize {
+    double radius = 0;       ///< the rim vertices' mean distance from the axis
+    double loop_length = 0;  ///< the rim loops' length, vertices in their clean order
+    double area_radius = 0;  ///< sqrt(area / pi) of the loops projected along the axis
+};
+HoleSize hole_size(SynthShape shape, const Mesh& clean, const Mesh& result);
+
 }  // namespace gls
