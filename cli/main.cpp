@@ -454,7 +454,9 @@ void finish_run(const gls::RunReport& r, const std::string& report_file, bool qu
                  : std::string(" (") + gls::lambda_rule_name(r.lambda_rule) + "), ") +
             (r.weights == gls::LaplacianWeights::uniform ? ""
                                                          : gls::weights_name(r.weights) + std::string(" weights, "));
-        if (r.rim_vertices > 0) line += counted(r.rim_vertices, "fan rim vertex", "fan rim vertices") + " held, ";
+        if (r.rim_vertices > 0)
+            line += counted(r.rim_vertices, "fan rim vertex", "fan rim vertices") + " held (lambda " +
+                    number_text(r.rim_lambda, 3) + "), ";
         if (r.out_of_core)
             line += "out of core in " + counted(r.patches, "patch", "patches") + " (halo " +
                     counted(r.halo_rings, "ring", "rings") + ", " + counted(r.passes, "pass", "passes") + "), up to " +

@@ -87,24 +87,29 @@ std::uint64_t thin_faces(const Mesh& mesh) {
     return thin;
 }
 
-std::vector<std::pair<std::uint32_t, std::uint32_t>> fan_rim_sides(const Mesh& mesh) {
+FanRims fan_rims(const Mesh& mesh) {
     std::vector<std::uint32_t> faces_at(mesh.vertex_count(), 0);
     bool any_apex = false;
     for (const std::uint32_t v : mesh.face_indices) any_apex |= ++faces_at[v] == fan_apex_faces;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
-    if (!any_apex) return sides;
+    FanRims rims;
+    if (!any_apex) return rims;
     auto apex = [&](std::uint32_t v) { return faces_at[v] >= fan_apex_faces; };
+    std::vector<std::uint8_t> corner(mesh.vertex_count(), 0);
     for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
         if (mesh.face_offsets[f + 1] - mesh.face_offsets[f] != 3) continue;
-        const std::uint32_t* corner = &mesh.face_indices[mesh.face_offsets[f]];
+        const std::uint32_t* at = &mesh.face_indices[mesh.face_offsets[f]];
         for (int k = 0; k < 3; ++k) {
-            const std::uint32_t a = corner[(k + 1) % 3], b = corner[(k + 2) % 3];
-            if (apex(corner[k]) && !apex(a) && !apex(b) && a != b) sides.emplace_back(std::min(a, b), std::max(a, b));
+            const std::uint32_t a = at[(k + 1) % 3], b = at[(k + 2) % 3];
+            if (!apex(at[k])) continue;
+            if (!apex(a) && !apex(b) && a != b) rims.sides.emplace_back(std::min(a, b), std::max(a, b));
+            if (apex(a) || apex(b)) corner[at[k]] = 1;
         }
     }
-    std::sort(sides.begin(), sides.end());
-    sides.erase(std::unique(sides.begin(), sides.end()), sides.end());
-    return sides;
+    std::sort(rims.sides.begin(), rims.sides.end());
+    rims.sides.erase(std::unique(rims.sides.begin(), rims.sides.end()), rims.sides.end());
+    for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
+        if (corner[v]) rims.corners.push_back(static_cast<std::uint32_t>(v));
+    return rims;
 }
 
 VertexFaces vertex_faces(const Mesh& mesh) {

@@ -36,11 +36,19 @@ std::uint64_t thin_faces(const Mesh& mesh);
 /// A vertex of at least this many faces is a fan's apex. Scans have none: the 99 meshes of
 /// ../shared/data have at most 23 faces at a vertex.
 constexpr std::uint64_t fan_apex_faces = 32;
-/// The outlines of fanned faces: the sides opposite a fan apex (fan_apex_faces) in its
-/// triangles, neither end an apex itself. A CAD exporter fans a planar face from one of its
-/// corners, and the side of each fan triangle away from that corner is then an edge of the
-/// face's outline: a hole's rim, a cap's edge. Pairs (a < b), ascending, without repeats.
-std::vector<std::pair<std::uint32_t, std::uint32_t>> fan_rim_sides(const Mesh& mesh);
+/// The outlines of fanned faces. A CAD exporter fans a planar face from one of its corners,
+/// and the side of each fan triangle away from that corner is then an edge of the face's
+/// outline: a hole's rim, a cap's edge.
+struct FanRims {
+    /// The sides opposite a fan apex (fan_apex_faces) in its triangles, neither end an apex
+    /// itself: pairs (a < b), ascending, without repeats.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
+    /// Apexes that share a triangle with another apex: the corners of a part the fans meet
+    /// at, which an umbrella of far rim vertices would drag along the faces (a fanned cap's
+    /// centre, among rim vertices only, is not one). Ascending.
+    std::vector<std::uint32_t> corners;
+};
+FanRims fan_rims(const Mesh& mesh);
 
 /// Scales each of `n` 3-vectors to unit length (zero stays zero).
 void normalize_normals(double* normals, std::uint64_t n);

@@ -215,6 +215,7 @@ RunReport from_stream(const StreamReport& r) {
     report.fixed_vertices = r.fixed_vertices;
     report.boundary_vertices = r.boundary_vertices;
     report.rim_vertices = r.rim_vertices;
+    report.rim_lambda = r.rim_lambda;
     report.boundary_curves = r.boundary_curves;
     report.patches = r.patches;
     report.patch_vertices = r.patch_vertices;
@@ -368,6 +369,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.fixed_vertices = result.fixed_vertices;
     report.boundary_vertices = result.boundary_vertices;
     report.rim_vertices = result.rim_vertices;
+    report.rim_lambda = result.rim_lambda;
     report.boundary_curves = result.boundary_curves;
     report.crease_sides = result.crease_sides;
     report.trusted_faces = result.trusted_faces;
@@ -582,7 +584,7 @@ std::string report_json(const RunReport& r) {
     json.count("welded_corners", r.welded_corners);
     json.count("feature_vertices", r.feature_vertices).count("fixed_vertices", r.fixed_vertices);
     json.count("boundary_vertices", r.boundary_vertices).count("rim_vertices", r.rim_vertices);
-    json.count("boundary_curves", r.boundary_curves);
+    applies(json, "rim_lambda", r.rim_vertices > 0, r.rim_lambda).count("boundary_curves", r.boundary_curves);
     applies(json, "crease_sides", !streamed, static_cast<double>(r.crease_sides));
     applies(json, "trusted_faces", !streamed, static_cast<double>(r.trusted_faces));
     json.text("mode", streamed ? "out-of-core" : "in-core").text("solver", r.direct ? "direct" : "cg");

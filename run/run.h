@@ -79,6 +79,7 @@ struct RunReport {
     /// On the outlines of a CAD fan's faces (SmoothOptions::smooth_fan_rims), smoothed as
     /// curves and held, as boundaries are; 0 on scans.
     std::uint64_t rim_vertices = 0;
+    double rim_lambda = 0;  ///< their curves' lambda (choose_curve_weight()), where there are any
     /// Sides found sharp (--features auto); in core only: patches count their halos' too.
     std::uint64_t crease_sides = 0;
     /// Faces whose filtered normals the solve trusted away from creases (the same; in core only).

@@ -136,8 +136,8 @@ struct SmoothOptions {
     Preconditioner preconditioner = Preconditioner::automatic;
     bool smooth_boundaries = true;  ///< smooth open boundary loops as curves first, then fix them
     /// On a CAD fan (irregular_triangulation()), smooth the outlines of its fanned faces
-    /// (fan_rim_sides(): hole rims, cap edges) as curves first, then fix them, as boundaries.
-    /// GLS otherwise widens a part's holes and moves even a clean part (issue 13).
+    /// (fan_rims(): hole rims, cap edges, and the corners the fans meet at) as curves first, then fix them, as
+    /// boundaries. GLS otherwise widens a part's holes and moves even a clean part (issue 13).
     bool smooth_fan_rims = true;
     bool smooth_creases = false;  ///< keep sharp creases sharp (CreaseOptions)
     CreaseOptions creases;
@@ -194,6 +194,7 @@ struct SmoothResult {
     std::uint64_t boundary_vertices = 0;  ///< on open boundaries, smoothed as curves, then held fixed
     std::uint64_t rim_vertices = 0;       ///< on fan rims only (smooth_fan_rims), the same
     std::uint64_t boundary_curves = 0;    ///< the curves of both
+    double rim_lambda = 0;                ///< the curves' lambda where there are rims (choose_curve_weight())
     std::uint64_t crease_sides = 0;       ///< sides found sharp (SmoothOptions::smooth_creases)
     std::uint64_t trusted_faces = 0;      ///< faces given normal rows away from creases (the same)
     double crease_seconds = 0;            ///< finding the creases
@@ -289,6 +290,18 @@ struct LambdaChoice {
     std::uint64_t sample_vertices = 0;  ///< vertices the risk was summed over (those in a face)
 };
 
+/// The barycenter weight for smooth_curves() on `curves` (2-corner faces; other vertices are
+/// ignored), between min_barycenter_weight and options.barycenter_weight: the least of the
+/// generalized cross-validation score N |x^ - v|^2 / (N - tr H)^2 (Craven & Wahba 1979) over 9
+/// geometric candidates, refined by a parabola. It needs no noise estimate: a CAD fan's rims
+/// (smooth_held_curves()), whose noise can be tens of times their spacing, want far less than
+/// the surface's lambda (noise 0.3 h on `gls synth plate`: about 0.001 against 0.05).
+/// Deterministic; each candidate costs two direct solves of the curves. `ids`: the vertices'
+/// numbers in the whole mesh, which seed the trace's probe (empty: their indices), so that
+/// curves gathered out of core choose what the whole mesh's do.
+double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
+                           const std::vector<std::uint32_t>& ids = {});
+
 /// The barycenter weight lambda for a scan whose noise estimate is `noise_h` (estimate_noise(),
 /// in mean edge lengths): lambda = noise_lambda_scale / noise_h within [0.05, 1] (`--lambda
 /// auto`, the run's default). Lighter noise is smoothed less, so fine detail survives; from
@@ -323,7 +336,7 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
 /// The first step of smooth(): the curves it holds, smoothed by a 1-D GLS with curve ends and
 /// junctions held. They are open boundary loops (sides used by one face;
 /// SmoothOptions::smooth_boundaries) and, where holds_fan_rims(), the outlines of fanned faces
-/// (fan_rim_sides()). `positions` (3n) are the input's except on the curves; `boundary` marks
+/// (fan_rims()). `positions` (3n) are the input's except on the curves; `boundary` marks
 /// the curves' vertices (all zero, positions empty if none).
 struct BoundaryCurves {
     std::vector<double> positions;
@@ -332,6 +345,7 @@ struct BoundaryCurves {
     std::uint64_t rim_vertices = 0;  ///< of `vertices`, those on fan rims and no open boundary
     std::uint64_t curves = 0;
     std::int64_t iterations = 0;
+    double lambda = 0;  ///< the barycenter weight the curves were smoothed with
 };
 BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
                                   const SmoothOptions& options);
@@ -343,6 +357,11 @@ inline bool holds_fan_rims(const SmoothOptions& options, std::uint64_t thin_face
 /// The same solve on curves given as 2-corner faces (e.g. only a scan's boundary vertices,
 /// gathered out of core); `constraints` refer to `curves`' vertices.
 BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options);
+/// smooth_curves() for curves with fan rims: at choose_curve_weight()'s lambda (`ids` as its),
+/// solved directly; the fans' `corners` (FanRims::corners, vertices of `curves`) held where
+/// they are and counted among the curves' vertices.
+BoundaryCurves smooth_rim_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
+                                 const std::vector<std::uint32_t>& ids, const std::vector<std::uint32_t>& corners);
 
 /// Square sparse matrix in compressed rows, columns sorted within each row.
 struct SparseMatrix {

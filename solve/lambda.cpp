@@ -8,6 +8,8 @@
 // smoothed as curves and held, as smooth() does, so their vertices count too. The sums run
 // over the whole mesh: on balls cut out of it the estimate missed GLS's shrinkage of curved
 // closed shapes (a global mode), by 15-25% of the risk at small lambda.
+// The held curves of a CAD fan: generalized cross-validation (Craven & Wahba 1979), which needs
+// no noise estimate.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -113,6 +115,19 @@ private:
     CgSettings settings_;
 };
 
+// The grid's best candidate `best` (geometric `candidates`, `scores` at them), refined by the
+// parabola through it and its neighbours in log lambda.
+double refined_minimum(const std::vector<double>& candidates, const std::vector<double>& scores, std::size_t best) {
+    if (best == 0 || best + 1 >= candidates.size()) return candidates[best];
+    const double r0 = scores[best - 1], r1 = scores[best], r2 = scores[best + 1];
+    const double curvature = r0 - 2 * r1 + r2;
+    if (!(curvature > 0)) return candidates[best];
+    // On an even grid in log lambda the vertex lies (r0 - r2) / (2 curvature) steps from the middle.
+    const double step = std::log(candidates[best + 1] / candidates[best]);
+    const double offset = std::clamp((r0 - r2) / (2 * curvature), -1.0, 1.0);
+    return candidates[best] * std::exp(offset * step);
+}
+
 }  // namespace
 
 std::vector<double> LambdaOptions::grid() const {
@@ -152,19 +167,42 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
         if (k < best) break;
     }
     if (options.progress) options.progress("choosing lambda", 1.0);
-    // The grid's best, refined by the parabola through it and its neighbours in log lambda.
-    choice.lambda = choice.candidates[best];
-    if (best > 0 && best + 1 < choice.candidates.size()) {
-        const double r0 = choice.risk_h2[best - 1], r1 = choice.risk_h2[best], r2 = choice.risk_h2[best + 1];
-        const double curvature = r0 - 2 * r1 + r2;
-        // On an even grid in log lambda the vertex lies (r0 - r2) / (2 curvature) steps from the middle.
-        if (curvature > 0) {
-            const double step = std::log(choice.candidates[best + 1] / choice.candidates[best]);
-            const double offset = std::clamp((r0 - r2) / (2 * curvature), -1.0, 1.0);
-            choice.lambda = choice.candidates[best] * std::exp(offset * step);
-        }
-    }
+    choice.lambda = refined_minimum(choice.candidates, choice.risk_h2, best);
     return choice;
+}
+
+double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
+                           const std::vector<std::uint32_t>& ids) {
+    constexpr int candidates = 9;
+    const double largest = options.barycenter_weight, smallest = min_barycenter_weight;
+    if (!(largest > smallest)) return largest;
+    std::vector<std::uint8_t> on_curve(curves.vertex_count(), 0);
+    for (const std::uint32_t v : curves.face_indices) on_curve[v] = 1;
+    const auto count = static_cast<double>(3 * std::count(on_curve.begin(), on_curve.end(), 1));
+    // Hutchinson's probe; the held vertices keep it, as they keep the data (H_ii = 1).
+    Mesh probe = curves;
+    for (std::uint64_t v = 0; v < curves.vertex_count(); ++v)
+        for (int c = 0; c < 3; ++c)
+            probe.positions[3 * v + c] = on_curve[v] ? random_sign(ids.empty() ? v : ids[v], c) : 0.0;
+    Constraints probe_constraints = constraints;
+    probe_constraints.fixed_positions.clear();
+    SmoothOptions direct = options;
+    direct.solver = SolverKind::direct;  // small systems, at lambdas where CG would crawl
+    std::vector<double> lambdas, scores;
+    for (int k = 0; k < candidates; ++k) {
+        direct.barycenter_weight = smallest * std::pow(largest / smallest, k / (candidates - 1.0));
+        const std::vector<double> fit = smooth_curves(curves, constraints, direct).positions;
+        const std::vector<double> traced = smooth_curves(probe, probe_constraints, direct).positions;
+        double residual = 0, trace = 0;
+        for (std::uint64_t i = 0; i < curves.positions.size(); ++i) {
+            residual += (fit[i] - curves.positions[i]) * (fit[i] - curves.positions[i]);
+            trace += probe.positions[i] * traced[i];
+        }
+        lambdas.push_back(direct.barycenter_weight);
+        scores.push_back(count * residual / ((count - trace) * (count - trace)));
+    }
+    const auto best = static_cast<std::size_t>(std::min_element(scores.begin(), scores.end()) - scores.begin());
+    return refined_minimum(lambdas, scores, best);
 }
 
 double barycenter_weight_for_noise(double noise_h, std::uint64_t thin_faces, std::uint64_t faces) {

@@ -257,6 +257,7 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     SmoothResult curve = solve_surface(curves, curve_adjacency, curve_constraints, curve_options);
     result.positions = std::move(curve.positions);
     result.iterations = curve.iterations;
+    result.lambda = options.barycenter_weight;
     // Curves are the connected components of the boundary graph.
     std::vector<std::uint8_t> seen(n, 0);
     std::vector<std::uint32_t> stack;
@@ -290,14 +291,15 @@ BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, 
     }
     std::vector<std::uint8_t> on_boundary(mesh.vertex_count(), 0);
     for (const std::uint32_t v : curves.face_indices) on_boundary[v] = 1;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> rims;
-    if (options.smooth_fan_rims) rims = fan_rim_sides(mesh);
+    FanRims rims;
+    if (options.smooth_fan_rims) rims = fan_rims(mesh);
     // Only a fan's rims: thin faces counted where a fan's apex was found.
-    if (!rims.empty() && holds_fan_rims(options, thin_faces(mesh), mesh.face_count())) {
+    const bool held = !rims.sides.empty() && holds_fan_rims(options, thin_faces(mesh), mesh.face_count());
+    if (held) {
         std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
         for (std::uint64_t k = 0; k < curves.face_count(); ++k)
             sides.emplace_back(curves.face_indices[2 * k], curves.face_indices[2 * k + 1]);
-        sides.insert(sides.end(), rims.begin(), rims.end());
+        sides.insert(sides.end(), rims.sides.begin(), rims.sides.end());
         std::sort(sides.begin(), sides.end());
         sides.erase(std::unique(sides.begin(), sides.end()), sides.end());
         curves.face_indices.clear();
@@ -307,9 +309,25 @@ BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, 
             curves.face_offsets.push_back(curves.face_indices.size());
         }
     }
-    BoundaryCurves result = smooth_curves(curves, constraints, options);
+    BoundaryCurves result = held ? smooth_rim_curves(curves, constraints, options, {}, rims.corners)
+                                 : smooth_curves(curves, constraints, options);
     for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
         result.rim_vertices += result.boundary[v] && !on_boundary[v];
+    return result;
+}
+
+BoundaryCurves smooth_rim_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
+                                 const std::vector<std::uint32_t>& ids, const std::vector<std::uint32_t>& corners) {
+    SmoothOptions chosen = options;
+    chosen.barycenter_weight = choose_curve_weight(curves, constraints, options, ids);
+    chosen.solver = SolverKind::direct;
+    BoundaryCurves result = smooth_curves(curves, constraints, chosen);
+    // Off the curves, a corner kept its position; it is held there.
+    for (const std::uint32_t v : corners)
+        if (!result.boundary[v]) {
+            result.boundary[v] = 1;
+            ++result.vertices;
+        }
     return result;
 }
 
@@ -327,6 +345,7 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
     SmoothResult result = solve_surface(mesh, adjacency, surface, options);
     result.boundary_vertices = boundary.vertices - boundary.rim_vertices;
     result.rim_vertices = boundary.rim_vertices;
+    if (boundary.rim_vertices > 0) result.rim_lambda = boundary.lambda;
     result.boundary_curves = boundary.curves;
     result.fixed_vertices -= boundary.vertices;
     return result;

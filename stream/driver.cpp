@@ -87,6 +87,7 @@ void record_input(const InputScan& scan, Manifest& manifest, bool checksum) {
 void record_figures(const StreamReport& report, Manifest& manifest) {
     manifest.boundary_vertices = report.boundary_vertices;
     manifest.rim_vertices = report.rim_vertices;
+    manifest.rim_lambda = report.rim_lambda;
     manifest.boundary_curves = report.boundary_curves;
     manifest.patch_vertices = report.patch_vertices;
     manifest.read_seconds = report.read_seconds;

@@ -22,7 +22,8 @@ struct BoundaryEnd {
 // The curves over the boundary and rim vertices (ascending ids), solved; sides in global ids.
 BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std::vector<std::uint32_t>& ids,
                             const std::vector<std::vector<Side>>& boundary_sides,
-                            const std::vector<std::vector<Side>>& rim_sides, const Settings& settings) {
+                            const std::vector<std::vector<Side>>& rim_sides,
+                            const std::vector<std::vector<std::uint32_t>>& corners, const Settings& settings) {
     const std::uint64_t m = vertices.size();
     auto index = [&](std::uint32_t id) {
         return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin());
@@ -57,7 +58,12 @@ BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std:
         if (settings.confidence_mean > 0)
             constraints.confidence[k] = confidence_weight(vertices[k].confidence, settings.confidence_mean);
     }
-    BoundaryCurves result = smooth_curves(curves, constraints, settings.smooth);
+    std::vector<std::uint32_t> corner_indices;
+    for (const auto& patch_corners : corners)
+        for (const std::uint32_t id : patch_corners) corner_indices.push_back(index(id));
+    BoundaryCurves result = std::all_of(rim_sides.begin(), rim_sides.end(), [](const auto& s) { return s.empty(); })
+                                ? smooth_curves(curves, constraints, settings.smooth)
+                                : smooth_rim_curves(curves, constraints, settings.smooth, ids, corner_indices);
     for (std::uint64_t k = 0; k < m; ++k) result.rim_vertices += result.boundary[k] && !on_boundary[k];
     return result;
 }
@@ -77,7 +83,8 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     report_progress(options, "boundary", 0);
     const std::string patch_directory = work.file("patches");
     std::vector<std::vector<Side>> sides(settings.patches), rim_sides(settings.patches);  // global ids
-    std::vector<std::vector<BoundaryEnd>> ends(settings.patches);                         // the sides' vertices
+    std::vector<std::vector<std::uint32_t>> corners(settings.patches);
+    std::vector<std::vector<BoundaryEnd>> ends(settings.patches);  // the sides' vertices
     std::uint64_t patches_done = 0;
     FirstError error;
 #pragma omp parallel for schedule(dynamic, 1)
@@ -92,11 +99,18 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
             if (boundaries)
                 for (const auto& [a, b] : core_boundary_sides(patch)) add(sides[q], a, b);
             // A rim at the home patch of its smaller id, whose faces at it are all loaded.
-            if (rims)
-                for (const auto& [a, b] : fan_rim_sides(patch.mesh)) {
+            if (rims) {
+                const FanRims found = fan_rims(patch.mesh);
+                for (const auto& [a, b] : found.sides) {
                     const bool first = patch.vertices[a].id < patch.vertices[b].id;
                     if (patch.vertices[first ? a : b].flags & home_flag) add(rim_sides[q], a, b);
                 }
+                for (const std::uint32_t v : found.corners)
+                    if (patch.vertices[v].flags & home_flag) {
+                        corners[q].push_back(patch.vertices[v].id);
+                        ends[q].push_back({patch.vertices[v], patch.confidence.empty() ? 0.0 : patch.confidence[v]});
+                    }
+            }
 #pragma omp critical(gls_boundary_progress)
             report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
         });
@@ -114,11 +128,12 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
                    vertices.end());
     for (const BoundaryEnd& v : vertices) boundary.ids.push_back(v.record.id);
     if (!vertices.empty()) {
-        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, settings);
+        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, corners, settings);
         boundary.positions = std::move(solved.positions);
         boundary.curves = solved.curves;
         report.boundary_vertices = solved.vertices - solved.rim_vertices;
         report.rim_vertices = solved.rim_vertices;
+        if (solved.rim_vertices > 0) report.rim_lambda = solved.lambda;
         report.boundary_curves = solved.curves;
     }
     report_progress(options, "boundary", 1);

@@ -92,6 +92,7 @@ SmoothResult smooth_patches(const Mesh& mesh, const Constraints& constraints, co
     result.fixed_vertices = figures.fixed_vertices;
     result.boundary_vertices = figures.boundary_vertices;
     result.rim_vertices = figures.rim_vertices;
+    result.rim_lambda = figures.rim_lambda;
     result.boundary_curves = figures.boundary_curves;
     return result;
 }

@@ -75,6 +75,7 @@ struct StreamReport {
     std::uint64_t max_region_vertices = 0;  ///< largest patch system (core + halo)
     std::uint64_t feature_vertices = 0, fixed_vertices = 0, boundary_vertices = 0, boundary_curves = 0;
     std::uint64_t rim_vertices = 0;  ///< on fan rims only, smoothed as curves then held (SmoothResult's)
+    double rim_lambda = 0;           ///< SmoothResult's
     /// Halo vertices whose neighbours lay beyond the loaded halo (edges over 3x the mean
     /// length), held like the rim; 0 on regular scans.
     std::uint64_t truncated_vertices = 0;

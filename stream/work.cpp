@@ -82,6 +82,7 @@ void manifest_fields(M& manifest, Field field) {
     field("patch_vertices", manifest.patch_vertices);
     field("boundary_vertices", manifest.boundary_vertices);
     field("rim_vertices", manifest.rim_vertices);
+    field("rim_lambda", manifest.rim_lambda);
     field("boundary_curves", manifest.boundary_curves);
     field("constraints_checksum", manifest.constraints_checksum);
     field("read_seconds", manifest.read_seconds);
@@ -261,6 +262,7 @@ void fill_report(const Manifest& manifest, StreamReport& report) {
     report.passes = manifest.passes;
     report.boundary_vertices = manifest.boundary_vertices;
     report.rim_vertices = manifest.rim_vertices;
+    report.rim_lambda = manifest.rim_lambda;
     report.boundary_curves = manifest.boundary_curves;
     report.tolerance = manifest.settings.smooth.tolerance;
     report.iteration_cap = manifest.settings.smooth.max_iterations;

@@ -264,18 +264,23 @@ TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
 TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
     gls::SynthOptions synth;
     synth.shape = gls::SynthShape::plate;
-    synth.vertices = 3000;
+    synth.vertices = 8600;  // issue 13's part (at 3000 its holes' 248-gons shrink 1.3%)
     synth.noise = 0.3;
     const gls::SynthMeshes plate = gls::make_synthetic(synth);
     const std::uint64_t corners = 24, circles = 12, per_circle = (plate.clean.vertex_count() - corners) / circles;
-    const auto rims = gls::fan_rim_sides(plate.clean);
-    EXPECT_EQ(rims.size(), circles * per_circle);
-    EXPECT_EQ(gls::fan_rim_sides(plate.noisy), rims);
-    for (const auto& [a, b] : rims)
+    const gls::FanRims rims = gls::fan_rims(plate.clean);
+    EXPECT_EQ(rims.sides.size(), circles * per_circle);
+    EXPECT_EQ(gls::fan_rims(plate.noisy).sides, rims.sides);
+    for (const auto& [a, b] : rims.sides)
         EXPECT_TRUE(a >= corners && b >= corners && (b - a == 1 || b - a == per_circle - 1));
+    EXPECT_EQ(rims.corners.size(), corners);  // the block's, where its fans meet
 
     const gls::SmoothResult held = gls::smooth(plate.noisy, {}, SmoothOptions());
-    EXPECT_EQ(held.rim_vertices, circles * per_circle);
+    EXPECT_EQ(held.rim_vertices, plate.noisy.vertex_count());
+    for (std::uint64_t v = 0; v < corners; ++v)
+        for (int c = 0; c < 3; ++c) EXPECT_EQ(held.positions[3 * v + c], plate.noisy.positions[3 * v + c]);
+    EXPECT_GT(held.rim_lambda, gls::min_barycenter_weight);
+    EXPECT_LT(held.rim_lambda, 0.1 * SmoothOptions().barycenter_weight);
     EXPECT_EQ(held.boundary_vertices, 0u);
     EXPECT_EQ(held.boundary_curves, circles);
     const auto input = gls::compare_meshes(plate.noisy, plate.clean);
@@ -293,7 +298,8 @@ TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
     EXPECT_GT(gls::hole_size(synth.shape, plate.clean, positions_of(plate.noisy, free.positions)).radius, 0.03);
 
     synth.shape = gls::SynthShape::torus;
-    EXPECT_TRUE(gls::fan_rim_sides(gls::make_synthetic(synth).noisy).empty());
+    const gls::FanRims none = gls::fan_rims(gls::make_synthetic(synth).noisy);
+    EXPECT_TRUE(none.sides.empty() && none.corners.empty());
 }
 
 TEST(Gls, NormalMatrixIsSymmetricPositiveDefinite) {

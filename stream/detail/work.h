@@ -49,8 +49,9 @@ struct Manifest {
     std::string faces_from = "none";  // face_source_name() of the input's faces
     int output_format = -1, passes = 1;
     std::uint64_t patch_vertices = 0, boundary_vertices = 0, rim_vertices = 0, boundary_curves = 0;
-    std::uint64_t constraints_checksum = 0;                                // of the feature and fixed vertex lists
-    double noise_h = 0;                                                    ///< the scan's noise estimate
+    std::uint64_t constraints_checksum = 0;  // of the feature and fixed vertex lists
+    double noise_h = 0;                      ///< the scan's noise estimate
+    double rim_lambda = 0;                   ///< the held curves' lambda where there are fan rims
     double read_seconds = 0, partition_seconds = 0, boundary_seconds = 0;  // of the partition stage
     Settings settings;
 };
