@@ -19,11 +19,15 @@ struct BoundaryEnd {
     double confidence;  // 0 without a confidence property
 };
 
+bool any_side(const std::vector<std::vector<Side>>& sides) {
+    return std::any_of(sides.begin(), sides.end(), [](const std::vector<Side>& s) { return !s.empty(); });
+}
+
 // The curves over the boundary and rim vertices (ascending ids), solved; sides in global ids.
 BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std::vector<std::uint32_t>& ids,
                             const std::vector<std::vector<Side>>& boundary_sides,
                             const std::vector<std::vector<Side>>& rim_sides,
-                            const std::vector<std::vector<std::uint32_t>>& corners, const Settings& settings) {
+                            const std::vector<std::uint32_t>& corners, const Settings& settings) {
     const std::uint64_t m = vertices.size();
     auto index = [&](std::uint32_t id) {
         return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin());
@@ -59,11 +63,9 @@ BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std:
             constraints.confidence[k] = confidence_weight(vertices[k].confidence, settings.confidence_mean);
     }
     std::vector<std::uint32_t> corner_indices;
-    for (const auto& patch_corners : corners)
-        for (const std::uint32_t id : patch_corners) corner_indices.push_back(index(id));
-    BoundaryCurves result = std::all_of(rim_sides.begin(), rim_sides.end(), [](const auto& s) { return s.empty(); })
-                                ? smooth_curves(curves, constraints, settings.smooth)
-                                : smooth_rim_curves(curves, constraints, settings.smooth, ids, corner_indices);
+    for (const std::uint32_t id : corners) corner_indices.push_back(index(id));
+    BoundaryCurves result = any_side(rim_sides) ? smooth_rim_curves(curves, constraints, settings.smooth, ids, corner_indices)
+                                                : smooth_curves(curves, constraints, settings.smooth);
     for (std::uint64_t k = 0; k < m; ++k) result.rim_vertices += result.boundary[k] && !on_boundary[k];
     return result;
 }
@@ -83,8 +85,7 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     report_progress(options, "boundary", 0);
     const std::string patch_directory = work.file("patches");
     std::vector<std::vector<Side>> sides(settings.patches), rim_sides(settings.patches);  // global ids
-    std::vector<std::vector<std::uint32_t>> corners(settings.patches);
-    std::vector<std::vector<BoundaryEnd>> ends(settings.patches);  // the sides' vertices
+    std::vector<std::vector<BoundaryEnd>> ends(settings.patches), corners(settings.patches);  // the sides' vertices
     std::uint64_t patches_done = 0;
     FirstError error;
 #pragma omp parallel for schedule(dynamic, 1)
@@ -106,21 +107,27 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
                     if (patch.vertices[first ? a : b].flags & home_flag) add(rim_sides[q], a, b);
                 }
                 for (const std::uint32_t v : found.corners)
-                    if (patch.vertices[v].flags & home_flag) {
-                        corners[q].push_back(patch.vertices[v].id);
-                        ends[q].push_back({patch.vertices[v], patch.confidence.empty() ? 0.0 : patch.confidence[v]});
-                    }
+                    if (patch.vertices[v].flags & home_flag)
+                        corners[q].push_back({patch.vertices[v], patch.confidence.empty() ? 0.0 : patch.confidence[v]});
             }
 #pragma omp critical(gls_boundary_progress)
             report_progress(options, "boundary", 0.9 * static_cast<double>(++patches_done) / settings.patches);
         });
     error.rethrow();
-    // The boundary vertices, ascending, with their positions and flags from the patches.
+    // The boundary vertices, ascending, with their positions and flags from the patches; the
+    // fans' corners as in core, only with rims.
     std::vector<BoundaryEnd> vertices;
+    std::vector<std::uint32_t> corner_ids;
     for (auto& patch_ends : ends) {
         vertices.insert(vertices.end(), patch_ends.begin(), patch_ends.end());
         std::vector<BoundaryEnd>().swap(patch_ends);
     }
+    if (any_side(rim_sides))
+        for (const auto& patch_corners : corners)
+            for (const BoundaryEnd& corner : patch_corners) {
+                vertices.push_back(corner);
+                corner_ids.push_back(corner.record.id);
+            }
     std::sort(vertices.begin(), vertices.end(),
               [](const BoundaryEnd& a, const BoundaryEnd& b) { return a.record.id < b.record.id; });
     vertices.erase(std::unique(vertices.begin(), vertices.end(),
@@ -128,7 +135,7 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
                    vertices.end());
     for (const BoundaryEnd& v : vertices) boundary.ids.push_back(v.record.id);
     if (!vertices.empty()) {
-        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, corners, settings);
+        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, corner_ids, settings);
         boundary.positions = std::move(solved.positions);
         boundary.curves = solved.curves;
         report.boundary_vertices = solved.vertices - solved.rim_vertices;
