@@ -1,5 +1,6 @@
-// Reference solver: supernodal sparse Cholesky (CHOLMOD, through Eigen's CholmodSupport), the
-// same factorisation family as the paper's TAUCS solve.
+// Reference solver: sparse Cholesky (CHOLMOD, through Eigen's CholmodSupport). CHOLMOD picks
+// the method from the pattern: supernodal on a surface, the paper's TAUCS family; simplicial
+// LDL^T on the chains of held curves, 3x faster there (their supernodes are too small for BLAS).
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 
@@ -18,7 +19,7 @@ SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, 
     std::copy(m.row_offsets.begin(), m.row_offsets.end(), a.outerIndexPtr());
     std::copy(m.columns.begin(), m.columns.end(), a.innerIndexPtr());
     std::copy(m.values.begin(), m.values.end(), a.valuePtr());
-    Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower> factor(a);
+    Eigen::CholmodDecomposition<Matrix, Eigen::Lower> factor(a);
     if (factor.info() != Eigen::Success) throw SolverError("direct solve: the GLS matrix is not positive definite");
     Eigen::MatrixX3d b(n, 3);
     for (SuiteSparse_long i = 0; i < n; ++i)

@@ -549,8 +549,9 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
                      std::vector<double>& x, const CgSettings& settings,
                      const CgPreconditioner& preconditioner = CgPreconditioner());
 
-/// Sparse Cholesky (supernodal, CHOLMOD) of an assembled system; throws gls::Error if the
-/// matrix is not positive definite. `x` receives 3 * rows values.
+/// Sparse Cholesky (CHOLMOD: supernodal LL^T on a surface's pattern, simplicial LDL^T on a
+/// curve's, as CHOLMOD chooses) of an assembled system; throws gls::Error if the factorisation
+/// fails (a matrix that is not positive definite). `x` receives 3 * rows values.
 SolveReport solve_direct(const SparseMatrix& matrix, const std::vector<double>& rhs, std::vector<double>& x);
 
 /// y = M x for 3 interleaved columns.
