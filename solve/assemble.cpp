@@ -64,7 +64,8 @@ std::string describe_small(double value) {
 
 void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
                                           const std::vector<std::uint8_t>& feature,
-                                          const std::vector<std::uint8_t>& fixed, double omega, double lambda) {
+                                          const std::vector<std::uint8_t>& fixed, double omega, double lambda,
+                                          double least) {
     const std::uint64_t n = mesh.vertex_count();
     std::vector<std::uint64_t> parent(n);
     std::iota(parent.begin(), parent.end(), 0);
@@ -85,7 +86,7 @@ void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adj
                               " and the connected component containing vertex " + std::to_string(v) +
                               " has no feature or fixed vertex: its system is singular (it would collapse to a point); "
                               "use lambda >= " +
-                              describe_small(min_barycenter_weight) + " or give feature vertices");
+                              describe_small(least) + " or give feature vertices");
     }
 }
 

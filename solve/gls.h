@@ -72,6 +72,10 @@ Preconditioner preconditioner_from_name(const std::string& name);
 /// puts vertices thousands of units away, at 1e-200 it underflows to 0 and collapses the
 /// mesh), so every connected component then needs a feature or fixed vertex, as at lambda = 0.
 constexpr double min_barycenter_weight = 1e-4;
+/// The least lambda of a direct solve of curves (2-corner faces: held boundaries and fan rims,
+/// smooth_curves()): there lambda^2 = 1e-10 still holds a loop with nothing held in double
+/// precision (condition about 2e11), and a fan rim's noise can be hundreds of times its spacing.
+constexpr double min_curve_weight = 1e-5;
 /// A solve that ends, before the iteration cap, with a true relative residual above this (or
 /// 100 x the tolerance, if larger) has not solved the system: smooth() throws rather than
 /// return its positions. At the cap the result is returned, for the caller to warn.
@@ -291,12 +295,15 @@ struct LambdaChoice {
 };
 
 /// The barycenter weight for smooth_curves() on `curves` (2-corner faces; other vertices are
-/// ignored), between min_barycenter_weight and options.barycenter_weight: the least of the
-/// generalized cross-validation score N |x^ - v|^2 / (N - tr H)^2 (Craven & Wahba 1979) over 9
-/// geometric candidates, refined by a parabola. It needs no noise estimate: a CAD fan's rims
-/// (smooth_held_curves()), whose noise can be tens of times their spacing, want far less than
-/// the surface's lambda (noise 0.3 h on `gls synth plate`: about 0.001 against 0.05).
-/// Deterministic; each candidate costs two direct solves of the curves. `ids`: the vertices'
+/// ignored), up to options.barycenter_weight: the least of the generalized cross-validation
+/// score N |x^ - v|^2 / (N - tr H)^2 (Craven & Wahba 1979) over geometric candidates at most a
+/// factor 2.2 apart, refined by a parabola. It needs no noise estimate: a CAD fan's rims
+/// (smooth_held_curves()), whose noise can be hundreds of times their spacing, want far less
+/// than the surface's lambda (noise 0.3 h on `gls synth plate`: about 0.0003 against 0.05).
+/// The least candidate is min_curve_weight, or more where a loop with nothing held (no curve
+/// end, junction or fixed vertex) would shrink over 0.25% (10 (1 - cos(2 pi / N)) for the
+/// shortest such loop, of N vertices). Deterministic; each candidate costs two direct solves
+/// of the curves. `ids`: the vertices'
 /// numbers in the whole mesh, which seed the trace's probe (empty: their indices), so that
 /// curves gathered out of core choose what the whole mesh's do.
 double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,

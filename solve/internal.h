@@ -27,10 +27,11 @@ Value value_in(const std::pair<Value, const char*> (&table)[N], const std::strin
     throw InputError(std::string(option) + ": '" + name + "' is not one of " + choices);
 }
 
-/// With lambda below min_barycenter_weight a connected component without a feature or fixed
-/// vertex has a (numerically) singular system: throws gls::Error naming a vertex of it.
+/// With lambda below `least` (min_barycenter_weight, or min_curve_weight for curves solved
+/// directly) a connected component without a feature or fixed vertex has a (numerically)
+/// singular system: throws gls::Error naming a vertex of it.
 void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
                                   const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
-                                  double omega, double lambda);
+                                  double omega, double lambda, double least);
 
 }  // namespace gls::detail

@@ -128,6 +128,43 @@ double refined_minimum(const std::vector<double>& candidates, const std::vector<
     return candidates[best] * std::exp(offset * step);
 }
 
+// The least lambda at which no loop of `curves` with nothing held shrinks over 0.25%. Such a
+// loop of N vertices keeps about 1 - (mu / (2 lambda))^2 of its size, mu = 1 - cos(2 pi / N)
+// (its positions are the Laplacian's eigenvectors there; measured on `gls synth cylinder`'s
+// caps, N = 4300: 0.28% at lambda 1e-5, 0.03% at 3e-5), so lambda = 10 mu. 0 without loops.
+double free_loop_weight(const Mesh& curves, const Constraints& constraints, double omega) {
+    const Adjacency adjacency = build_adjacency(curves);
+    const std::uint64_t n = curves.vertex_count();
+    const auto degree = [&](std::uint64_t v) { return adjacency.offsets[v + 1] - adjacency.offsets[v]; };
+    const auto held = [&](std::uint64_t v) {
+        return (!constraints.fixed.empty() && constraints.fixed[v]) ||
+               (!constraints.feature.empty() && constraints.feature[v] && omega > 0);
+    };
+    std::vector<std::uint8_t> seen(n, 0);
+    std::vector<std::uint64_t> stack;
+    double weight = 0;
+    for (std::uint64_t v = 0; v < n; ++v) {
+        if (seen[v] || degree(v) == 0) continue;
+        std::uint64_t size = 0;
+        bool free_loop = true;
+        seen[v] = 1;
+        stack.assign(1, v);
+        while (!stack.empty()) {
+            const std::uint64_t a = stack.back();
+            stack.pop_back();
+            ++size;
+            free_loop = free_loop && degree(a) == 2 && !held(a);
+            for (std::uint64_t e = adjacency.offsets[a]; e < adjacency.offsets[a + 1]; ++e)
+                if (!seen[adjacency.neighbours[e]]) {
+                    seen[adjacency.neighbours[e]] = 1;
+                    stack.push_back(adjacency.neighbours[e]);
+                }
+        }
+        if (free_loop) weight = std::max(weight, 10 * (1 - std::cos(2 * M_PI / static_cast<double>(size))));
+    }
+    return weight;
+}
+
 }  // namespace
 
 std::vector<double> LambdaOptions::grid() const {
@@ -173,9 +210,11 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
 
 double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
                            const std::vector<std::uint32_t>& ids) {
-    constexpr int candidates = 9;
-    const double largest = options.barycenter_weight, smallest = min_barycenter_weight;
+    const double largest = options.barycenter_weight;
+    const double smallest = std::max(min_curve_weight, free_loop_weight(curves, constraints, options.feature_weight));
     if (!(largest > smallest)) return largest;
+    // Candidates at most a factor 2.2 apart (12 from 1e-5 to 0.05).
+    const int candidates = 1 + static_cast<int>(std::ceil(std::log(largest / smallest) / std::log(2.2)));
     std::vector<std::uint8_t> on_curve(curves.vertex_count(), 0);
     for (const std::uint32_t v : curves.face_indices) on_curve[v] = 1;
     const auto count = static_cast<double>(3 * std::count(on_curve.begin(), on_curve.end(), 1));

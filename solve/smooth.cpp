@@ -66,9 +66,11 @@ Stage solve_stage(const Mesh& mesh, const Adjacency& adjacency, LaplacianWeights
     std::vector<std::uint8_t> held = fixed;
     for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v)
         if (adjacency.offsets[v + 1] == adjacency.offsets[v]) held[v] = 1;
-    if (options.barycenter_weight < min_barycenter_weight)
+    const bool curves = mesh.face_count() > 0 && mesh.face_offsets[1] == 2;
+    const double least = curves && options.solver == SolverKind::direct ? min_curve_weight : min_barycenter_weight;
+    if (options.barycenter_weight < least)
         detail::check_components_constrained(mesh, adjacency, feature, held, options.feature_weight,
-                                             options.barycenter_weight);
+                                             options.barycenter_weight, least);
     std::vector<double> weights = laplacian_weights(mesh, data, adjacency, kind);
     if (creases) weights = crease_weights(adjacency, *creases, std::move(weights));
     Stage stage;

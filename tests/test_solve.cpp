@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <fstream>
+#include <random>
 
 #include "core/geometry.h"
 #include "meshes.h"
@@ -264,7 +265,7 @@ TEST(Gls, AssemblyIsRefusedWhereAFanHubWouldFillTheMatrix) {
 TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
     gls::SynthOptions synth;
     synth.shape = gls::SynthShape::plate;
-    synth.vertices = 8600;  // issue 13's part (at 3000 its holes' 248-gons shrink 1.3%)
+    synth.vertices = 8600;  // issue 13's part
     synth.noise = 0.3;
     const gls::SynthMeshes plate = gls::make_synthetic(synth);
     const std::uint64_t corners = 24, circles = 12, per_circle = (plate.clean.vertex_count() - corners) / circles;
@@ -279,7 +280,7 @@ TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
     EXPECT_EQ(held.rim_vertices, plate.noisy.vertex_count());
     for (std::uint64_t v = 0; v < corners; ++v)
         for (int c = 0; c < 3; ++c) EXPECT_EQ(held.positions[3 * v + c], plate.noisy.positions[3 * v + c]);
-    EXPECT_GT(held.rim_lambda, gls::min_barycenter_weight);
+    EXPECT_GE(held.rim_lambda, gls::min_curve_weight);
     EXPECT_LT(held.rim_lambda, 0.1 * SmoothOptions().barycenter_weight);
     EXPECT_EQ(held.boundary_vertices, 0u);
     EXPECT_EQ(held.boundary_curves, circles);
@@ -289,7 +290,7 @@ TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
     EXPECT_LE(std::abs(result.mean_signed_offset_h), 0.005);
     const gls::HoleSize holes = gls::hole_size(synth.shape, plate.clean, positions_of(plate.noisy, held.positions));
     EXPECT_LE(std::abs(holes.radius), 0.01);
-    EXPECT_LT(holes.loop_length, gls::hole_size(synth.shape, plate.clean, plate.noisy).loop_length);
+    EXPECT_LE(std::abs(holes.loop_length), 0.01);
 
     SmoothOptions unheld;
     unheld.smooth_fan_rims = false;
@@ -553,6 +554,44 @@ TEST(Gls, NonManifoldAndMultiComponentInputWorks) {
     EXPECT_LT(max_difference(cg.positions, direct.positions), 1e-6);
     // The isolated vertex stays exactly where it is.
     for (int c = 0; c < 3; ++c) EXPECT_EQ(cg.positions[3 * 7 + c], mesh.positions[3 * 7 + c]);
+}
+
+// A loop of curve with nothing held is solved directly down to min_curve_weight, and the rims'
+// cross-validation goes no lower than where the shortest such loop shrinks 0.25%; CG and
+// surfaces keep min_barycenter_weight.
+TEST(Gls, AFreeLoopIsHeldDownToItsOwnFloorWithoutShrinking) {
+    const auto circle = [](std::uint32_t n, double noise) {
+        Mesh loop;
+        std::mt19937_64 random(n);
+        std::normal_distribution<double> gaussian(0.0, noise * 2 * M_PI / n);
+        loop.face_offsets.push_back(0);
+        for (std::uint32_t k = 0; k < n; ++k) {
+            const double angle = 2 * M_PI * k / n;
+            loop.positions.insert(loop.positions.end(), {std::cos(angle) + gaussian(random),
+                                                         std::sin(angle) + gaussian(random), gaussian(random)});
+            loop.face_indices.insert(loop.face_indices.end(), {k, (k + 1) % n});
+            loop.face_offsets.push_back(loop.face_indices.size());
+        }
+        return loop;
+    };
+    const auto mean_radius = [](const std::vector<double>& p) {
+        double sum = 0;
+        for (std::size_t v = 0; 3 * v < p.size(); ++v) sum += std::hypot(p[3 * v], p[3 * v + 1]);
+        return sum / static_cast<double>(p.size() / 3);
+    };
+    for (const std::uint32_t n : {64u, 600u, 4096u, 30000u}) {
+        const double floor = std::max(gls::min_curve_weight, 10 * (1 - std::cos(2 * M_PI / n)));
+        const Mesh clean = circle(n, 0.0);
+        EXPECT_GE(mean_radius(gls::smooth_curves(clean, {}, with(floor)).positions), 0.9975) << n;
+        // Noise 100 times the spacing wants the least lambda there is.
+        const Mesh noisy = circle(n, 100.0);
+        EXPECT_GE(gls::choose_curve_weight(noisy, {}, SmoothOptions()), floor) << n;
+    }
+    const Mesh loop = circle(600, 0.0);
+    EXPECT_NO_THROW(gls::smooth_curves(loop, {}, with(gls::min_curve_weight)));
+    EXPECT_THROW(gls::smooth_curves(loop, {}, with(0.5 * gls::min_curve_weight)), gls::SolverError);
+    EXPECT_THROW(gls::smooth_curves(loop, {}, with(0.5 * gls::min_barycenter_weight, gls::SolverKind::conjugate_gradient)),
+                 gls::SolverError);
 }
 
 TEST(Gls, LambdaZeroNeedsAConstraintInEveryComponent) {
