@@ -76,6 +76,8 @@ constexpr double min_barycenter_weight = 1e-4;
 /// smooth_curves()): there lambda^2 = 1e-10 still holds a loop with nothing held in double
 /// precision (condition about 2e11), and a fan rim's noise can be hundreds of times its spacing.
 constexpr double min_curve_weight = 1e-5;
+/// The stage that choose_curve_weight() and smooth_rim_curves() give SmoothOptions::progress.
+constexpr const char* rims_stage = "smoothing the fans' rims";
 /// A solve that ends, before the iteration cap, with a true relative residual above this (or
 /// 100 x the tolerance, if larger) has not solved the system: smooth() throws rather than
 /// return its positions. At the cap the result is returned, for the caller to warn.
@@ -303,7 +305,7 @@ struct LambdaChoice {
 /// The least candidate is min_curve_weight, or more where a loop with nothing held (no curve
 /// end, junction or fixed vertex) would shrink over 0.25% (10 (1 - cos(2 pi / N)) for the
 /// shortest such loop, of N vertices). Deterministic; each candidate costs two direct solves
-/// of the curves. `ids`: the vertices'
+/// of the curves, and then calls options.progress (rims_stage, share done), if set. `ids`: the vertices'
 /// numbers in the whole mesh, which seed the trace's probe (empty: their indices), so that
 /// curves gathered out of core choose what the whole mesh's do.
 double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,

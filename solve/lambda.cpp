@@ -239,6 +239,8 @@ double choose_curve_weight(const Mesh& curves, const Constraints& constraints, c
         }
         lambdas.push_back(direct.barycenter_weight);
         scores.push_back(count * residual / ((count - trace) * (count - trace)));
+        // smooth_rim_curves()'s solve at the choice is the last share.
+        if (options.progress) options.progress(rims_stage, (k + 1.0) / (candidates + 1));
     }
     const auto best = static_cast<std::size_t>(std::min_element(scores.begin(), scores.end()) - scores.begin());
     return refined_minimum(lambdas, scores, best);

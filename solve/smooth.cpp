@@ -324,6 +324,7 @@ BoundaryCurves smooth_rim_curves(const Mesh& curves, const Constraints& constrai
     chosen.barycenter_weight = choose_curve_weight(curves, constraints, options, ids);
     chosen.solver = SolverKind::direct;
     BoundaryCurves result = smooth_curves(curves, constraints, chosen);
+    if (options.progress) options.progress(rims_stage, 1.0);
     // Off the curves, a corner kept its position; it is held there.
     for (const std::uint32_t v : corners)
         if (!result.boundary[v]) {

@@ -27,7 +27,8 @@ bool any_side(const std::vector<std::vector<Side>>& sides) {
 BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std::vector<std::uint32_t>& ids,
                             const std::vector<std::vector<Side>>& boundary_sides,
                             const std::vector<std::vector<Side>>& rim_sides,
-                            const std::vector<std::uint32_t>& corners, const Settings& settings) {
+                            const std::vector<std::uint32_t>& corners, const Settings& settings,
+                            const StreamOptions& options) {
     const std::uint64_t m = vertices.size();
     auto index = [&](std::uint32_t id) {
         return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin());
@@ -64,8 +65,10 @@ BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std:
     }
     std::vector<std::uint32_t> corner_indices;
     for (const std::uint32_t id : corners) corner_indices.push_back(index(id));
-    BoundaryCurves result = any_side(rim_sides) ? smooth_rim_curves(curves, constraints, settings.smooth, ids, corner_indices)
-                                                : smooth_curves(curves, constraints, settings.smooth);
+    SmoothOptions smooth = settings.smooth;
+    smooth.progress = options.progress;  // the rims' cross-validation can take minutes
+    BoundaryCurves result = any_side(rim_sides) ? smooth_rim_curves(curves, constraints, smooth, ids, corner_indices)
+                                                : smooth_curves(curves, constraints, smooth);
     for (std::uint64_t k = 0; k < m; ++k) result.rim_vertices += result.boundary[k] && !on_boundary[k];
     return result;
 }
@@ -135,7 +138,7 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
                    vertices.end());
     for (const BoundaryEnd& v : vertices) boundary.ids.push_back(v.record.id);
     if (!vertices.empty()) {
-        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, corner_ids, settings);
+        BoundaryCurves solved = solve_curves(vertices, boundary.ids, sides, rim_sides, corner_ids, settings, options);
         boundary.positions = std::move(solved.positions);
         boundary.curves = solved.curves;
         report.boundary_vertices = solved.vertices - solved.rim_vertices;

@@ -276,7 +276,16 @@ TEST(Gls, FanRimsAreSmoothedAsCurvesAndHeld) {
         EXPECT_TRUE(a >= corners && b >= corners && (b - a == 1 || b - a == per_circle - 1));
     EXPECT_EQ(rims.corners.size(), corners);  // the block's, where its fans meet
 
-    const gls::SmoothResult held = gls::smooth(plate.noisy, {}, SmoothOptions());
+    SmoothOptions reported;
+    std::vector<double> shares;
+    reported.progress = [&shares](const char* stage, double done) {
+        if (std::string(stage) == gls::rims_stage) shares.push_back(done);
+    };
+    const gls::SmoothResult held = gls::smooth(plate.noisy, {}, reported);
+    ASSERT_FALSE(shares.empty());
+    EXPECT_TRUE(std::is_sorted(shares.begin(), shares.end()));
+    EXPECT_GT(shares.front(), 0.0);
+    EXPECT_EQ(shares.back(), 1.0);
     EXPECT_EQ(held.rim_vertices, plate.noisy.vertex_count());
     for (std::uint64_t v = 0; v < corners; ++v)
         for (int c = 0; c < 3; ++c) EXPECT_EQ(held.positions[3 * v + c], plate.noisy.positions[3 * v + c]);
