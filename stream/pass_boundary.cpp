@@ -26,9 +26,8 @@ bool any_side(const std::vector<std::vector<Side>>& sides) {
 // The curves over the boundary and rim vertices (ascending ids), solved; sides in global ids.
 BoundaryCurves solve_curves(const std::vector<BoundaryEnd>& vertices, const std::vector<std::uint32_t>& ids,
                             const std::vector<std::vector<Side>>& boundary_sides,
-                            const std::vector<std::vector<Side>>& rim_sides,
-                            const std::vector<std::uint32_t>& corners, const Settings& settings,
-                            const StreamOptions& options) {
+                            const std::vector<std::vector<Side>>& rim_sides, const std::vector<std::uint32_t>& corners,
+                            const Settings& settings, const StreamOptions& options) {
     const std::uint64_t m = vertices.size();
     auto index = [&](std::uint32_t id) {
         return static_cast<std::uint32_t>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin());
@@ -87,7 +86,7 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
     }
     report_progress(options, "boundary", 0);
     const std::string patch_directory = work.file("patches");
-    std::vector<std::vector<Side>> sides(settings.patches), rim_sides(settings.patches);  // global ids
+    std::vector<std::vector<Side>> sides(settings.patches), rim_sides(settings.patches);      // global ids
     std::vector<std::vector<BoundaryEnd>> ends(settings.patches), corners(settings.patches);  // the sides' vertices
     std::uint64_t patches_done = 0;
     FirstError error;

@@ -599,8 +599,9 @@ TEST(Gls, AFreeLoopIsHeldDownToItsOwnFloorWithoutShrinking) {
     const Mesh loop = circle(600, 0.0);
     EXPECT_NO_THROW(gls::smooth_curves(loop, {}, with(gls::min_curve_weight)));
     EXPECT_THROW(gls::smooth_curves(loop, {}, with(0.5 * gls::min_curve_weight)), gls::SolverError);
-    EXPECT_THROW(gls::smooth_curves(loop, {}, with(0.5 * gls::min_barycenter_weight, gls::SolverKind::conjugate_gradient)),
-                 gls::SolverError);
+    EXPECT_THROW(
+        gls::smooth_curves(loop, {}, with(0.5 * gls::min_barycenter_weight, gls::SolverKind::conjugate_gradient)),
+        gls::SolverError);
 }
 
 TEST(Gls, LambdaZeroNeedsAConstraintInEveryComponent) {
