@@ -312,7 +312,7 @@ TEST_F(RunLayer, FanRimsAreHeldAlikeInCoreAndOutOfCore) {
     gls::write_ply(gls::ply_of_mesh(row, row.positions), path("row.ply"), gls::PlyFormat::binary_little_endian);
     const auto [in_core, streamed] = both_modes("row.ply", 100);
     EXPECT_GE(streamed.patches, 4u);
-    EXPECT_EQ(in_core.rim_vertices, row.vertex_count() - 2 * 16);
+    EXPECT_EQ(in_core.rim_vertices, row.vertex_count() - 32);  // all but the 16 cylinders' 2 cap centres
     EXPECT_EQ(streamed.rim_vertices, in_core.rim_vertices);
     EXPECT_EQ(streamed.boundary_curves, in_core.boundary_curves);
     const std::string json = gls::report_json(streamed);
