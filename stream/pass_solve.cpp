@@ -159,6 +159,7 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
     } nested;
     Settings settings = manifest.settings;
     settings.smooth.weights = weights_used(manifest);
+    report_progress(options, "solve", 0);  // the phase starts now, not when a patch is done
     FirstError error;
 #pragma omp parallel num_threads(in_flight)
     {
