@@ -1,15 +1,29 @@
-// Reference solver: sparse Cholesky (CHOLMOD, through Eigen's CholmodSupport). CHOLMOD picks
-// the method from the pattern: supernodal on a surface, the paper's TAUCS family; simplicial
-// LDL^T on the chains of held curves, 3x faster there (their supernodes are too small for BLAS).
+// Reference solver: sparse Cholesky of the assembled system. On a surface CHOLMOD's supernodal
+// LL^T, the paper's TAUCS family; on the chains of held curves (about 5 entries a row, against
+// about 19 on a surface) Eigen's simplicial LL^T, 3x faster there: their supernodes are too
+// small for BLAS. Both stop at a pivot <= 0, so a matrix that is not positive definite is refused.
 #include <Eigen/CholmodSupport>
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include "gls.h"
 
 namespace gls {
+namespace {
+
+using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, SuiteSparse_long>;
+
+template <typename Factor>
+Eigen::MatrixX3d solve_factored(const Matrix& a, const Eigen::MatrixX3d& b) {
+    const Factor factor(a);
+    if (factor.info() != Eigen::Success) throw SolverError("direct solve: the GLS matrix is not positive definite");
+    return factor.solve(b);
+}
+
+}  // namespace
 
 SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, std::vector<double>& x) {
-    using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, SuiteSparse_long>;
     const auto n = static_cast<SuiteSparse_long>(m.rows);
     SolveReport report;
     if (n == 0) return report;
@@ -19,12 +33,13 @@ SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, 
     std::copy(m.row_offsets.begin(), m.row_offsets.end(), a.outerIndexPtr());
     std::copy(m.columns.begin(), m.columns.end(), a.innerIndexPtr());
     std::copy(m.values.begin(), m.values.end(), a.valuePtr());
-    Eigen::CholmodDecomposition<Matrix, Eigen::Lower> factor(a);
-    if (factor.info() != Eigen::Success) throw SolverError("direct solve: the GLS matrix is not positive definite");
     Eigen::MatrixX3d b(n, 3);
     for (SuiteSparse_long i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) b(i, c) = rhs[3 * i + c];
-    const Eigen::MatrixX3d solution = factor.solve(b);
+    const bool chains = m.values.size() <= direct_chain_entries * m.rows;
+    const Eigen::MatrixX3d solution =
+        chains ? solve_factored<Eigen::SimplicialLLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<SuiteSparse_long>>>(a, b)
+               : solve_factored<Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower>>(a, b);
     x.resize(3 * n);
     for (SuiteSparse_long i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) x[3 * i + c] = solution(i, c);

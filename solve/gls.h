@@ -302,10 +302,13 @@ struct LambdaChoice {
 /// factor 2.2 apart, refined by a parabola. It needs no noise estimate: a CAD fan's rims
 /// (smooth_held_curves()), whose noise can be hundreds of times their spacing, want far less
 /// than the surface's lambda (noise 0.3 h on `gls synth plate`: about 0.0003 against 0.05).
-/// The least candidate is min_curve_weight, or more where a loop with nothing held (no curve
-/// end, junction or fixed vertex) would shrink over 0.25% (10 (1 - cos(2 pi / N)) for the
-/// shortest such loop, of N vertices). Deterministic; each candidate costs two direct solves
-/// of the curves, and then calls options.progress (rims_stage, share done), if set. `ids`: the vertices'
+/// A loop with nothing held (no curve end, junction or fixed vertex) is solved at no less than
+/// its own floor, 10 (1 - cos(2 pi / N)) for N vertices, which keeps it within about 0.25% of
+/// its size, at every candidate and in smooth_rim_curves(); the grid starts at
+/// min_curve_weight, or at the least floor where every curve is such a loop. The score sums
+/// over the vertices on a curve that are not fixed. Deterministic; each candidate costs two
+/// direct solves of the curves, and then calls options.progress (rims_stage, share done), if
+/// set. `ids`: the vertices'
 /// numbers in the whole mesh, which seed the trace's probe (empty: their indices), so that
 /// curves gathered out of core choose what the whole mesh's do.
 double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
@@ -367,8 +370,9 @@ inline bool holds_fan_rims(const SmoothOptions& options, std::uint64_t thin_face
 /// gathered out of core); `constraints` refer to `curves`' vertices.
 BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options);
 /// smooth_curves() for curves with fan rims: at choose_curve_weight()'s lambda (`ids` as its),
-/// solved directly; the fans' `corners` (FanRims::corners, vertices of `curves`) held where
-/// they are and counted among the curves' vertices.
+/// loops with nothing held at no less than their floors, solved directly; the fans' `corners`
+/// (FanRims::corners, vertices of `curves`) that lie on no curve held where they are and
+/// counted among the curves' vertices.
 BoundaryCurves smooth_rim_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
                                  const std::vector<std::uint32_t>& ids, const std::vector<std::uint32_t>& corners);
 
@@ -558,9 +562,11 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
                      std::vector<double>& x, const CgSettings& settings,
                      const CgPreconditioner& preconditioner = CgPreconditioner());
 
-/// Sparse Cholesky (CHOLMOD: supernodal LL^T on a surface's pattern, simplicial LDL^T on a
-/// curve's, as CHOLMOD chooses) of an assembled system; throws gls::Error if the factorisation
-/// fails (a matrix that is not positive definite). `x` receives 3 * rows values.
+/// Stored entries a row up to which solve_direct() takes a matrix for curves' chains.
+constexpr std::uint64_t direct_chain_entries = 6;
+/// Sparse Cholesky of an assembled system: supernodal (CHOLMOD) on a surface, simplicial
+/// (Eigen) on curves, up to direct_chain_entries stored entries a row; throws gls::SolverError
+/// if the matrix is not positive definite. `x` receives 3 * rows values.
 SolveReport solve_direct(const SparseMatrix& matrix, const std::vector<double>& rhs, std::vector<double>& x);
 
 /// y = M x for 3 interleaved columns.

@@ -3,6 +3,7 @@
 
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "gls.h"
 
@@ -33,5 +34,17 @@ Value value_in(const std::pair<Value, const char*> (&table)[N], const std::strin
 void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
                                   const std::vector<std::uint8_t>& feature, const std::vector<std::uint8_t>& fixed,
                                   double omega, double lambda, double least);
+
+/// Per vertex of `curves` (2-corner faces), the least lambda of the loop with nothing held (no
+/// curve end, junction, fixed vertex or feature vertex with omega > 0) that it lies on, else 0.
+/// Such a loop of N vertices keeps about 1 - (mu / (2 lambda))^2 of its size, mu = 1 - cos(2 pi
+/// / N) (its positions are the Laplacian's eigenvectors there; measured on `gls synth
+/// cylinder`'s caps, N = 4300: 0.28% smaller at lambda 1e-5, 0.03% at 3e-5), so the floor
+/// 10 mu keeps it within about 0.25% (first order in 1 / N: a 16-gon loses 0.26%).
+std::vector<double> free_loop_floors(const Mesh& curves, const Constraints& constraints, double omega);
+
+/// `constraints` with each vertex whose floor (free_loop_floors()) is above `lambda` weighted
+/// by (floor / lambda)^2 (Constraints::confidence): its loop solved at its floor.
+Constraints with_loop_floors(Constraints constraints, const std::vector<double>& floors, double lambda);
 
 }  // namespace gls::detail

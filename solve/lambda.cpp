@@ -16,6 +16,7 @@
 
 #include "core/geometry.h"
 #include "gls.h"
+#include "internal.h"
 
 namespace gls {
 namespace {
@@ -128,11 +129,9 @@ double refined_minimum(const std::vector<double>& candidates, const std::vector<
     return candidates[best] * std::exp(offset * step);
 }
 
-// The least lambda at which no loop of `curves` with nothing held shrinks over 0.25%. Such a
-// loop of N vertices keeps about 1 - (mu / (2 lambda))^2 of its size, mu = 1 - cos(2 pi / N)
-// (its positions are the Laplacian's eigenvectors there; measured on `gls synth cylinder`'s
-// caps, N = 4300: 0.28% at lambda 1e-5, 0.03% at 3e-5), so lambda = 10 mu. 0 without loops.
-double free_loop_weight(const Mesh& curves, const Constraints& constraints, double omega) {
+}  // namespace
+
+std::vector<double> detail::free_loop_floors(const Mesh& curves, const Constraints& constraints, double omega) {
     const Adjacency adjacency = build_adjacency(curves);
     const std::uint64_t n = curves.vertex_count();
     const auto degree = [&](std::uint64_t v) { return adjacency.offsets[v + 1] - adjacency.offsets[v]; };
@@ -140,32 +139,39 @@ double free_loop_weight(const Mesh& curves, const Constraints& constraints, doub
         return (!constraints.fixed.empty() && constraints.fixed[v]) ||
                (!constraints.feature.empty() && constraints.feature[v] && omega > 0);
     };
+    std::vector<double> floors(n, 0.0);
     std::vector<std::uint8_t> seen(n, 0);
-    std::vector<std::uint64_t> stack;
-    double weight = 0;
+    std::vector<std::uint64_t> component;
     for (std::uint64_t v = 0; v < n; ++v) {
         if (seen[v] || degree(v) == 0) continue;
-        std::uint64_t size = 0;
         bool free_loop = true;
         seen[v] = 1;
-        stack.assign(1, v);
-        while (!stack.empty()) {
-            const std::uint64_t a = stack.back();
-            stack.pop_back();
-            ++size;
+        component.assign(1, v);
+        for (std::size_t k = 0; k < component.size(); ++k) {
+            const std::uint64_t a = component[k];
             free_loop = free_loop && degree(a) == 2 && !held(a);
             for (std::uint64_t e = adjacency.offsets[a]; e < adjacency.offsets[a + 1]; ++e)
                 if (!seen[adjacency.neighbours[e]]) {
                     seen[adjacency.neighbours[e]] = 1;
-                    stack.push_back(adjacency.neighbours[e]);
+                    component.push_back(adjacency.neighbours[e]);
                 }
         }
-        if (free_loop) weight = std::max(weight, 10 * (1 - std::cos(2 * M_PI / static_cast<double>(size))));
+        if (!free_loop) continue;
+        const double floor = 10 * (1 - std::cos(2 * M_PI / static_cast<double>(component.size())));
+        for (const std::uint64_t a : component) floors[a] = floor;
     }
-    return weight;
+    return floors;
 }
 
-}  // namespace
+Constraints detail::with_loop_floors(Constraints constraints, const std::vector<double>& floors, double lambda) {
+    const auto n = static_cast<std::uint64_t>(floors.size());
+    for (std::uint64_t v = 0; v < n; ++v)
+        if (floors[v] > lambda) {
+            if (constraints.confidence.empty()) constraints.confidence.assign(n, 1.0);
+            constraints.confidence[v] *= (floors[v] / lambda) * (floors[v] / lambda);
+        }
+    return constraints;
+}
 
 std::vector<double> LambdaOptions::grid() const {
     std::vector<double> lambdas;
@@ -210,33 +216,43 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
 
 double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
                            const std::vector<std::uint32_t>& ids) {
+    const std::uint64_t n = curves.vertex_count();
+    if (!ids.empty() && ids.size() != n) throw InputError("choosing the curves' lambda: ids size != vertex count");
+    const std::vector<double> floors = detail::free_loop_floors(curves, constraints, options.feature_weight);
+    // The unknowns of the fit: on a curve, not fixed.
+    std::vector<std::uint8_t> free(n, 0);
+    for (const std::uint32_t v : curves.face_indices) free[v] = constraints.fixed.empty() || !constraints.fixed[v];
+    const auto count = static_cast<double>(3 * std::count(free.begin(), free.end(), 1));
+    // The grid starts at min_curve_weight, or, where every curve is a loop with nothing held,
+    // at the least of their floors (below it the choice would change nothing).
+    double smallest = std::numeric_limits<double>::infinity();
+    for (std::uint64_t v = 0; v < n; ++v)
+        if (free[v]) smallest = std::min(smallest, std::max(min_curve_weight, floors[v]));
     const double largest = options.barycenter_weight;
-    const double smallest = std::max(min_curve_weight, free_loop_weight(curves, constraints, options.feature_weight));
-    if (!(largest > smallest)) return largest;
+    if (count == 0 || !(largest > smallest)) return largest;
     // Candidates at most a factor 2.2 apart (12 from 1e-5 to 0.05).
     const int candidates = 1 + static_cast<int>(std::ceil(std::log(largest / smallest) / std::log(2.2)));
-    std::vector<std::uint8_t> on_curve(curves.vertex_count(), 0);
-    for (const std::uint32_t v : curves.face_indices) on_curve[v] = 1;
-    const auto count = static_cast<double>(3 * std::count(on_curve.begin(), on_curve.end(), 1));
-    // Hutchinson's probe; the held vertices keep it, as they keep the data (H_ii = 1).
+    // Hutchinson's probe over the unknowns; held vertices keep their 0 (H_ii = 1 there, left out).
     Mesh probe = curves;
-    for (std::uint64_t v = 0; v < curves.vertex_count(); ++v)
+    for (std::uint64_t v = 0; v < n; ++v)
         for (int c = 0; c < 3; ++c)
-            probe.positions[3 * v + c] = on_curve[v] ? random_sign(ids.empty() ? v : ids[v], c) : 0.0;
-    Constraints probe_constraints = constraints;
-    probe_constraints.fixed_positions.clear();
+            probe.positions[3 * v + c] = free[v] ? random_sign(ids.empty() ? v : ids[v], c) : 0.0;
     SmoothOptions direct = options;
     direct.solver = SolverKind::direct;  // small systems, at lambdas where CG would crawl
     std::vector<double> lambdas, scores;
     for (int k = 0; k < candidates; ++k) {
         direct.barycenter_weight = smallest * std::pow(largest / smallest, k / (candidates - 1.0));
-        const std::vector<double> fit = smooth_curves(curves, constraints, direct).positions;
-        const std::vector<double> traced = smooth_curves(probe, probe_constraints, direct).positions;
+        const Constraints held = detail::with_loop_floors(constraints, floors, direct.barycenter_weight);
+        Constraints probe_held = held;
+        probe_held.fixed_positions.clear();
+        const std::vector<double> fit = smooth_curves(curves, held, direct).positions;
+        const std::vector<double> traced = smooth_curves(probe, probe_held, direct).positions;
         double residual = 0, trace = 0;
-        for (std::uint64_t i = 0; i < curves.positions.size(); ++i) {
-            residual += (fit[i] - curves.positions[i]) * (fit[i] - curves.positions[i]);
-            trace += probe.positions[i] * traced[i];
-        }
+        for (std::uint64_t i = 0; i < 3 * n; ++i)
+            if (free[i / 3]) {
+                residual += (fit[i] - curves.positions[i]) * (fit[i] - curves.positions[i]);
+                trace += probe.positions[i] * traced[i];
+            }
         lambdas.push_back(direct.barycenter_weight);
         scores.push_back(count * residual / ((count - trace) * (count - trace)));
         // smooth_rim_curves()'s solve at the choice is the last share.

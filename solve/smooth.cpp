@@ -323,7 +323,9 @@ BoundaryCurves smooth_rim_curves(const Mesh& curves, const Constraints& constrai
     SmoothOptions chosen = options;
     chosen.barycenter_weight = choose_curve_weight(curves, constraints, options, ids);
     chosen.solver = SolverKind::direct;
-    BoundaryCurves result = smooth_curves(curves, constraints, chosen);
+    const std::vector<double> floors = detail::free_loop_floors(curves, constraints, options.feature_weight);
+    BoundaryCurves result =
+        smooth_curves(curves, detail::with_loop_floors(constraints, floors, chosen.barycenter_weight), chosen);
     if (options.progress) options.progress(rims_stage, 1.0);
     // Off the curves, a corner kept its position; it is held there.
     for (const std::uint32_t v : corners)

@@ -592,16 +592,60 @@ TEST(Gls, AFreeLoopIsHeldDownToItsOwnFloorWithoutShrinking) {
         const double floor = std::max(gls::min_curve_weight, 10 * (1 - std::cos(2 * M_PI / n)));
         const Mesh clean = circle(n, 0.0);
         EXPECT_GE(mean_radius(gls::smooth_curves(clean, {}, with(floor)).positions), 0.9975) << n;
-        // Noise 100 times the spacing wants the least lambda there is.
-        const Mesh noisy = circle(n, 100.0);
-        EXPECT_GE(gls::choose_curve_weight(noisy, {}, SmoothOptions()), floor) << n;
     }
+    // A clean 16-gon beside a loop whose noise is 100 times its spacing: the noise wants the
+    // least lambda there is, and the 16-gon, which that would collapse, keeps its own floor.
+    Mesh both = circle(30000, 100.0);
+    const Mesh small = circle(16, 0.0);
+    const auto first = static_cast<std::uint32_t>(both.vertex_count());
+    for (std::uint64_t v = 0; v < small.vertex_count(); ++v)
+        both.positions.insert(both.positions.end(), {small.positions[3 * v] + 5, small.positions[3 * v + 1], 0.0});
+    for (const std::uint32_t v : small.face_indices) {
+        both.face_indices.push_back(first + v);
+        if (both.face_indices.size() % 2 == 0) both.face_offsets.push_back(both.face_indices.size());
+    }
+    const auto small_radius = [&](const std::vector<double>& p) {
+        double sum = 0;
+        for (std::uint32_t v = first; 3 * v < p.size(); ++v) sum += std::hypot(p[3 * v] - 5, p[3 * v + 1]);
+        return sum / 16;
+    };
+    const gls::BoundaryCurves held = gls::smooth_rim_curves(both, {}, SmoothOptions(), {}, {});
+    EXPECT_LT(held.lambda, 2.2 * gls::min_curve_weight);
+    EXPECT_GE(small_radius(held.positions), 0.997);  // 0.25% is first order in 1 / N: 0.26% here
+    EXPECT_LT(small_radius(gls::smooth_curves(both, {}, with(held.lambda)).positions), 0.5);
     const Mesh loop = circle(600, 0.0);
     EXPECT_NO_THROW(gls::smooth_curves(loop, {}, with(gls::min_curve_weight)));
     EXPECT_THROW(gls::smooth_curves(loop, {}, with(0.5 * gls::min_curve_weight)), gls::SolverError);
     EXPECT_THROW(
         gls::smooth_curves(loop, {}, with(0.5 * gls::min_barycenter_weight, gls::SolverKind::conjugate_gradient)),
         gls::SolverError);
+}
+
+// Both factorisations refuse a matrix that is not positive definite: a chain's (simplicial)
+// and a dense one's (supernodal), and solve the positive definite ones.
+TEST(Gls, DirectSolveRefusesAMatrixThatIsNotPositiveDefinite) {
+    const auto matrix = [](std::uint64_t n, bool dense, double diagonal) {
+        gls::SparseMatrix m;
+        m.rows = n;
+        m.row_offsets.push_back(0);
+        for (std::uint64_t i = 0; i < n; ++i) {
+            for (std::uint64_t j = 0; j < n; ++j)
+                if (dense || (i > j ? i - j : j - i) <= 1) {
+                    m.columns.push_back(static_cast<std::int32_t>(j));
+                    m.values.push_back(i == j ? diagonal : 1.0);
+                }
+            m.row_offsets.push_back(m.columns.size());
+        }
+        return m;
+    };
+    for (const bool dense : {false, true}) {
+        const std::uint64_t n = dense ? 8 : 50;
+        ASSERT_EQ(matrix(n, dense, 1).values.size() <= gls::direct_chain_entries * n, !dense);
+        const std::vector<double> rhs(3 * n, 1.0);
+        std::vector<double> x;
+        EXPECT_THROW(gls::solve_direct(matrix(n, dense, dense ? 0.5 : 1.0), rhs, x), gls::SolverError) << dense;
+        EXPECT_LT(gls::solve_direct(matrix(n, dense, dense ? 2.0 : 3.0), rhs, x).residual, 1e-12) << dense;
+    }
 }
 
 TEST(Gls, LambdaZeroNeedsAConstraintInEveryComponent) {
