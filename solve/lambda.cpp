@@ -164,6 +164,7 @@ std::vector<double> detail::free_loop_floors(const Mesh& curves, const Constrain
 }
 
 Constraints detail::with_loop_floors(Constraints constraints, const std::vector<double>& floors, double lambda) {
+    if (!(lambda > 0)) return constraints;  // no data term to weight: the solve refuses the loops
     const auto n = static_cast<std::uint64_t>(floors.size());
     for (std::uint64_t v = 0; v < n; ++v)
         if (floors[v] > lambda) {
