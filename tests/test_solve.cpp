@@ -606,7 +606,7 @@ TEST(Gls, AFreeLoopIsHeldDownToItsOwnFloorWithoutShrinking) {
     }
     const auto small_radius = [&](const std::vector<double>& p) {
         double sum = 0;
-        for (std::uint32_t v = first; 3 * v < p.size(); ++v) sum += std::hypot(p[3 * v] - 5, p[3 * v + 1]);
+        for (std::size_t v = first; 3 * v < p.size(); ++v) sum += std::hypot(p[3 * v] - 5, p[3 * v + 1]);
         return sum / 16;
     };
     const gls::BoundaryCurves held = gls::smooth_rim_curves(both, {}, SmoothOptions(), {}, {});
