@@ -288,6 +288,54 @@ TEST_F(RunLayer, AutomaticWeightsFollowTheTriangulationAlikeInCoreAndOutOfCore) 
     EXPECT_LT(worst, 1e-4 * gls::mean_edge_length(sheet));
 }
 
+// Where a patch's load radius cannot reach along long sides (a fine torus of thin faces beside a
+// drum of radius 400 whose caps are fans), out of core holds those halo vertices, finds fewer
+// fan rims than in core, and says so.
+TEST_F(RunLayer, RimsBeyondThePatchesReachAreReported) {
+    gls::Mesh mesh;
+    mesh.face_offsets.push_back(0);
+    const auto triangle = [&mesh](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+        mesh.face_indices.insert(mesh.face_indices.end(), {a, b, c});
+        mesh.face_offsets.push_back(mesh.face_indices.size());
+    };
+    const std::uint32_t around = 50, across = 1000, sides = 500;  // cells 1.26 x 0.019: all thin
+    for (std::uint32_t i = 0; i < around; ++i)
+        for (std::uint32_t j = 0; j < across; ++j) {
+            const double u = 2 * M_PI * i / around, v = 2 * M_PI * j / across;
+            mesh.positions.insert(mesh.positions.end(), {(10 + 3 * std::cos(v)) * std::cos(u),
+                                                         (10 + 3 * std::cos(v)) * std::sin(u), 3 * std::sin(v)});
+            const auto at = [&](std::uint32_t di, std::uint32_t dj) {
+                return (i + di) % around * across + (j + dj) % across;
+            };
+            triangle(at(0, 0), at(1, 0), at(1, 1));
+            triangle(at(0, 0), at(1, 1), at(0, 1));
+        }
+    const double radius = 400, centre = 420;
+    const std::uint32_t hub = around * across, ring = hub + 2;
+    mesh.positions.insert(mesh.positions.end(), {centre, 0, -25, centre, 0, 25});
+    for (const double z : {-25.0, 25.0})
+        for (std::uint32_t k = 0; k < sides; ++k)
+            mesh.positions.insert(mesh.positions.end(), {centre + radius * std::cos(2 * M_PI * k / sides),
+                                                         radius * std::sin(2 * M_PI * k / sides), z});
+    for (std::uint32_t k = 0; k < sides; ++k) {
+        const std::uint32_t next = (k + 1) % sides;
+        triangle(hub, ring + next, ring + k);
+        triangle(hub + 1, ring + sides + k, ring + sides + next);
+        triangle(ring + k, ring + next, ring + sides + next);
+        triangle(ring + k, ring + sides + next, ring + sides + k);
+    }
+    gls::write_ply(gls::ply_of_mesh(mesh, mesh.positions), path("drum.ply"), gls::PlyFormat::binary_little_endian);
+    const auto [in_core, streamed] = both_modes("drum.ply", 2000);
+    EXPECT_EQ(in_core.rim_vertices, 2u * sides);
+    EXPECT_GT(streamed.truncated_vertices, 0u);
+    EXPECT_LT(streamed.rim_vertices, in_core.rim_vertices);
+    const bool said = std::any_of(streamed.warnings.begin(), streamed.warnings.end(), [](const std::string& w) {
+        return w.find("fan rims that cross patches may have been missed") != std::string::npos &&
+               w.find("--in-core") != std::string::npos;
+    });
+    EXPECT_TRUE(said);
+}
+
 // Fan rims are found at each side's home patch, so that out of core (here 16 noisy cylinders in
 // a row, each cap a fan, cut into patches across them) holds the same curves as in core, to
 // 1e-4 h.
