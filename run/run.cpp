@@ -245,7 +245,9 @@ RunReport from_stream(const StreamReport& r) {
             std::to_string(r.truncated_vertices) +
             " halo vertices had edges longer than the halo allowed for and were held, so the result near them is not "
             "the in-core one" +
-            (r.rim_vertices > 0 ? " and fan rims that cross patches may have been missed" : "") +
+            (irregular_triangulation(report.thin_faces, report.faces)
+                 ? " and fan rims that cross patches may have been missed"
+                 : "") +
             "; larger patches (--patch-vertices) or --in-core, where it fits, avoid it");
     add_convergence_warning(report);
     return report;

@@ -36,7 +36,9 @@ SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, 
     Eigen::MatrixX3d b(n, 3);
     for (SuiteSparse_long i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) b(i, c) = rhs[3 * i + c];
-    const bool chains = m.values.size() <= direct_chain_entries * m.rows;
+    std::uint64_t longest = 0;
+    for (std::uint64_t i = 0; i < m.rows; ++i) longest = std::max(longest, m.row_offsets[i + 1] - m.row_offsets[i]);
+    const bool chains = longest <= direct_chain_entries;
     const Eigen::MatrixX3d solution =
         chains ? solve_factored<Eigen::SimplicialLLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<SuiteSparse_long>>>(a, b)
                : solve_factored<Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower>>(a, b);

@@ -562,7 +562,8 @@ SolveReport solve_cg(const NormalOperator& op, const std::vector<double>& b, con
                      std::vector<double>& x, const CgSettings& settings,
                      const CgPreconditioner& preconditioner = CgPreconditioner());
 
-/// Stored entries a row up to which solve_direct() takes a matrix for curves' chains.
+/// The longest row (stored entries) up to which solve_direct() takes a matrix for curves'
+/// chains: their unknowns have at most 5 (junctions and ends are held).
 constexpr std::uint64_t direct_chain_entries = 6;
 /// Sparse Cholesky of an assembled system: supernodal (CHOLMOD) on a surface, simplicial
 /// (Eigen) on curves, up to direct_chain_entries stored entries a row; throws gls::SolverError

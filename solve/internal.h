@@ -44,8 +44,8 @@ void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
 std::vector<double> free_loop_floors(const Mesh& curves, const Constraints& constraints, double omega);
 
 /// `constraints` with each vertex whose floor (free_loop_floors()) is above `lambda` weighted
-/// by (floor / lambda)^2 (Constraints::confidence): its loop solved at its floor. At lambda 0
-/// `constraints` as they are.
+/// by at least (floor / lambda)^2 (Constraints::confidence, raised where lower): its loop
+/// solved at no less than its floor. Below min_curve_weight `constraints` as they are.
 Constraints with_loop_floors(Constraints constraints, const std::vector<double>& floors, double lambda);
 
 }  // namespace gls::detail

@@ -164,12 +164,15 @@ std::vector<double> detail::free_loop_floors(const Mesh& curves, const Constrain
 }
 
 Constraints detail::with_loop_floors(Constraints constraints, const std::vector<double>& floors, double lambda) {
-    if (!(lambda > 0)) return constraints;  // no data term to weight: the solve refuses the loops
+    // Below min_curve_weight the solve refuses loops with nothing held, weighted or not.
+    if (!(lambda >= min_curve_weight)) return constraints;
     const auto n = static_cast<std::uint64_t>(floors.size());
     for (std::uint64_t v = 0; v < n; ++v)
         if (floors[v] > lambda) {
             if (constraints.confidence.empty()) constraints.confidence.assign(n, 1.0);
-            constraints.confidence[v] *= (floors[v] / lambda) * (floors[v] / lambda);
+            // At least the floor's weight, whatever confidence the scan gave the vertex.
+            constraints.confidence[v] =
+                std::max(constraints.confidence[v], (floors[v] / lambda) * (floors[v] / lambda));
         }
     return constraints;
 }

@@ -613,6 +613,14 @@ TEST(Gls, AFreeLoopIsHeldDownToItsOwnFloorWithoutShrinking) {
     EXPECT_LT(held.lambda, 2.2 * gls::min_curve_weight);
     EXPECT_GE(small_radius(held.positions), 0.997);  // 0.25% is first order in 1 / N: 0.26% here
     EXPECT_LT(small_radius(gls::smooth_curves(both, {}, with(held.lambda)).positions), 0.5);
+    // A low scanner confidence does not lower the floor.
+    gls::Constraints doubted;
+    doubted.confidence.assign(both.vertex_count(), 1.0);
+    std::fill(doubted.confidence.begin() + first, doubted.confidence.end(), 0.1);
+    EXPECT_GE(small_radius(gls::smooth_rim_curves(both, doubted, SmoothOptions(), {}, {}).positions), 0.997);
+    // Where every curve is such a loop the grid starts at the least floor, where noise of 100
+    // spacings ends.
+    EXPECT_EQ(gls::choose_curve_weight(circle(600, 100.0), {}, SmoothOptions()), 10 * (1 - std::cos(2 * M_PI / 600)));
     const Mesh loop = circle(600, 0.0);
     EXPECT_NO_THROW(gls::smooth_curves(loop, {}, with(gls::min_curve_weight)));
     EXPECT_THROW(gls::smooth_curves(loop, {}, with(0.5 * gls::min_curve_weight)), gls::SolverError);
@@ -638,9 +646,9 @@ TEST(Gls, DirectSolveRefusesAMatrixThatIsNotPositiveDefinite) {
         }
         return m;
     };
+    static_assert(gls::direct_chain_entries >= 3 && gls::direct_chain_entries < 8, "a chain, then a dense matrix");
     for (const bool dense : {false, true}) {
         const std::uint64_t n = dense ? 8 : 50;
-        ASSERT_EQ(matrix(n, dense, 1).values.size() <= gls::direct_chain_entries * n, !dense);
         const std::vector<double> rhs(3 * n, 1.0);
         std::vector<double> x;
         EXPECT_THROW(gls::solve_direct(matrix(n, dense, dense ? 0.5 : 1.0), rhs, x), gls::SolverError) << dense;
