@@ -82,18 +82,21 @@ function(gls_module name)
   target_compile_features(gls_module_${name} PRIVATE cxx_std_17)
   gls_warnings(gls_module_${name})
 endfunction()
-# pcl: the paper's point features. vdb: spatial partitioning and the "8" test shape.
+# pcl: the paper's point features. vdb: spatial partitioning and the "8" test shape. cholmod:
+# direct solves of surfaces (METIS, LAPACK, BLAS and Fortran's runtime come with it).
 gls_module(pcl solve/features_pcl.cpp)
 target_link_libraries(gls_module_pcl PRIVATE gls_deps::pcl PkgConfig::FLANN Eigen3::Eigen OpenMP::OpenMP_CXX)
 gls_module(vdb partition/partition_vdb.cpp tools/synth_eight_vdb.cpp)
 target_link_libraries(gls_module_vdb PRIVATE OpenVDB::openvdb)
+gls_module(cholmod solve/direct_cholmod.cpp)
+target_link_libraries(gls_module_cholmod PRIVATE Eigen3::Eigen gls_deps::cholmod)
 
 # core: the mesh arrays and errors every stage exchanges, small geometry, module loading.
 gls_library(core core/geometry.cpp core/module.cpp)
 target_link_libraries(gls_core PUBLIC ${CMAKE_DL_LIBS} OpenMP::OpenMP_CXX)
 # A program built against the installed package finds the modules through its run path.
 target_link_options(gls_core INTERFACE $<INSTALL_INTERFACE:-Wl,-rpath,$<INSTALL_PREFIX>/${CMAKE_INSTALL_LIBDIR}/gls>)
-add_dependencies(gls_core gls_module_pcl gls_module_vdb)
+add_dependencies(gls_core gls_module_pcl gls_module_vdb gls_module_cholmod)
 target_compile_definitions(gls_core PRIVATE GLS_BUILD_MODULE_DIR="${GLS_MODULE_DIR}")
 
 # io: PLY reading and writing, output files and temporaries.
@@ -102,7 +105,7 @@ target_link_libraries(gls_io PUBLIC gls_core PRIVATE ZLIB::ZLIB)
 
 # solve: the GLS system and its solvers (the point features' PCL part in module pcl).
 gls_library(solve solve/assemble.cpp solve/operator.cpp solve/cg.cpp solve/precondition.cpp solve/direct.cpp solve/smooth.cpp solve/features.cpp solve/noise.cpp solve/lambda.cpp solve/creases.cpp)
-target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen gls_deps::cholmod)
+target_link_libraries(gls_solve PUBLIC gls_core OpenMP::OpenMP_CXX PRIVATE Eigen3::Eigen)
 
 # partition: sparse-grid spatial patches (the OpenVDB grid in module vdb).
 gls_library(partition partition/partition.cpp)
@@ -118,7 +121,7 @@ target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 # run: file in, file out, in core or out of core, with one report (the CLI, the benchmark and
 # the MPI driver call it).
 gls_library(run run/run.cpp)
-target_link_libraries(gls_run PUBLIC gls_stream gls_io gls_solve)
+target_link_libraries(gls_run PUBLIC gls_stream gls_io gls_solve PRIVATE OpenMP::OpenMP_CXX)
 
 # tools: synthetic scans (the "8" in module vdb), result comparison and pictures.
 gls_library(tools tools/synth.cpp tools/synth_eight.cpp tools/synth_cad.cpp tools/compare.cpp tools/render.cpp)
@@ -141,7 +144,9 @@ add_executable(gls cli/main.cpp cli/options.cpp cli/mpi.cpp cli/replay.cpp ${PRO
 add_dependencies(gls gls_commit)
 target_link_libraries(gls PRIVATE gls_run gls_tools)
 if(GLS_MPI)
-  target_link_libraries(gls PRIVATE MPI::MPI_CXX)
+  gls_module(mpi cli/mpi_module.cpp)
+  target_link_libraries(gls_module_mpi PRIVATE MPI::MPI_CXX)
+  add_dependencies(gls gls_module_mpi)
   target_compile_definitions(gls PRIVATE GLS_MPI=1)
 endif()
 find_package(nlohmann_json 3 REQUIRED)
@@ -200,7 +205,10 @@ endif()
 # package (find_package(gls CONFIG) and target_link_libraries(app gls::gls)).
 if(GLS_INSTALL)
   install(TARGETS gls RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  install(TARGETS gls_module_pcl gls_module_vdb LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/gls)
+  install(TARGETS gls_module_pcl gls_module_vdb gls_module_cholmod LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/gls)
+  if(GLS_MPI)
+    install(TARGETS gls_module_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/gls)
+  endif()
   if(GLS_PYTHON)
     install(TARGETS gls_python LIBRARY DESTINATION ${GLS_PYTHON_INSTALL_DIR}/gls)
     install(FILES python/gls/__init__.py DESTINATION ${GLS_PYTHON_INSTALL_DIR}/gls)

@@ -2,7 +2,8 @@
 # gls's fixed costs on this machine: whole-process wall time (median of RUNS runs, in ms) of
 # `gls --version`, of a 5-vertex mesh smoothed file to file, of the same with the paper's
 # point features (which loads the PCL module) and forced out of core (the OpenVDB module),
-# and the dynamic loader's relocation count for `--version`.
+# and the dynamic loader's relocation count for `--version`. `true` (the program, started the
+# same way, not the shell builtin) shows what the measurement itself costs.
 #   bench/startup.sh [BUILD_DIR] [RUNS]
 set -euo pipefail
 build=${1:-build}
@@ -44,6 +45,7 @@ median_ms() {
     printf "%s\n" "${times[@]}" | sort -n | awk '{a[NR] = $1} END {printf "%.1f", a[int((NR + 1) / 2)] / 1000}'
 }
 printf "%-40s %10s\n" run "median ms"
+printf "%-40s %10s\n" "/bin/true (starting any process)" "$(median_ms /bin/true)"
 printf "%-40s %10s\n" "gls --version" "$(median_ms "$build/gls" --version)"
 printf "%-40s %10s\n" "5 vertices, in core" "$(median_ms "$build/gls" smooth "$dir/five.ply" "$dir/out.ply" -q)"
 printf "%-40s %10s\n" "5 vertices, --features pinned-auto" \

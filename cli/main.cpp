@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <functional>
 #include <map>
+#include <memory>
 #include <new>
 #include <string>
 #include <vector>
@@ -873,7 +874,14 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
 
 int main(int argc, char** argv) {
     if (gls::wants_huge_pages(argc, argv)) gls::reexec_with_huge_pages(argv);
-    const gls::MpiSession mpi(argc, argv);
+    std::unique_ptr<const gls::MpiSession> session;
+    try {
+        session = std::make_unique<const gls::MpiSession>(argc, argv);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "gls: %s\n", e.what());
+        return 1;
+    }
+    const gls::MpiSession& mpi = *session;
     // Patches allocate and free buffers of the same sizes over and over: keep freed memory in
     // the heap, since touching fresh pages costs more here than the solve's own passes.
     mallopt(M_MMAP_THRESHOLD, 32 << 20);

@@ -1,22 +1,29 @@
-// MpiSession over Open MPI, or a single-rank stand-in when gls is built without MPI.
+// MpiSession over Open MPI (module mpi, mpi_module.cpp, loaded only under an MPI launcher), or
+// a single-rank stand-in when gls is built without MPI.
 #include "mpi.h"
 
 #include <cstdlib>
-#include <vector>
 
-#ifdef GLS_MPI
-#include <mpi.h>
-#endif
+#include "core/module.h"
 
 namespace gls {
+namespace {
+
+template <typename Function>
+Function mpi_function(const char* symbol) {
+    return reinterpret_cast<Function>(module_function("mpi", symbol, "runs under mpirun (Open MPI)"));
+}
+
+}  // namespace
 
 MpiSession::MpiSession(int& argc, char**& argv) {
 #ifdef GLS_MPI
     if (!std::getenv("OMPI_COMM_WORLD_SIZE") && !std::getenv("PMIX_RANK") && !std::getenv("PMI_RANK")) return;
-    int provided = 0;
-    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
-    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+    const auto init = mpi_function<void (*)(int*, char***, int*, int*)>("gls_mpi_init");
+    finalize_ = mpi_function<void (*)()>("gls_mpi_finalize");
+    all_ = mpi_function<int (*)(int)>("gls_mpi_all");
+    broadcast_ = mpi_function<void (*)(std::string*)>("gls_mpi_broadcast");
+    init(&argc, &argv, &rank_, &size_);
     active_ = true;
 #else
     (void)argc;
@@ -25,34 +32,16 @@ MpiSession::MpiSession(int& argc, char**& argv) {
 }
 
 MpiSession::~MpiSession() {
-#ifdef GLS_MPI
-    if (active_) MPI_Finalize();
-#endif
+    if (active_) finalize_();
 }
 
-bool MpiSession::all(bool ok) const {
-#ifdef GLS_MPI
-    if (active_) {
-        int mine = ok ? 1 : 0, every = 0;
-        MPI_Allreduce(&mine, &every, 1, MPI_INT, MPI_LAND, MPI_COMM_WORLD);
-        return every != 0;
-    }
-#endif
-    return ok;
-}
+bool MpiSession::all(bool ok) const { return active_ ? all_(ok ? 1 : 0) != 0 : ok; }
 
 std::string MpiSession::broadcast(const std::string& text) const {
-#ifdef GLS_MPI
-    if (active_) {
-        unsigned long long size = text.size();
-        MPI_Bcast(&size, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD);
-        std::vector<char> bytes(text.begin(), text.end());
-        bytes.resize(size);
-        MPI_Bcast(bytes.data(), static_cast<int>(size), MPI_CHAR, 0, MPI_COMM_WORLD);
-        return std::string(bytes.begin(), bytes.end());
-    }
-#endif
-    return text;
+    if (!active_) return text;
+    std::string copy = text;
+    broadcast_(&copy);
+    return copy;
 }
 
 }  // namespace gls

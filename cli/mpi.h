@@ -2,7 +2,7 @@
 // (smooth_file_in_group(): rank 0 partitions into a work directory on a file system all ranks
 // share, every rank solves its shard of each pass, rank 0 blends and writes). The library
 // knows nothing of MPI. Built only with Open MPI found (GLS_MPI); otherwise a single-rank
-// stand-in.
+// stand-in. Open MPI itself is in module mpi, so that runs without a launcher never load it.
 #pragma once
 
 #include <string>
@@ -27,6 +27,10 @@ public:
 private:
     int rank_ = 0, size_ = 1;
     bool active_ = false;
+    // Open MPI's calls, from module mpi once a launcher started the process.
+    void (*finalize_)() = nullptr;
+    int (*all_)(int) = nullptr;
+    void (*broadcast_)(std::string*) = nullptr;
 };
 
 }  // namespace gls

@@ -1,6 +1,7 @@
 // gls run: file in, file out, in core or out of core, with one report (see run.h).
 #include "run.h"
 
+#include <omp.h>
 #include <sys/resource.h>
 
 #include <cerrno>
@@ -288,6 +289,23 @@ const char* format_name(PlyFormat format) {
     return "?";
 }
 
+// One thread for a small mesh, the caller's count restored after: starting OpenMP's worker
+// threads costs about 5 ms here, more than two threads save below about 10,000 vertices
+// (bench/startup.sh).
+class SerialIfSmall {
+public:
+    explicit SerialIfSmall(std::uint64_t vertices) : threads_(omp_get_max_threads()) {
+        if (vertices < parallel_min_vertices) omp_set_num_threads(1);
+    }
+    ~SerialIfSmall() { omp_set_num_threads(threads_); }
+    SerialIfSmall(const SerialIfSmall&) = delete;
+    SerialIfSmall& operator=(const SerialIfSmall&) = delete;
+
+private:
+    static constexpr std::uint64_t parallel_min_vertices = 10000;
+    int threads_;
+};
+
 RunReport smooth_in_core(const std::string& input, const std::string& in_name, const std::string& output,
                          const RunOptions& options, std::uint64_t budget) {
     auto clock = std::chrono::steady_clock::now();
@@ -313,6 +331,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
         report.welded_corners = document.welded_corners;
     }
     const Mesh& mesh = in_format == MeshFormat::ply ? ply_mesh : document.mesh;
+    const SerialIfSmall serial(mesh.vertex_count());
     if (mesh.face_count() == 0 && mesh.vertex_count() > 0) throw InputError(in_name + ": no faces: nothing to smooth");
     report.vertices = mesh.vertex_count();
     report.faces = mesh.face_count();

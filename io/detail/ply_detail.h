@@ -64,7 +64,10 @@ public:
     std::size_t want(std::size_t n) {
         if (size_ - pos_ >= n || !file_ || at_end_) return std::min(n, size_ - pos_);
         const std::size_t kept = size_ - pos_;
-        if (buffer_.size() < std::max(n, min_window)) buffer_.resize(std::max(n, min_window));
+        // No larger than what is left of a file of known size: a small file's reader then
+        // touches a few pages, not the whole window.
+        const std::size_t window = std::max(n, static_cast<std::size_t>(std::min<std::uint64_t>(min_window, remaining())));
+        if (buffer_.size() < window) buffer_.resize(window);
         std::memmove(buffer_.data(), buffer_.data() + pos_, kept);
         size_ = kept;
         pos_ = 0;
