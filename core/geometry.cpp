@@ -112,20 +112,22 @@ FanRims fan_rims(const Mesh& mesh) {
     return rims;
 }
 
-VertexFaces vertex_faces(const Mesh& mesh) {
+VertexFaces vertex_faces(const Mesh& mesh, const std::vector<std::uint8_t>* listed) {
     const std::uint64_t n = mesh.vertex_count();
     if (mesh.face_count() >= std::numeric_limits<std::uint32_t>::max())
         throw InputError("mesh has too many faces for one system (2^32)");
+    auto is_listed = [listed](std::uint32_t v) { return !listed || (*listed)[v]; };
     VertexFaces incidence;
     std::vector<std::uint64_t>& offsets = incidence.offsets;
     offsets.assign(n + 1, 0);
-    for (std::uint32_t v : mesh.face_indices) ++offsets[v + 1];
+    for (std::uint32_t v : mesh.face_indices) offsets[v + 1] += is_listed(v);
     std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
-    incidence.faces.resize(mesh.face_indices.size());
+    incidence.faces.resize(offsets[n]);
     std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
     for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
         for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            incidence.faces[cursor[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
+            if (is_listed(mesh.face_indices[c]))
+                incidence.faces[cursor[mesh.face_indices[c]]++] = static_cast<std::uint32_t>(f);
     return incidence;
 }
 

@@ -80,8 +80,9 @@ struct VertexFaces {
     std::vector<std::uint64_t> offsets;  ///< vertex_count + 1
     std::vector<std::uint32_t> faces;
 };
-/// Throws gls::InputError for 2^32 faces or more (face numbers are 32-bit).
-VertexFaces vertex_faces(const Mesh& mesh);
+/// With `listed` (a flag per vertex), only the listed vertices' faces: the others' lists are
+/// empty. Throws gls::InputError for 2^32 faces or more (face numbers are 32-bit).
+VertexFaces vertex_faces(const Mesh& mesh, const std::vector<std::uint8_t>* listed = nullptr);
 
 /// Seconds since `start` on the steady clock.
 inline double seconds_since(std::chrono::steady_clock::time_point start) {

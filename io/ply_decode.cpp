@@ -76,14 +76,19 @@ void decode_binary(const PlyElement& element, std::uint64_t first, std::uint64_t
                 }
         return;
     }
-    if (first == 0) {
-        std::size_t minimum = 0;
-        for (const auto& property : element.properties)
-            minimum += ply_type_size(property.is_list ? property.count_type : property.type);
-        if (minimum > 0 && element.count > in.remaining() / minimum)
-            throw InputError(declares(name, element) +
-                             ", more than the file can hold (truncated body or count larger than the file)");
+    std::size_t minimum = 0, triangles = 0;
+    for (const auto& property : element.properties) {
+        minimum += ply_type_size(property.is_list ? property.count_type : property.type);
+        triangles += property.is_list ? ply_type_size(property.count_type) + 3 * ply_type_size(property.type)
+                                      : ply_type_size(property.type);
     }
+    if (first == 0 && minimum > 0 && element.count > in.remaining() / minimum)
+        throw InputError(declares(name, element) +
+                         ", more than the file can hold (truncated body or count larger than the file)");
+    // Room for records of triangles, as much as the file holds, so that the data does not grow
+    // by doubling (each copy touching fresh memory).
+    if (in.remaining() != std::numeric_limits<std::uint64_t>::max())
+        out.reserve(out.size() + static_cast<std::size_t>(std::min<std::uint64_t>(count * triangles, in.remaining())));
     for (std::uint64_t r = first; r < first + count;) {
         // Host order: the whole records that lie in the window, copied at once.
         if (!swap) {

@@ -62,11 +62,8 @@ std::string describe_small(double value) {
 
 }  // namespace
 
-void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
-                                          const std::vector<std::uint8_t>& feature,
-                                          const std::vector<std::uint8_t>& fixed, double omega, double lambda,
-                                          double least) {
-    const std::uint64_t n = mesh.vertex_count();
+std::vector<std::uint64_t> detail::component_roots(const Adjacency& adjacency) {
+    const std::uint64_t n = adjacency.offsets.size() - 1;
     std::vector<std::uint64_t> parent(n);
     std::iota(parent.begin(), parent.end(), 0);
     for (std::uint64_t v = 0; v < n; ++v)
@@ -74,13 +71,22 @@ void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adj
             const std::uint64_t a = root(parent, v), b = root(parent, adjacency.neighbours[e]);
             if (a != b) parent[std::max(a, b)] = std::min(a, b);
         }
+    for (std::uint64_t v = 0; v < n; ++v) parent[v] = root(parent, v);
+    return parent;
+}
+
+void detail::check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
+                                          const std::vector<std::uint8_t>& feature,
+                                          const std::vector<std::uint8_t>& fixed, double omega, double lambda,
+                                          double least) {
+    const std::uint64_t n = mesh.vertex_count();
+    const std::vector<std::uint64_t> component = component_roots(adjacency);
     std::vector<std::uint8_t> anchored(n, 0);
     for (std::uint64_t v = 0; v < n; ++v)
-        if ((!fixed.empty() && fixed[v]) || (!feature.empty() && feature[v] && omega > 0))
-            anchored[root(parent, v)] = 1;
+        if ((!fixed.empty() && fixed[v]) || (!feature.empty() && feature[v] && omega > 0)) anchored[component[v]] = 1;
     for (std::uint64_t v = 0; v < n; ++v) {
         const bool free = (fixed.empty() || !fixed[v]) && adjacency.offsets[v + 1] > adjacency.offsets[v];
-        if (free && !anchored[root(parent, v)])
+        if (free && !anchored[component[v]])
             throw SolverError("lambda (barycenter weight) is " +
                               (lambda == 0 ? std::string("0") : describe_small(lambda)) +
                               " and the connected component containing vertex " + std::to_string(v) +

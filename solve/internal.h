@@ -28,6 +28,10 @@ Value value_in(const std::pair<Value, const char*> (&table)[N], const std::strin
     throw InputError(std::string(option) + ": '" + name + "' is not one of " + choices);
 }
 
+/// Per vertex, the least vertex of its connected component in `adjacency` (a vertex without
+/// neighbours is its own).
+std::vector<std::uint64_t> component_roots(const Adjacency& adjacency);
+
 /// With lambda below `least` (min_barycenter_weight, or min_curve_weight for curves solved
 /// directly) a connected component without a feature or fixed vertex has a (numerically)
 /// singular system: throws gls::Error naming a vertex of it.
@@ -42,6 +46,10 @@ void check_components_constrained(const Mesh& mesh, const Adjacency& adjacency,
 /// cylinder`'s caps, N = 4300: 0.28% smaller at lambda 1e-5, 0.03% at 3e-5), so the floor
 /// 10 mu keeps it within about 0.25% (first order in 1 / N: a 16-gon loses 0.26%).
 std::vector<double> free_loop_floors(const Mesh& curves, const Constraints& constraints, double omega);
+
+/// choose_curve_weight() with the curves' free_loop_floors() given.
+double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
+                           const std::vector<std::uint32_t>& ids, const std::vector<double>& floors);
 
 /// `constraints` with each vertex whose floor (free_loop_floors()) is above `lambda` weighted
 /// by at least (floor / lambda)^2 (Constraints::confidence, raised where lower): its loop

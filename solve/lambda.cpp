@@ -134,32 +134,21 @@ double refined_minimum(const std::vector<double>& candidates, const std::vector<
 std::vector<double> detail::free_loop_floors(const Mesh& curves, const Constraints& constraints, double omega) {
     const Adjacency adjacency = build_adjacency(curves);
     const std::uint64_t n = curves.vertex_count();
-    const auto degree = [&](std::uint64_t v) { return adjacency.offsets[v + 1] - adjacency.offsets[v]; };
-    const auto held = [&](std::uint64_t v) {
-        return (!constraints.fixed.empty() && constraints.fixed[v]) ||
-               (!constraints.feature.empty() && constraints.feature[v] && omega > 0);
-    };
-    std::vector<double> floors(n, 0.0);
-    std::vector<std::uint8_t> seen(n, 0);
-    std::vector<std::uint64_t> component;
+    const std::vector<std::uint64_t> component = component_roots(adjacency);
+    // Per component (at its root): its vertex count and whether it is a loop with nothing held.
+    std::vector<std::uint64_t> size(n, 0);
+    std::vector<std::uint8_t> free_loop(n, 1);
     for (std::uint64_t v = 0; v < n; ++v) {
-        if (seen[v] || degree(v) == 0) continue;
-        bool free_loop = true;
-        seen[v] = 1;
-        component.assign(1, v);
-        for (std::size_t k = 0; k < component.size(); ++k) {
-            const std::uint64_t a = component[k];
-            free_loop = free_loop && degree(a) == 2 && !held(a);
-            for (std::uint64_t e = adjacency.offsets[a]; e < adjacency.offsets[a + 1]; ++e)
-                if (!seen[adjacency.neighbours[e]]) {
-                    seen[adjacency.neighbours[e]] = 1;
-                    component.push_back(adjacency.neighbours[e]);
-                }
-        }
-        if (!free_loop) continue;
-        const double floor = 10 * (1 - std::cos(2 * M_PI / static_cast<double>(component.size())));
-        for (const std::uint64_t a : component) floors[a] = floor;
+        const std::uint64_t degree = adjacency.offsets[v + 1] - adjacency.offsets[v];
+        const bool held = (!constraints.fixed.empty() && constraints.fixed[v]) ||
+                          (!constraints.feature.empty() && constraints.feature[v] && omega > 0);
+        ++size[component[v]];
+        if (degree != 2 || held) free_loop[component[v]] = 0;
     }
+    std::vector<double> floors(n, 0.0);
+    for (std::uint64_t v = 0; v < n; ++v)
+        if (free_loop[component[v]])
+            floors[v] = 10 * (1 - std::cos(2 * M_PI / static_cast<double>(size[component[v]])));
     return floors;
 }
 
@@ -220,9 +209,14 @@ LambdaChoice choose_barycenter_weight(const Mesh& mesh, const NoiseEstimate& noi
 
 double choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
                            const std::vector<std::uint32_t>& ids) {
+    return detail::choose_curve_weight(curves, constraints, options, ids,
+                                       detail::free_loop_floors(curves, constraints, options.feature_weight));
+}
+
+double detail::choose_curve_weight(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
+                                   const std::vector<std::uint32_t>& ids, const std::vector<double>& floors) {
     const std::uint64_t n = curves.vertex_count();
     if (!ids.empty() && ids.size() != n) throw InputError("choosing the curves' lambda: ids size != vertex count");
-    const std::vector<double> floors = detail::free_loop_floors(curves, constraints, options.feature_weight);
     // The unknowns of the fit: on a curve, not fixed.
     std::vector<std::uint8_t> free(n, 0);
     for (const std::uint32_t v : curves.face_indices) free[v] = constraints.fixed.empty() || !constraints.fixed[v];

@@ -128,8 +128,18 @@ double SideLengths::denoised_mean(double sigma) const {
 }
 
 NoiseEstimate estimate_noise(const Mesh& mesh) {
-    const VertexFaces incidence = vertex_faces(mesh);
     const std::uint64_t n = mesh.vertex_count(), stride = noise_sample_stride(n);
+    // The fits read the faces of the samples and of their faces' corners only: those lists
+    // alone, not the whole incidence (a sample in every stride vertices).
+    std::vector<std::uint8_t> listed(n, 0);
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        const auto begin = static_cast<std::ptrdiff_t>(mesh.face_offsets[f]);
+        const auto end = static_cast<std::ptrdiff_t>(mesh.face_offsets[f + 1]);
+        const auto corners = mesh.face_indices.begin();
+        if (std::any_of(corners + begin, corners + end, [stride](std::uint32_t v) { return v % stride == 0; }))
+            std::for_each(corners + begin, corners + end, [&listed](std::uint32_t v) { listed[v] = 1; });
+    }
+    const VertexFaces incidence = vertex_faces(mesh, &listed);
     std::vector<double> residuals((n + stride - 1) / stride);
 #pragma omp parallel for schedule(dynamic, 64)
     for (std::int64_t k = 0; k < static_cast<std::int64_t>(residuals.size()); ++k)

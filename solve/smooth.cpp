@@ -261,31 +261,28 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     result.iterations = curve.iterations;
     result.lambda = options.barycenter_weight;
     // Curves are the connected components of the boundary graph.
-    std::vector<std::uint8_t> seen(n, 0);
-    std::vector<std::uint32_t> stack;
-    for (std::uint64_t v = 0; v < n; ++v) {
-        if (seen[v] || !result.boundary[v]) continue;
-        ++result.curves;
-        stack.assign(1, static_cast<std::uint32_t>(v));
-        seen[v] = 1;
-        while (!stack.empty()) {
-            const std::uint32_t a = stack.back();
-            stack.pop_back();
-            for (std::uint64_t e = curve_adjacency.offsets[a]; e < curve_adjacency.offsets[a + 1]; ++e)
-                if (!seen[curve_adjacency.neighbours[e]]) {
-                    seen[curve_adjacency.neighbours[e]] = 1;
-                    stack.push_back(curve_adjacency.neighbours[e]);
-                }
-        }
-    }
+    const std::vector<std::uint64_t> component = detail::component_roots(curve_adjacency);
+    for (std::uint64_t v = 0; v < n; ++v) result.curves += result.boundary[v] && component[v] == v;
     return result;
 }
 
 BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, const Constraints& constraints,
                                   const SmoothOptions& options) {
     validate(mesh, constraints, options);
+    FanRims rims;
+    if (options.smooth_fan_rims) rims = fan_rims(mesh);
+    // Only a fan's rims: thin faces counted where a fan's apex was found.
+    const bool held = !rims.sides.empty() && holds_fan_rims(options, thin_faces(mesh), mesh.face_count());
+    const auto& edge_faces = adjacency.edge_faces;
+    const bool open = options.smooth_boundaries && std::find(edge_faces.begin(), edge_faces.end(), 1u) != edge_faces.end();
+    // Nothing to hold (a closed scan): no copy of the positions for curves.
+    if (!open && !held) {
+        BoundaryCurves none;
+        none.boundary.assign(mesh.vertex_count(), 0);
+        return none;
+    }
     Mesh curves;
-    if (options.smooth_boundaries) {
+    if (open) {
         curves = boundary_curves(mesh, adjacency);
     } else {
         curves.positions = mesh.positions;
@@ -293,10 +290,6 @@ BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, 
     }
     std::vector<std::uint8_t> on_boundary(mesh.vertex_count(), 0);
     for (const std::uint32_t v : curves.face_indices) on_boundary[v] = 1;
-    FanRims rims;
-    if (options.smooth_fan_rims) rims = fan_rims(mesh);
-    // Only a fan's rims: thin faces counted where a fan's apex was found.
-    const bool held = !rims.sides.empty() && holds_fan_rims(options, thin_faces(mesh), mesh.face_count());
     if (held) {
         std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
         for (std::uint64_t k = 0; k < curves.face_count(); ++k)
@@ -320,10 +313,10 @@ BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, 
 
 BoundaryCurves smooth_rim_curves(const Mesh& curves, const Constraints& constraints, const SmoothOptions& options,
                                  const std::vector<std::uint32_t>& ids, const std::vector<std::uint32_t>& corners) {
-    SmoothOptions chosen = options;
-    chosen.barycenter_weight = choose_curve_weight(curves, constraints, options, ids);
-    chosen.solver = SolverKind::direct;
     const std::vector<double> floors = detail::free_loop_floors(curves, constraints, options.feature_weight);
+    SmoothOptions chosen = options;
+    chosen.barycenter_weight = detail::choose_curve_weight(curves, constraints, options, ids, floors);
+    chosen.solver = SolverKind::direct;
     BoundaryCurves result =
         smooth_curves(curves, detail::with_loop_floors(constraints, floors, chosen.barycenter_weight), chosen);
     if (options.progress) options.progress(rims_stage, 1.0);
