@@ -248,9 +248,13 @@ constexpr std::uint64_t noise_samples = 20000;
 /// The stride of that sample for a mesh of `vertices` vertices.
 std::uint64_t noise_sample_stride(std::uint64_t vertices);
 /// The scaled residual of vertex `v` (model units), or NaN when its 2-ring (two steps across
-/// faces, from `incidence` = vertex_faces(mesh)) has fewer than 10 vertices or is degenerate.
+/// faces, from `incidence`: vertex_faces(mesh) or noise_incidence()) has fewer than 10 vertices
+/// or is degenerate.
 /// Depends only on the 2-ring, so a patch holding it gives the bits the whole mesh gives.
 double noise_residual(const Mesh& mesh, const VertexFaces& incidence, std::uint32_t v);
+/// The part of vertex_faces(mesh) that noise_residual() reads for the vertices flagged in
+/// `sampled`: the lists of the samples and of their faces' corners (the others empty).
+VertexFaces noise_incidence(const Mesh& mesh, const std::vector<std::uint8_t>& sampled);
 /// The noise's standard deviation (model units) from residuals (NaN ones skipped); 0 if none.
 double noise_from_residuals(std::vector<double> residuals);
 /// The lengths of the face sides, each side counted once per face (in the order the

@@ -127,19 +127,24 @@ double SideLengths::denoised_mean(double sigma) const {
     return mean / std::sqrt(mean_square) * std::sqrt(std::max(0.0, mean_square - 2 * sigma * sigma));
 }
 
+VertexFaces noise_incidence(const Mesh& mesh, const std::vector<std::uint8_t>& sampled) {
+    // A sample's faces and the faces of their corners: those lists alone, not every vertex's.
+    std::vector<std::uint8_t> listed(mesh.vertex_count(), 0);
+    const auto corners = mesh.face_indices.begin();
+    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
+        const auto begin = corners + static_cast<std::ptrdiff_t>(mesh.face_offsets[f]);
+        const auto end = corners + static_cast<std::ptrdiff_t>(mesh.face_offsets[f + 1]);
+        if (std::any_of(begin, end, [&sampled](std::uint32_t v) { return sampled[v] != 0; }))
+            std::for_each(begin, end, [&listed](std::uint32_t v) { listed[v] = 1; });
+    }
+    return vertex_faces(mesh, &listed);
+}
+
 NoiseEstimate estimate_noise(const Mesh& mesh) {
     const std::uint64_t n = mesh.vertex_count(), stride = noise_sample_stride(n);
-    // The fits read the faces of the samples and of their faces' corners only: those lists
-    // alone, not the whole incidence (a sample in every stride vertices).
-    std::vector<std::uint8_t> listed(n, 0);
-    for (std::uint64_t f = 0; f < mesh.face_count(); ++f) {
-        const auto begin = static_cast<std::ptrdiff_t>(mesh.face_offsets[f]);
-        const auto end = static_cast<std::ptrdiff_t>(mesh.face_offsets[f + 1]);
-        const auto corners = mesh.face_indices.begin();
-        if (std::any_of(corners + begin, corners + end, [stride](std::uint32_t v) { return v % stride == 0; }))
-            std::for_each(corners + begin, corners + end, [&listed](std::uint32_t v) { listed[v] = 1; });
-    }
-    const VertexFaces incidence = vertex_faces(mesh, &listed);
+    std::vector<std::uint8_t> sampled(n, 0);
+    for (std::uint64_t v = 0; v < n; v += stride) sampled[v] = 1;
+    const VertexFaces incidence = noise_incidence(mesh, sampled);
     std::vector<double> residuals((n + stride - 1) / stride);
 #pragma omp parallel for schedule(dynamic, 64)
     for (std::int64_t k = 0; k < static_cast<std::int64_t>(residuals.size()); ++k)

@@ -21,12 +21,12 @@ NoiseEstimate noise_pass(const WorkDirectory& work, const Settings& settings, co
     for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q)
         error.run([&] {
             const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
-            const VertexFaces incidence = vertex_faces(patch.mesh);
-            for (std::uint32_t i = 0; i < patch.vertices.size(); ++i) {
-                const VertexRecord& vertex = patch.vertices[i];
-                if ((vertex.flags & home_flag) && vertex.id % stride == 0)
-                    samples[q].emplace_back(vertex.id, noise_residual(patch.mesh, incidence, i));
-            }
+            std::vector<std::uint8_t> sampled(patch.vertices.size(), 0);
+            for (std::uint32_t i = 0; i < patch.vertices.size(); ++i)
+                sampled[i] = (patch.vertices[i].flags & home_flag) && patch.vertices[i].id % stride == 0;
+            const VertexFaces incidence = noise_incidence(patch.mesh, sampled);
+            for (std::uint32_t i = 0; i < patch.vertices.size(); ++i)
+                if (sampled[i]) samples[q].emplace_back(patch.vertices[i].id, noise_residual(patch.mesh, incidence, i));
 #pragma omp critical(gls_noise_progress)
             report_progress(options, "noise", static_cast<double>(++done) / settings.patches);
         });
