@@ -34,12 +34,12 @@ SolveReport solve_direct(const SparseMatrix& m, const std::vector<double>& rhs, 
         positive_definite = factor.info() == Eigen::Success;
         if (positive_definite) solution = factor.solve(b);
     } else {
-        using Supernodal = int (*)(std::int64_t, const std::int64_t*, const std::int64_t*, const double*,
-                                   const double*, double*);
+        using Supernodal =
+            int (*)(std::int64_t, const std::int64_t*, const std::int64_t*, const double*, const double*, double*);
         static const auto supernodal = reinterpret_cast<Supernodal>(
             module_function("cholmod", "gls_cholmod_solve", "direct solves of surfaces (CHOLMOD), --solver direct"));
-        positive_definite = supernodal(n, a.outerIndexPtr(), a.innerIndexPtr(), a.valuePtr(), b.data(),
-                                       solution.data()) == 0;
+        positive_definite =
+            supernodal(n, a.outerIndexPtr(), a.innerIndexPtr(), a.valuePtr(), b.data(), solution.data()) == 0;
     }
     if (!positive_definite) throw SolverError("direct solve: the GLS matrix is not positive definite");
     x.resize(3 * n);

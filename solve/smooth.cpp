@@ -274,7 +274,8 @@ BoundaryCurves smooth_held_curves(const Mesh& mesh, const Adjacency& adjacency, 
     // Only a fan's rims: thin faces counted where a fan's apex was found.
     const bool held = !rims.sides.empty() && holds_fan_rims(options, thin_faces(mesh), mesh.face_count());
     const auto& edge_faces = adjacency.edge_faces;
-    const bool open = options.smooth_boundaries && std::find(edge_faces.begin(), edge_faces.end(), 1u) != edge_faces.end();
+    const bool open =
+        options.smooth_boundaries && std::find(edge_faces.begin(), edge_faces.end(), 1u) != edge_faces.end();
     // Nothing to hold (a closed scan): no copy of the positions for curves.
     if (!open && !held) {
         BoundaryCurves none;

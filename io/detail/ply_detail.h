@@ -66,7 +66,8 @@ public:
         const std::size_t kept = size_ - pos_;
         // No larger than what is left of a file of known size: a small file's reader then
         // touches a few pages, not the whole window.
-        const std::size_t window = std::max(n, static_cast<std::size_t>(std::min<std::uint64_t>(min_window, remaining())));
+        const std::size_t window =
+            std::max(n, static_cast<std::size_t>(std::min<std::uint64_t>(min_window, remaining())));
         if (buffer_.size() < window) buffer_.resize(window);
         std::memmove(buffer_.data(), buffer_.data() + pos_, kept);
         size_ = kept;
