@@ -34,16 +34,7 @@ end_header
 3 2 3 4
 3 3 0 4
 PLY
-median_ms() {
-    local times=() start end
-    for ((r = 0; r < runs; ++r)); do
-        start=$(date +%s%N)
-        "$@" > /dev/null 2>&1
-        end=$(date +%s%N)
-        times+=($(((end - start) / 1000)))
-    done
-    printf "%s\n" "${times[@]}" | sort -n | awk '{a[NR] = $1} END {printf "%.1f", a[int((NR + 1) / 2)] / 1000}'
-}
+source "$(dirname "$0")/median.sh"
 printf "%-40s %10s\n" run "median ms"
 printf "%-40s %10s\n" "/bin/true (starting any process)" "$(median_ms /bin/true)"
 printf "%-40s %10s\n" "gls --version" "$(median_ms "$build/gls" --version)"

@@ -15,16 +15,8 @@ out="$dir/gls_threads_out_$$.ply"
 busy=
 trap 'rm -f "$noisy" "$out"; [[ -n $busy ]] && kill "$busy" 2> /dev/null || true' EXIT
 "$build/gls" synth torus --vertices "$vertices" --noise 0.3 --out "$noisy" > /dev/null 2>&1
-median_s() {
-    local times=() start end
-    for ((r = 0; r < runs; ++r)); do
-        start=$(date +%s%N)
-        "$@" > /dev/null 2>&1
-        end=$(date +%s%N)
-        times+=($(((end - start) / 1000000)))
-    done
-    printf "%s\n" "${times[@]}" | sort -n | awk '{a[NR] = $1} END {printf "%.2f", a[int((NR + 1) / 2)] / 1000}'
-}
+source "$(dirname "$0")/median.sh"
+median_s() { awk -v ms="$(median_ms "$@")" 'BEGIN {printf "%.2f", ms / 1000}'; }
 printf "%-12s %-8s %-10s %8s %8s %8s\n" mode waits competing "1 thread" "2" speedup
 for competing in no yes; do
     if [[ $competing == yes ]]; then
