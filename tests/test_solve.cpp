@@ -946,6 +946,35 @@ TEST(Noise, EstimateIsWithinFivePercentOfTheTruth) {
     }
 }
 
+// The sampled rings' incidence gives every sample the residual the whole incidence gives, bit
+// for bit, on a closed shape, an open one and a CAD fan (hubs of thousands of faces).
+TEST(Noise, SampledIncidenceGivesTheResidualsOfTheWholeOne) {
+    for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sheet, gls::SynthShape::cylinder}) {
+        gls::SynthOptions o;
+        o.shape = shape;
+        o.vertices = 6000;
+        o.noise = 0.3;
+        const Mesh mesh = gls::make_synthetic(o).noisy;
+        const std::uint64_t n = mesh.vertex_count(), stride = 7;
+        std::vector<std::uint8_t> sampled(n, 0);
+        for (std::uint64_t v = 0; v < n; v += stride) sampled[v] = 1;
+        const gls::VertexFaces whole = gls::vertex_faces(mesh), part = gls::noise_incidence(mesh, sampled);
+        EXPECT_LT(part.faces.size(), whole.faces.size()) << int(shape);
+        std::uint64_t finite = 0;
+        for (std::uint64_t v = 0; v < n; v += stride) {
+            const double a = gls::noise_residual(mesh, whole, static_cast<std::uint32_t>(v));
+            const double b = gls::noise_residual(mesh, part, static_cast<std::uint32_t>(v));
+            if (std::isnan(a)) {
+                EXPECT_TRUE(std::isnan(b)) << int(shape) << " vertex " << v;
+                continue;
+            }
+            ++finite;
+            EXPECT_EQ(a, b) << int(shape) << " vertex " << v;
+        }
+        EXPECT_GT(finite, n / stride / 2) << int(shape);
+    }
+}
+
 }  // namespace
 
 namespace {
