@@ -404,6 +404,7 @@ RunReport smooth_in_core(const std::string& input, const std::string& in_name, c
     report.iteration_cap = smoothing.max_iterations;
     report.residual = result.residual;
     report.tolerance = smoothing.tolerance;
+    report.seconds.boundary = result.boundary_seconds;
     report.seconds.assemble = result.assemble_seconds;
     report.seconds.solve = result.solve_seconds;
     add_triangulation_warning(report);
@@ -596,7 +597,7 @@ std::string report_json(const RunReport& r) {
     applies(seconds, "lambda", !streamed, r.seconds.lambda);
     applies(seconds, "features", !streamed, r.seconds.features);
     applies(seconds, "partition", streamed, r.seconds.partition);
-    applies(seconds, "boundary", streamed, r.seconds.boundary);
+    seconds.number("boundary", r.seconds.boundary);
     applies(seconds, "assemble", !streamed, r.seconds.assemble);
     seconds.number("solve", r.seconds.solve);
     applies(seconds, "patch_solves", streamed, r.seconds.patch_solves);

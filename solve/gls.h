@@ -204,6 +204,7 @@ struct SmoothResult {
     std::uint64_t crease_sides = 0;       ///< sides found sharp (SmoothOptions::smooth_creases)
     std::uint64_t trusted_faces = 0;      ///< faces given normal rows away from creases (the same)
     double crease_seconds = 0;            ///< finding the creases
+    double boundary_seconds = 0;          ///< smoothing the open boundaries and fan rims as curves
     std::int64_t iterations = 0;          ///< CG iterations of the surface solve (0 for direct)
     double residual = 0;                  ///< final relative residual of the surface solve
     double assemble_seconds = 0;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 
 #include "core/geometry.h"
@@ -239,30 +240,60 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     BoundaryCurves result;
     result.boundary.assign(n, 0);
     if (curves.face_count() == 0) return result;
-    const Adjacency curve_adjacency = build_adjacency(curves);
-    // Curve ends and junctions (curve degree != 2) are held where they are.
+    // Solved over the curves' own vertices, renumbered in order: a scan's boundary is a small
+    // share of its vertices, and the solve's vectors and passes then cover that share only.
+    constexpr std::uint32_t off_curves = std::numeric_limits<std::uint32_t>::max();
+    std::vector<std::uint32_t> compact_of(n, off_curves), vertex_of;
+    for (const std::uint32_t v : curves.face_indices) compact_of[v] = 0;
+    for (std::uint64_t v = 0; v < n; ++v)
+        if (compact_of[v] == 0) {
+            compact_of[v] = static_cast<std::uint32_t>(vertex_of.size());
+            vertex_of.push_back(static_cast<std::uint32_t>(v));
+        }
+    const std::uint64_t m = vertex_of.size();
+    Mesh compact;
+    compact.face_offsets = curves.face_offsets;
+    compact.face_indices.reserve(curves.face_indices.size());
+    for (const std::uint32_t v : curves.face_indices) compact.face_indices.push_back(compact_of[v]);
     Constraints curve_constraints;
-    curve_constraints.feature = constraints.feature;
-    curve_constraints.fixed = constraints.fixed.empty() ? std::vector<std::uint8_t>(n, 0) : constraints.fixed;
-    curve_constraints.fixed_positions = constraints.fixed_positions;
-    curve_constraints.confidence = constraints.confidence;
-    for (std::uint64_t v = 0; v < n; ++v) {
-        const std::uint64_t degree = curve_adjacency.offsets[v + 1] - curve_adjacency.offsets[v];
-        if (degree != 0 && degree != 2) curve_constraints.fixed[v] = 1;
-        result.boundary[v] = degree != 0;
+    curve_constraints.fixed.assign(m, 0);
+    auto take = [&](const auto& all, auto& part, std::uint64_t width) {
+        if (all.empty()) return;
+        part.resize(width * m);
+        for (std::uint64_t u = 0; u < m; ++u)
+            for (std::uint64_t c = 0; c < width; ++c) part[width * u + c] = all[width * vertex_of[u] + c];
+    };
+    take(curves.positions, compact.positions, 3);
+    take(constraints.feature, curve_constraints.feature, 1);
+    take(constraints.fixed, curve_constraints.fixed, 1);
+    take(constraints.fixed_positions, curve_constraints.fixed_positions, 3);
+    take(constraints.confidence, curve_constraints.confidence, 1);
+    const Adjacency curve_adjacency = build_adjacency(compact);
+    // Curve ends and junctions (curve degree != 2) are held where they are.
+    for (std::uint64_t u = 0; u < m; ++u) {
+        const std::uint64_t degree = curve_adjacency.offsets[u + 1] - curve_adjacency.offsets[u];
+        if (degree != 0 && degree != 2) curve_constraints.fixed[u] = 1;
+        result.boundary[vertex_of[u]] = degree != 0;
         result.vertices += degree != 0;
     }
     SmoothOptions curve_options = options;
     curve_options.weights = LaplacianWeights::uniform;
     curve_options.smooth_boundaries = false;
     curve_options.smooth_creases = false;
-    SmoothResult curve = solve_surface(curves, curve_adjacency, curve_constraints, curve_options);
-    result.positions = std::move(curve.positions);
+    const SmoothResult curve = solve_surface(compact, curve_adjacency, curve_constraints, curve_options);
+    // Off the curves, a vertex is where the solve would hold it: fixed, at its fixed position.
+    result.positions = curves.positions;
+    if (!constraints.fixed.empty() && !constraints.fixed_positions.empty())
+        for (std::uint64_t v = 0; v < n; ++v)
+            if (compact_of[v] == off_curves && constraints.fixed[v])
+                for (int c = 0; c < 3; ++c) result.positions[3 * v + c] = constraints.fixed_positions[3 * v + c];
+    for (std::uint64_t u = 0; u < m; ++u)
+        for (int c = 0; c < 3; ++c) result.positions[3 * vertex_of[u] + c] = curve.positions[3 * u + c];
     result.iterations = curve.iterations;
     result.lambda = options.barycenter_weight;
     // Curves are the connected components of the boundary graph.
     const std::vector<std::uint64_t> component = detail::component_roots(curve_adjacency);
-    for (std::uint64_t v = 0; v < n; ++v) result.curves += result.boundary[v] && component[v] == v;
+    for (std::uint64_t u = 0; u < m; ++u) result.curves += result.boundary[vertex_of[u]] && component[u] == u;
     return result;
 }
 
@@ -335,8 +366,14 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
     const Adjacency adjacency = build_adjacency(mesh);
     if (!options.smooth_boundaries && !options.smooth_fan_rims)
         return solve_surface(mesh, adjacency, constraints, options);
+    const auto start = std::chrono::steady_clock::now();
     BoundaryCurves boundary = smooth_held_curves(mesh, adjacency, constraints, options);
-    if (boundary.vertices == 0) return solve_surface(mesh, adjacency, constraints, options);
+    const double boundary_seconds = seconds_since(start);
+    if (boundary.vertices == 0) {
+        SmoothResult result = solve_surface(mesh, adjacency, constraints, options);
+        result.boundary_seconds = boundary_seconds;
+        return result;
+    }
     Constraints surface = constraints;
     if (surface.fixed.empty()) surface.fixed.assign(mesh.vertex_count(), 0);
     for (std::uint64_t v = 0; v < mesh.vertex_count(); ++v) surface.fixed[v] |= boundary.boundary[v];
@@ -346,6 +383,7 @@ SmoothResult smooth(const Mesh& mesh, const Constraints& constraints, const Smoo
     result.rim_vertices = boundary.rim_vertices;
     if (boundary.rim_vertices > 0) result.rim_lambda = boundary.lambda;
     result.boundary_curves = boundary.curves;
+    result.boundary_seconds = boundary_seconds;
     result.fixed_vertices -= boundary.vertices;
     return result;
 }
