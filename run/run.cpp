@@ -291,7 +291,7 @@ const char* format_name(PlyFormat format) {
 
 // One thread for a small mesh, the caller's count restored after: starting OpenMP's worker
 // threads costs about 5 ms here, more than two threads save below about 10,000 vertices
-// (bench/startup.sh).
+// (measured on tori of 5,000-20,000 vertices: README, *Benchmark*).
 class SerialIfSmall {
 public:
     explicit SerialIfSmall(std::uint64_t vertices) : threads_(omp_get_max_threads()) {

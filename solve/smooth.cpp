@@ -244,6 +244,8 @@ BoundaryCurves smooth_curves(const Mesh& curves, const Constraints& constraints,
     // share of its vertices, and the solve's vectors and passes then cover that share only.
     constexpr std::uint32_t off_curves = std::numeric_limits<std::uint32_t>::max();
     std::vector<std::uint32_t> compact_of(n, off_curves), vertex_of;
+    // Marked with 0, then numbered in vertex order (ascending, so a number once given, the
+    // first one 0 included, is never read as a mark again).
     for (const std::uint32_t v : curves.face_indices) compact_of[v] = 0;
     for (std::uint64_t v = 0; v < n; ++v)
         if (compact_of[v] == 0) {
