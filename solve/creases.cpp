@@ -3,7 +3,9 @@
 // Papers: Y. Zheng, H. Fu, O. K.-C. Au, C.-L. Tai, "Bilateral Normal Filtering for Mesh
 // Denoising", IEEE TVCG 2011 (the normal filter, here with a local spatial scale); X. Sun,
 // P. L. Rosin, R. R. Martin, F. C. Langbein, "Fast and Effective Feature-Preserving Mesh
-// Denoising", IEEE TVCG 2007 (sides orthogonal to the filtered normals); J. Canny, "A
+// Denoising", IEEE TVCG 2007 (sides orthogonal to the filtered normals); W. Zhang, B. Deng,
+// J. Zhang, S. Bouaziz, L. Liu, "Guided Mesh Normal Filtering", Computer Graphics Forum 2015
+// (the guides of the first iterations); J. Canny, "A
 // Computational Approach to Edge Detection", IEEE PAMI 1986 (hysteresis along a run).
 #include <algorithm>
 #include <cmath>
@@ -174,13 +176,49 @@ std::vector<Side> interior_sides(const Mesh& mesh, const VertexFaces& incidence)
 }  // namespace
 
 int crease_rings(const CreaseOptions& options) {
-    // The filter reaches one face ring per iteration (plus the spatial scale's ring), the flank
+    // The filter reaches one face ring per iteration (plus the spatial scale's ring), a guided
+    // one three (a ring's guides, each the mean of a ring around a face of a ring), the flank
     // check flank_rings more, the run test min_sides more along the crease; the trust test
     // reads trust_rings.
-    return options.filter_iterations + 2 + std::max(options.flank_rings + options.min_sides, options.trust_rings);
+    const int guided = std::max(0, std::min(options.guided_iterations, options.filter_iterations));
+    return options.filter_iterations + 2 * guided + 2 +
+           std::max(options.flank_rings + options.min_sides, options.trust_rings);
 }
 
 namespace {
+
+// Guide normals (guided mesh normal filtering, Zhang et al. 2015): face f's guide is the
+// area-weighted mean normal of the most consistent face ring that holds f, the ring around f or
+// around a face of f's ring, whichever has normals straying least from its mean. Beside an
+// edge that is a ring on f's own flank, so a face that the noise tilts halfway to the other
+// flank is still filtered with its own. Zhang et al. rate a ring by its normals' largest
+// pairwise difference and its edges' saliency; the largest distance from the mean rated as
+// well on the quality cube, in one pass. `means` (3 per face) and `spread` (1) are scratch.
+void guide_normals(const FaceGeometry& geometry, const FaceRings& rings, const double* normals, double* means,
+                   std::vector<double>& spread, double* guides) {
+    const auto m = static_cast<std::int64_t>(geometry.areas.size());
+#pragma omp parallel for schedule(dynamic, 1024)
+    for (std::int64_t f = 0; f < m; ++f) {
+        double* mean = &means[3 * f];
+        mean[0] = mean[1] = mean[2] = 0;
+        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
+            const std::uint32_t g = rings.faces[k];
+            for (int c = 0; c < 3; ++c) mean[c] += geometry.areas[g] * normals[3 * std::uint64_t{g} + c];
+        }
+        normalize_normals(mean, 1);
+        double largest = 0;
+        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k)
+            largest = std::max(largest, distance2(mean, &normals[3 * std::uint64_t{rings.faces[k]}]));
+        spread[f] = largest;
+    }
+#pragma omp parallel for schedule(dynamic, 1024)
+    for (std::int64_t f = 0; f < m; ++f) {
+        auto best = static_cast<std::uint64_t>(f);
+        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k)
+            if (spread[rings.faces[k]] < spread[best]) best = rings.faces[k];
+        for (int c = 0; c < 3; ++c) guides[3 * f + c] = means[3 * best + c];
+    }
+}
 
 std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings& rings, const CreaseOptions& options,
                                    const Progress& progress = {}) {
@@ -222,22 +260,29 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         return range_weight[i] + (x - static_cast<double>(i)) * (range_weight[i + 1] - range_weight[i]);
     };
     std::vector<double> normals = geometry.normals, next(3 * m);
+    const int guided = std::min(options.guided_iterations, options.filter_iterations);
+    std::vector<double> guides, spread;
+    if (guided > 0) guides.resize(3 * m), spread.resize(m);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
         // The filter is most of the detection's time: the loop reads restrict locals and
         // normalises inline.
         if (progress) progress("finding creases", static_cast<double>(iteration) / (options.filter_iterations + 1));
         const double* __restrict from = normals.data();
         double* __restrict to = next.data();
+        // The range kernel compares guides in the first iterations, the normals themselves after.
+        // (The output's buffer holds the rings' means until then.)
+        if (iteration < guided) guide_normals(geometry, rings, from, to, spread, guides.data());
+        const double* __restrict kernel = iteration < guided ? guides.data() : from;
         const double* __restrict weights = spatial.data();
         const std::uint64_t* __restrict offsets = rings.offsets.data();
         const std::uint32_t* __restrict faces = rings.faces.data();
 #pragma omp parallel for schedule(dynamic, 1024)
         for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
-            const double* nf = from + 3 * f;
+            const double* kf = kernel + 3 * f;
             double sum[3] = {0, 0, 0};
             for (std::uint64_t k = offsets[f]; k < offsets[f + 1]; ++k) {
                 const double* ng = from + 3 * std::uint64_t{faces[k]};
-                const double w = weights[k] * weight_of(distance2(nf, ng));
+                const double w = weights[k] * weight_of(distance2(kf, kernel + 3 * std::uint64_t{faces[k]}));
                 for (int c = 0; c < 3; ++c) sum[c] += w * ng[c];
             }
             const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);

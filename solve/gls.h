@@ -90,6 +90,9 @@ constexpr double unsolved_residual = 1e-3;
 /// A run of candidates is kept where at least strong_share of the min_sides around each side
 /// are strong (hysteresis, as in edge detection). On a curved organic surface the filter makes
 /// facets whose seams are candidates, but their flanks are not flat; a part's flat flanks are.
+/// The filter's first guided_iterations weigh neighbours by their guides, the mean normals of
+/// each face's most consistent ring (Zhang et al. 2015): without them 5% of the faces beside
+/// a noisy cube's edges took the other flank's normal, and those faces made most of the error.
 /// Near creases the GLS system gains rows that make each face's sides orthogonal to its
 /// filtered normal (the vertex update of Sun et al. 2007, solved globally with the GLS rows),
 /// and a crease vertex's umbrella runs along the crease only: the edge is denoised by both
@@ -103,10 +106,11 @@ constexpr double unsolved_residual = 1e-3;
 struct CreaseOptions {
     double angle_degrees = 40;        ///< dihedral angle between filtered face normals
     int filter_iterations = 20;       ///< bilateral normal filter iterations (Zheng et al. 2011)
+    int guided_iterations = 2;        ///< of them, the first whose range kernel compares guides (Zhang et al. 2015)
     double normal_sigma = 0.35;       ///< sigma_r of the filter, on unit normals
     int flank_rings = 3;              ///< how far the raw-geometry checks read, in face rings
     double flank_angle_degrees = 50;  ///< the raw flanks' normals must open wider than this
-    double flat_degrees = 8;          ///< a flank face is flat within this of the flank's normal
+    double flat_degrees = 6;          ///< a flank face is flat within this of the flank's normal
     double flat_share = 0.9;          ///< area share of each flank that must be flat
     int min_sides = 5;                ///< shorter runs are dropped
     double strong_share = 0.5;        ///< share of a run's sides that must be strong
@@ -169,6 +173,7 @@ void for_each_smoothing_field(Options& options, Visit&& visit) {
     visit("creases", "crease handling", options.smooth_creases);
     visit("crease_angle", "crease angle", options.creases.angle_degrees);
     visit("crease_filter_iterations", "crease filter iterations", options.creases.filter_iterations);
+    visit("crease_guided_iterations", "crease guided iterations", options.creases.guided_iterations);
     visit("crease_normal_sigma", "crease filter sigma", options.creases.normal_sigma);
     visit("crease_flank_rings", "crease flank rings", options.creases.flank_rings);
     visit("crease_flank_angle", "crease flank angle", options.creases.flank_angle_degrees);

@@ -219,14 +219,14 @@ void validate(const Mesh& mesh, const Constraints& constraints, const SmoothOpti
         throw InputError("confidence size != vertex count");
     const CreaseOptions& c = options.creases;
     if (options.smooth_creases &&
-        !(c.normal_sigma > 0 && c.filter_iterations >= 0 && c.flank_rings >= 0 && c.min_sides >= 1 &&
-          c.normal_weight >= 0 && std::isfinite(c.normal_weight) && std::isfinite(c.angle_degrees) &&
-          std::isfinite(c.flank_angle_degrees) && std::isfinite(c.flat_degrees) && c.flat_share >= 0 &&
-          c.flat_share <= 1 && c.strong_share >= 0 && c.strong_share <= 1 && c.trust_rings >= 0 &&
+        !(c.normal_sigma > 0 && c.filter_iterations >= 0 && c.guided_iterations >= 0 && c.flank_rings >= 0 &&
+          c.min_sides >= 1 && c.normal_weight >= 0 && std::isfinite(c.normal_weight) &&
+          std::isfinite(c.angle_degrees) && std::isfinite(c.flank_angle_degrees) && std::isfinite(c.flat_degrees) &&
+          c.flat_share >= 0 && c.flat_share <= 1 && c.strong_share >= 0 && c.strong_share <= 1 && c.trust_rings >= 0 &&
           std::isfinite(c.trust_degrees) && c.trusted_weight >= 0 && std::isfinite(c.trusted_weight)))
         throw InputError(
-            "crease options out of range: normal_sigma > 0, filter_iterations and flank_rings >= 0, min_sides >= 1, "
-            "normal_weight and trusted_weight >= 0, trust_rings >= 0, shares in [0, 1], finite angles");
+            "crease options out of range: normal_sigma > 0, filter_iterations, guided_iterations and flank_rings >= 0, "
+            "min_sides >= 1, normal_weight and trusted_weight >= 0, trust_rings >= 0, shares in [0, 1], finite angles");
     for (std::uint64_t v = 0; v < constraints.confidence.size(); ++v)
         if (!(constraints.confidence[v] >= 0) || !std::isfinite(constraints.confidence[v]))
             throw InputError("confidence of vertex " + std::to_string(v) + " is not a finite number >= 0");
