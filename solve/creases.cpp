@@ -189,27 +189,30 @@ namespace {
 
 // Guide normals (guided mesh normal filtering, Zhang et al. 2015): face f's guide is the
 // area-weighted mean normal of the most consistent face ring that holds f, the ring around f or
-// around a face of f's ring, whichever has normals straying least from its mean. Beside an
+// around a face of f's ring, whichever has normals straying least from their mean. Beside an
 // edge that is a ring on f's own flank, so a face that the noise tilts halfway to the other
 // flank is still filtered with its own. Zhang et al. rate a ring by its normals' largest
 // pairwise difference and its edges' saliency; the largest distance from the mean rated as
 // well on the quality cube, in one pass. `means` (3 per face) and `spread` (1) are scratch.
-void guide_normals(const FaceGeometry& geometry, const FaceRings& rings, const double* normals, double* means,
-                   std::vector<double>& spread, double* guides) {
+void guide_normals(const FaceGeometry& geometry, const FaceRings& rings, const float* normals, float* means,
+                   std::vector<float>& spread, float* guides) {
     const auto m = static_cast<std::int64_t>(geometry.areas.size());
 #pragma omp parallel for schedule(dynamic, 1024)
     for (std::int64_t f = 0; f < m; ++f) {
-        double* mean = &means[3 * f];
-        mean[0] = mean[1] = mean[2] = 0;
+        double mean[3] = {0, 0, 0};
         for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
             const std::uint32_t g = rings.faces[k];
             for (int c = 0; c < 3; ++c) mean[c] += geometry.areas[g] * normals[3 * std::uint64_t{g} + c];
         }
         normalize_normals(mean, 1);
         double largest = 0;
-        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k)
-            largest = std::max(largest, distance2(mean, &normals[3 * std::uint64_t{rings.faces[k]}]));
-        spread[f] = largest;
+        for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
+            const float* n = &normals[3 * std::uint64_t{rings.faces[k]}];
+            const double d[3] = {mean[0] - n[0], mean[1] - n[1], mean[2] - n[2]};
+            largest = std::max(largest, d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        }
+        for (int c = 0; c < 3; ++c) means[3 * f + c] = static_cast<float>(mean[c]);
+        spread[f] = static_cast<float>(largest);
     }
 #pragma omp parallel for schedule(dynamic, 1024)
     for (std::int64_t f = 0; f < m; ++f) {
@@ -220,13 +223,15 @@ void guide_normals(const FaceGeometry& geometry, const FaceRings& rings, const d
     }
 }
 
+// The iterations hold normals and weights in single precision: half the memory traffic of the
+// filter's gathers, and their rounding (1e-7) is far below the degrees the filter resolves.
 std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings& rings, const CreaseOptions& options,
                                    const Progress& progress = {}) {
     const std::uint64_t m = geometry.areas.size();
     // Spatial weights A_g W_s(|c_f - c_g|) do not change between iterations; sigma_s is the
     // face's own mean distance to its ring's centroids (Zheng et al. use the mesh's mean, which
     // a patch cannot know; the local one gives a patch the whole mesh's bits).
-    std::vector<double> spatial(rings.faces.size());
+    std::vector<float> spatial(rings.faces.size());
 #pragma omp parallel for schedule(dynamic, 1024)
     for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
         const double* cf = &geometry.centroids[3 * f];
@@ -241,56 +246,61 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k) {
             const std::uint32_t g = rings.faces[k];
             const double d2 = distance2(cf, &geometry.centroids[3 * std::uint64_t{g}]);
-            spatial[k] = sigma > 0 ? -d2 / (2 * sigma * sigma) : 0.0;
+            spatial[k] = static_cast<float>(sigma > 0 ? -d2 / (2 * sigma * sigma) : 0.0);
         }
         // The exponentials apart, so that they pipeline instead of waiting on the gathers.
         for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k)
-            spatial[k] = geometry.areas[rings.faces[k]] * (sigma > 0 ? std::exp(spatial[k]) : 1.0);
+            spatial[k] = static_cast<float>(geometry.areas[rings.faces[k]] * (sigma > 0 ? std::exp(spatial[k]) : 1.0));
     }
     // The range weight W_r(|n_f - n_g|^2), |n_f - n_g|^2 in [0, 4], from a table with linear
     // interpolation: the exponential was most of the filter's time.
     constexpr int steps_per_unit = 1024;
-    std::vector<double> range_weight(4 * steps_per_unit + 2);
+    std::vector<float> range_weight(4 * steps_per_unit + 2);
     const double range = 2 * options.normal_sigma * options.normal_sigma;
     for (std::size_t i = 0; i < range_weight.size(); ++i)
-        range_weight[i] = std::exp(-static_cast<double>(i) / steps_per_unit / range);
-    auto weight_of = [&](double d2) {
-        const double x = std::min(d2, 4.0) * steps_per_unit;
+        range_weight[i] = static_cast<float>(std::exp(-static_cast<double>(i) / steps_per_unit / range));
+    const float* __restrict table = range_weight.data();
+    auto weight_of = [table](float d2) {
+        const float x = std::min(d2, 4.0f) * steps_per_unit;
         const auto i = static_cast<std::size_t>(x);
-        return range_weight[i] + (x - static_cast<double>(i)) * (range_weight[i + 1] - range_weight[i]);
+        return table[i] + (x - static_cast<float>(i)) * (table[i + 1] - table[i]);
     };
-    std::vector<double> normals = geometry.normals, next(3 * m);
+    std::vector<float> normals(geometry.normals.begin(), geometry.normals.end()), next(3 * m);
     const int guided = std::min(options.guided_iterations, options.filter_iterations);
-    std::vector<double> guides, spread;
+    std::vector<float> guides, spread;
     if (guided > 0) guides.resize(3 * m), spread.resize(m);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
         // The filter is most of the detection's time: the loop reads restrict locals and
         // normalises inline.
         if (progress) progress("finding creases", static_cast<double>(iteration) / (options.filter_iterations + 1));
-        const double* __restrict from = normals.data();
-        double* __restrict to = next.data();
+        const float* __restrict from = normals.data();
+        float* __restrict to = next.data();
         // The range kernel compares guides in the first iterations, the normals themselves after.
         // (The output's buffer holds the rings' means until then.)
         if (iteration < guided) guide_normals(geometry, rings, from, to, spread, guides.data());
-        const double* __restrict kernel = iteration < guided ? guides.data() : from;
-        const double* __restrict weights = spatial.data();
+        const float* __restrict kernel = iteration < guided ? guides.data() : from;
+        const float* __restrict weights = spatial.data();
         const std::uint64_t* __restrict offsets = rings.offsets.data();
         const std::uint32_t* __restrict faces = rings.faces.data();
 #pragma omp parallel for schedule(dynamic, 1024)
         for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
-            const double* kf = kernel + 3 * f;
-            double sum[3] = {0, 0, 0};
+            const float* kf = kernel + 3 * f;
+            float sum[3] = {0, 0, 0};
             for (std::uint64_t k = offsets[f]; k < offsets[f + 1]; ++k) {
-                const double* ng = from + 3 * std::uint64_t{faces[k]};
-                const double w = weights[k] * weight_of(distance2(kf, kernel + 3 * std::uint64_t{faces[k]}));
-                for (int c = 0; c < 3; ++c) sum[c] += w * ng[c];
+                const std::uint64_t g = 3 * std::uint64_t{faces[k]};
+                const float d[3] = {kf[0] - kernel[g], kf[1] - kernel[g + 1], kf[2] - kernel[g + 2]};
+                const float w = weights[k] * weight_of(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                for (int c = 0; c < 3; ++c) sum[c] += w * from[g + c];
             }
-            const double length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
-            for (int c = 0; c < 3; ++c) to[3 * f + c] = length > 0 ? sum[c] / length : 0.0;
+            const float length = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+            for (int c = 0; c < 3; ++c) to[3 * f + c] = length > 0 ? sum[c] / length : 0.0f;
         }
         normals.swap(next);
     }
-    return normals;
+    std::vector<double> filtered(normals.begin(), normals.end());
+    // Unit length in double precision, for the tests that compare them.
+    normalize_normals(filtered.data(), m);
+    return filtered;
 }
 
 // The faces within `reach` face rings of f and g, into `faces` (f and g first). `stamps`

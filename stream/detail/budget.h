@@ -18,7 +18,7 @@ public:
     /// Resident bytes per core vertex of a patch being solved (its halo, mesh, solver and
     /// IC(0) factor included), measured; with creases 4x (their 57-ring halo, face rings,
     /// guides and filtered normals): the 1M cube peaked at 409 MiB under 256M with the plain
-    /// figure, at 240 MiB with this one (281 MiB under 512M).
+    /// figure, at 245 MiB with this one (266 MiB under 512M).
     static constexpr std::uint64_t patch_bytes_per_vertex = 3000, crease_patch_bytes_per_vertex = 12000;
 
     /// From the whole process's budget (working_budget(): less the fixed overhead); `creases`
