@@ -290,7 +290,7 @@ void add_smoothing_options(OptionTable& table, gls::RunOptions& run, bool staged
                 std::string(staged ? "none (default) | auto | FILE | prop:NAME"
                                    : "none (default) | auto | pinned-auto | FILE | prop:NAME") +
                     "\nauto: find sharp creases on filtered face normals, confirmed on the raw geometry, and keep "
-                    "them sharp while their noise is removed (about 3x the time of plain GLS);" +
+                    "them sharp while their noise is removed (3-5x the time of plain GLS);" +
                     (staged ? ""
                             : "\npinned-auto: the paper's feature vertices (normal cone and multi-scale surface "
                               "variation), held at their noisy positions; in core only;") +

@@ -20,6 +20,15 @@ bool user_sets(const std::vector<std::string>& given, const std::string& flag) {
     return false;
 }
 
+// The value the command line gives `flag` (`--flag VALUE` or `--flag=VALUE`), or "" if none.
+std::string given_value(const std::vector<std::string>& given, const std::string& flag) {
+    for (std::size_t i = 0; i < given.size() && given[i] != "--"; ++i) {
+        if (given[i] == flag) return i + 1 < given.size() ? given[i + 1] : "";
+        if (given[i].rfind(flag + "=", 0) == 0) return given[i].substr(flag.size() + 1);
+    }
+    return "";
+}
+
 std::string text_of(const nlohmann::json& value) {
     if (value.is_string()) return value.get<std::string>();
     if (value.is_number_integer()) return std::to_string(value.get<std::int64_t>());
@@ -42,6 +51,12 @@ void replay_options(const nlohmann::json& options, const std::string& report_fil
     for_each_smoothing_field(defaults, [&](const char* key, const char*, auto& value) {
         if (std::string(key).rfind("crease", 0) == 0) library_only[key] = value;
     });
+    // The crease options matter only to a run that finds creases (--features auto, given here
+    // or in the report): a plain run replays whatever they say, as in an older version's report.
+    const auto in_report = [&](const char* key) { return options.contains(key) ? options[key] : nlohmann::json(); };
+    const bool creases = (user_sets(given, "--features") ? given_value(given, "--features") == "auto"
+                                                         : in_report("features") == "auto") ||
+                         in_report("creases") == true;
     for (const auto& [key, value] : options.items()) {
         if (value.is_null()) continue;
         const bool known_valued = std::find(std::begin(valued), std::end(valued), key) != std::end(valued);
@@ -67,10 +82,12 @@ void replay_options(const nlohmann::json& options, const std::string& report_fil
                                  " cannot be set from the command line");
             if (flag && !user_sets(given, "--ascii") && !user_sets(given, "--binary")) arguments.push_back(flag);
         } else if (library_only.count(key)) {
-            if (key == "creases") continue;  // --features auto says so
+            if (key == "creases" || !creases) continue;  // --features auto says so
             if (value != library_only[key])
                 throw UsageError("--options: " + report_file + ": " + key + " " + value.dump() +
-                                 " was set through the library; the command line has only its default");
+                                 " is not this version's " + library_only[key].dump() +
+                                 " (set through the library, or by another version of gls); the command line has "
+                                 "only the default");
         } else {
             throw UsageError("--options: " + report_file + ": unknown option '" + key + "'");
         }

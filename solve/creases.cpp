@@ -5,8 +5,8 @@
 // P. L. Rosin, R. R. Martin, F. C. Langbein, "Fast and Effective Feature-Preserving Mesh
 // Denoising", IEEE TVCG 2007 (sides orthogonal to the filtered normals); W. Zhang, B. Deng,
 // J. Zhang, S. Bouaziz, L. Liu, "Guided Mesh Normal Filtering", Computer Graphics Forum 2015
-// (the guides of the first iterations); J. Canny, "A
-// Computational Approach to Edge Detection", IEEE PAMI 1986 (hysteresis along a run).
+// (the guides of the first iterations); J. Canny, "A Computational Approach to Edge
+// Detection", IEEE PAMI 1986 (hysteresis along a run).
 #include <algorithm>
 #include <cmath>
 
@@ -175,13 +175,21 @@ std::vector<Side> interior_sides(const Mesh& mesh, const VertexFaces& incidence)
 
 }  // namespace
 
+namespace {
+
+// The filter's iterations that are guided: the filter and the halo must agree on it.
+int guided_iterations(const CreaseOptions& options) {
+    return std::max(0, std::min(options.guided_iterations, options.filter_iterations));
+}
+
+}  // namespace
+
 int crease_rings(const CreaseOptions& options) {
     // The filter reaches one face ring per iteration (plus the spatial scale's ring), a guided
     // one three (a ring's guides, each the mean of a ring around a face of a ring), the flank
     // check flank_rings more, the run test min_sides more along the crease; the trust test
     // reads trust_rings.
-    const int guided = std::max(0, std::min(options.guided_iterations, options.filter_iterations));
-    return options.filter_iterations + 2 * guided + 2 +
+    return options.filter_iterations + 2 * guided_iterations(options) + 2 +
            std::max(options.flank_rings + options.min_sides, options.trust_rings);
 }
 
@@ -193,9 +201,10 @@ namespace {
 // edge that is a ring on f's own flank, so a face that the noise tilts halfway to the other
 // flank is still filtered with its own. Zhang et al. rate a ring by its normals' largest
 // pairwise difference and its edges' saliency; the largest distance from the mean rated as
-// well on the quality cube, in one pass. `means` (3 per face) and `spread` (1) are scratch.
+// well on the quality cube, in one pass. `means` (3 per face) and `spread` (1 per face) are
+// scratch, `guides` (3 per face) the result.
 void guide_normals(const FaceGeometry& geometry, const FaceRings& rings, const float* normals, float* means,
-                   std::vector<float>& spread, float* guides) {
+                   float* spread, float* guides) {
     const auto m = static_cast<std::int64_t>(geometry.areas.size());
 #pragma omp parallel for schedule(dynamic, 1024)
     for (std::int64_t f = 0; f < m; ++f) {
@@ -248,9 +257,12 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
             const double d2 = distance2(cf, &geometry.centroids[3 * std::uint64_t{g}]);
             spatial[k] = static_cast<float>(sigma > 0 ? -d2 / (2 * sigma * sigma) : 0.0);
         }
-        // The exponentials apart, so that they pipeline instead of waiting on the gathers.
+        // The exponentials apart, so that they pipeline instead of waiting on the gathers. The
+        // areas relative to f's, so that single precision holds whatever the mesh's units.
+        const double area = geometry.areas[f] > 0 ? geometry.areas[f] : 1.0;
         for (std::uint64_t k = rings.offsets[f]; k < rings.offsets[f + 1]; ++k)
-            spatial[k] = static_cast<float>(geometry.areas[rings.faces[k]] * (sigma > 0 ? std::exp(spatial[k]) : 1.0));
+            spatial[k] = static_cast<float>(geometry.areas[rings.faces[k]] / area *
+                                            (sigma > 0 ? std::exp(static_cast<double>(spatial[k])) : 1.0));
     }
     // The range weight W_r(|n_f - n_g|^2), |n_f - n_g|^2 in [0, 4], from a table with linear
     // interpolation: the exponential was most of the filter's time.
@@ -266,9 +278,8 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         return table[i] + (x - static_cast<float>(i)) * (table[i + 1] - table[i]);
     };
     std::vector<float> normals(geometry.normals.begin(), geometry.normals.end()), next(3 * m);
-    const int guided = std::min(options.guided_iterations, options.filter_iterations);
-    std::vector<float> guides, spread;
-    if (guided > 0) guides.resize(3 * m), spread.resize(m);
+    const int guided = guided_iterations(options);
+    std::vector<float> guides(guided > 0 ? 3 * m : 0), means(guides.size()), spread(guided > 0 ? m : 0);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
         // The filter is most of the detection's time: the loop reads restrict locals and
         // normalises inline.
@@ -276,8 +287,7 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         const float* __restrict from = normals.data();
         float* __restrict to = next.data();
         // The range kernel compares guides in the first iterations, the normals themselves after.
-        // (The output's buffer holds the rings' means until then.)
-        if (iteration < guided) guide_normals(geometry, rings, from, to, spread, guides.data());
+        if (iteration < guided) guide_normals(geometry, rings, from, means.data(), spread.data(), guides.data());
         const float* __restrict kernel = iteration < guided ? guides.data() : from;
         const float* __restrict weights = spatial.data();
         const std::uint64_t* __restrict offsets = rings.offsets.data();

@@ -91,8 +91,9 @@ constexpr double unsolved_residual = 1e-3;
 /// are strong (hysteresis, as in edge detection). On a curved organic surface the filter makes
 /// facets whose seams are candidates, but their flanks are not flat; a part's flat flanks are.
 /// The filter's first guided_iterations weigh neighbours by their guides, the mean normals of
-/// each face's most consistent ring (Zhang et al. 2015): without them 5% of the faces beside
-/// a noisy cube's edges took the other flank's normal, and those faces made most of the error.
+/// each face's most consistent ring (Zhang et al. 2015): without them 1 in 20 of the faces
+/// touching a noisy cube's edges took the other flank's normal, and the faces touching an edge
+/// made a fifth of the cube's error.
 /// Near creases the GLS system gains rows that make each face's sides orthogonal to its
 /// filtered normal (the vertex update of Sun et al. 2007, solved globally with the GLS rows),
 /// and a crease vertex's umbrella runs along the crease only: the edge is denoised by both
@@ -122,7 +123,8 @@ struct CreaseOptions {
 /// How many vertex rings around a side its crease test reads: a patch whose halo is at least
 /// this plus one finds its core's creases as the whole mesh does.
 int crease_rings(const CreaseOptions& options);
-/// Face normals after options.filter_iterations of bilateral normal filtering (3 per face).
+/// Face normals after options.filter_iterations of normal filtering, bilateral with the first
+/// options.guided_iterations guided (3 per face).
 std::vector<double> filter_face_normals(const Mesh& mesh, const CreaseOptions& options);
 struct Creases {
     std::vector<std::uint32_t> sides;         ///< crease sides, two vertices each (a < b), ascending

@@ -130,7 +130,7 @@ std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const S
     // 1M-vertex torus, 2M faces, CG, the PLY file held: 431 MiB peak (Jacobi), 1074 MiB
     // (IC(0): the assembled matrix and its factor); creases add about 390 MiB (face rings,
     // their spatial weights, the filter's guides, filtered normals; the 1M cube of
-    // bench/creases.sh: 745 MiB peak) and solve without IC(0).
+    // bench/creases.sh: about 760 MiB peak) and solve without IC(0).
     const double per_vertex = options.smooth_creases ? 820.0 : uses_incomplete_cholesky(options) ? 1080.0 : 400.0;
     const double bytes = per_vertex * static_cast<double>(vertices) + 24.0 * static_cast<double>(faces);
     return bytes < 1.8e19 ? static_cast<std::uint64_t>(bytes) : std::numeric_limits<std::uint64_t>::max();

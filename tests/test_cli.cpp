@@ -104,6 +104,20 @@ TEST_F(Cli, ReportsReplayTheirOptions) {
     EXPECT_NE(cli("smooth " + in + " " + path("d.ply") + " --options " + path("bad.json")).err.find("is not JSON"),
               std::string::npos);
     EXPECT_FALSE(fs::exists(path("d.ply")));
+    // A crease option other than this version's default (as an older version's report has):
+    // ignored by a plain run, refused, naming both values, by one with --features auto.
+    std::string older = a;
+    const std::string flat = "\"crease_flat_degrees\":6";
+    ASSERT_NE(older.find(flat), std::string::npos) << a;
+    older.replace(older.find(flat), flat.size(), "\"crease_flat_degrees\":8");
+    write("older.json", older);
+    replay = cli("smooth " + in + " " + path("e.ply") + " -q --options " + path("older.json"));
+    ASSERT_EQ(replay.code, 0) << replay.err;
+    EXPECT_EQ(read(path("e.ply")), read(path("a.ply")));
+    replay = cli("smooth " + in + " " + path("f.ply") + " -q --features auto --options " + path("older.json"));
+    EXPECT_EQ(replay.code, 2);
+    EXPECT_NE(replay.err.find("crease_flat_degrees 8 is not this version's 6"), std::string::npos) << replay.err;
+    EXPECT_FALSE(fs::exists(path("f.ply")));
 }
 
 TEST_F(Cli, BatchLogsShowProgressAndStatusAsJson) {

@@ -752,7 +752,7 @@ TEST(Creases, FollowTheCubeEdgesAndNotASphere) {
             std::sort(d, d + 3);
             edge_sides += std::hypot(d[0], d[1]) < 0.01 * h;
         }
-    // Measured: 77% of the edge sides found, 85% of the creases on the edges.
+    // Measured: 89% of the edge sides found, 96% of the creases on the edges.
     EXPECT_GT(on_edge, 0.7 * edge_sides) << "the creases follow the edges";
     EXPECT_GT(on_edge, 0.8 * creases.side_count()) << "and mostly lie on them";
     // At 0.3 h the filter flattens a curved surface into facets; the flank checks reject their
