@@ -93,16 +93,20 @@ FaceGeometry face_geometry(const Mesh& mesh) {
     g.normals.assign(3 * m, 0.0);
     g.centroids.assign(3 * m, 0.0);
     g.areas.assign(m, 0.0);
-    std::vector<const double*> corners;
-    for (std::uint64_t f = 0; f < m; ++f) {
-        corners.clear();
-        for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
-            corners.push_back(&mesh.positions[3 * static_cast<std::uint64_t>(mesh.face_indices[c])]);
-        add_face_normal(corners.data(), corners.size(), &g.normals[3 * f]);
-        const double* n = &g.normals[3 * f];
-        g.areas[f] = 0.5 * std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        for (const double* p : corners)
-            for (int c = 0; c < 3; ++c) g.centroids[3 * f + c] += p[c] / static_cast<double>(corners.size());
+#pragma omp parallel
+    {
+        std::vector<const double*> corners;
+#pragma omp for schedule(dynamic, 4096)
+        for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
+            corners.clear();
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                corners.push_back(&mesh.positions[3 * static_cast<std::uint64_t>(mesh.face_indices[c])]);
+            add_face_normal(corners.data(), corners.size(), &g.normals[3 * f]);
+            const double* n = &g.normals[3 * f];
+            g.areas[f] = 0.5 * std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+            for (const double* p : corners)
+                for (int c = 0; c < 3; ++c) g.centroids[3 * f + c] += p[c] / static_cast<double>(corners.size());
+        }
     }
     normalize_normals(g.normals.data(), m);
     return g;
