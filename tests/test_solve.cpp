@@ -804,6 +804,90 @@ TEST(Creases, GuidesKeepTheFacesBesideAnEdgeOnTheirFlank) {
     EXPECT_LT(3 * guided, 2 * bilateral);
 }
 
+// The out-of-core halo holds crease_rings() + 1 rings for the creases: a region that holds
+// them around a core finds the core's filtered normals, trusted faces and crease sides with the
+// whole mesh's bits; a much smaller one does not.
+TEST(Creases, TheCreaseHaloHoldsAllTheFilterAndTheTestsRead) {
+    const auto cube = test_meshes::synthetic(gls::SynthShape::cube, 20000, 0.3);
+    const Mesh& mesh = cube.noisy;
+    const std::uint64_t n = mesh.vertex_count(), m = mesh.face_count();
+    std::uint64_t seed = 0;
+    while (cube_edge_distance(cube.clean, seed) > 0.01 * cube.mean_edge_length) ++seed;
+    // Vertex rings from the seed, a ring being one step across faces (as a patch's halo grows).
+    std::vector<int> ring(n, -1);
+    ring[seed] = 0;
+    const gls::CreaseOptions options;
+    const int core = 6, reach = core + gls::crease_rings(options) + 1;
+    for (int r = 0; r < reach; ++r)
+        for (std::uint64_t f = 0; f < m; ++f) {
+            bool touches = false;
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                touches |= ring[mesh.face_indices[c]] == r;
+            if (!touches) continue;
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                if (ring[mesh.face_indices[c]] < 0) ring[mesh.face_indices[c]] = r + 1;
+        }
+    const gls::Creases whole = gls::find_creases(mesh, options);
+    auto in_core = [&](std::uint64_t v) { return ring[v] >= 0 && ring[v] <= core; };
+    // The region within `rings` of the seed, in the mesh's order, and how many core items differ.
+    auto differences = [&](int rings) {
+        std::vector<std::int64_t> index(n, -1);
+        Mesh region;
+        for (std::uint64_t v = 0; v < n; ++v)
+            if (ring[v] >= 0 && ring[v] <= rings) {
+                index[v] = static_cast<std::int64_t>(region.vertex_count());
+                region.positions.insert(region.positions.end(), &mesh.positions[3 * v], &mesh.positions[3 * v + 3]);
+            }
+        std::vector<std::uint64_t> face_of;  // region face -> mesh face
+        region.face_offsets.push_back(0);
+        for (std::uint64_t f = 0; f < m; ++f) {
+            bool inside = true;
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                inside &= index[mesh.face_indices[c]] >= 0;
+            if (!inside) continue;
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                region.face_indices.push_back(static_cast<std::uint32_t>(index[mesh.face_indices[c]]));
+            region.face_offsets.push_back(region.face_indices.size());
+            face_of.push_back(f);
+        }
+        const gls::Creases part = gls::find_creases(region, options);
+        std::uint64_t differing = 0, core_faces = 0;
+        for (std::uint64_t g = 0; g < face_of.size(); ++g) {
+            const std::uint64_t f = face_of[g];
+            bool inside = true;
+            for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)
+                inside &= in_core(mesh.face_indices[c]);
+            if (!inside) continue;
+            ++core_faces;
+            bool same = part.trusted_faces[g] == whole.trusted_faces[f];
+            for (int c = 0; c < 3; ++c) same &= part.face_normals[3 * g + c] == whole.face_normals[3 * f + c];
+            differing += !same;
+        }
+        auto core_sides = [&](const gls::Creases& creases, const std::vector<std::uint64_t>* vertex_of) {
+            std::vector<std::pair<std::uint64_t, std::uint64_t>> sides;
+            for (std::uint64_t k = 0; k < creases.side_count(); ++k) {
+                std::uint64_t a = creases.sides[2 * k], b = creases.sides[2 * k + 1];
+                if (vertex_of) a = (*vertex_of)[a], b = (*vertex_of)[b];
+                if (in_core(a) && in_core(b)) sides.emplace_back(std::min(a, b), std::max(a, b));
+            }
+            std::sort(sides.begin(), sides.end());
+            return sides;
+        };
+        std::vector<std::uint64_t> vertex_of;
+        for (std::uint64_t v = 0; v < n; ++v)
+            if (index[v] >= 0) vertex_of.push_back(v);
+        const auto found = core_sides(part, &vertex_of), expected = core_sides(whole, nullptr);
+        EXPECT_GT(core_faces, 100u);
+        return std::make_pair(differing, found == expected && !expected.empty());
+    };
+    const auto [differing, same_sides] = differences(reach);
+    EXPECT_EQ(differing, 0u) << "core faces whose filtered normal or trust differs";
+    EXPECT_TRUE(same_sides) << "the core's crease sides";
+    // Measured: the core's normals match from 20 rings around it on (the single-precision
+    // filter rounds away what comes from further); at 10 rings most of them differ.
+    EXPECT_GT(differences(core + 10).first, 100u) << "a region too small changes the core's normals";
+}
+
 TEST(Creases, CreaseRowsKeepTheOperatorSymmetricPositiveDefinite) {
     const auto cube = test_meshes::synthetic(gls::SynthShape::cube, 8000, 0.3);
     // Also with a face that repeats a corner (a, a, b), trusted: it is listed twice at a, and
