@@ -12,21 +12,24 @@
 namespace gls::cli {
 namespace {
 
-bool user_sets(const std::vector<std::string>& given, const std::string& flag) {
-    for (const std::string& argument : given) {
-        if (argument == "--") break;
-        if (argument == flag || argument.rfind(flag + "=", 0) == 0) return true;
-    }
-    return false;
+// Where the command line gives `flag` (`--flag`, `--flag VALUE` or `--flag=VALUE`), before
+// any "--"; given.size() if nowhere.
+std::size_t given_at(const std::vector<std::string>& given, const std::string& flag) {
+    std::size_t i = 0;
+    while (i < given.size() && given[i] != "--" && given[i] != flag && given[i].rfind(flag + "=", 0) != 0) ++i;
+    return i < given.size() && given[i] != "--" ? i : given.size();
 }
 
-// The value the command line gives `flag` (`--flag VALUE` or `--flag=VALUE`), or "" if none.
+bool user_sets(const std::vector<std::string>& given, const std::string& flag) {
+    return given_at(given, flag) < given.size();
+}
+
+// The value the command line gives `flag`, or "" if none.
 std::string given_value(const std::vector<std::string>& given, const std::string& flag) {
-    for (std::size_t i = 0; i < given.size() && given[i] != "--"; ++i) {
-        if (given[i] == flag) return i + 1 < given.size() ? given[i + 1] : "";
-        if (given[i].rfind(flag + "=", 0) == 0) return given[i].substr(flag.size() + 1);
-    }
-    return "";
+    const std::size_t i = given_at(given, flag);
+    if (i == given.size()) return "";
+    if (given[i] != flag) return given[i].substr(flag.size() + 1);
+    return i + 1 < given.size() ? given[i + 1] : "";
 }
 
 std::string text_of(const nlohmann::json& value) {

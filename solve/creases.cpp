@@ -177,10 +177,6 @@ std::vector<Side> interior_sides(const Mesh& mesh, const VertexFaces& incidence)
     return sides;
 }
 
-}  // namespace
-
-namespace {
-
 // The filter's iterations that are guided: the filter and the halo must agree on it.
 int guided_iterations(const CreaseOptions& options) {
     return std::max(0, std::min(options.guided_iterations, options.filter_iterations));
@@ -312,7 +308,8 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         normals.swap(next);
     }
     std::vector<double> filtered(normals.begin(), normals.end());
-    // Unit length in double precision, for the tests that compare them.
+    // Unit length in double precision: the crease and trust tests compare dot products of
+    // them with cosines.
     normalize_normals(filtered.data(), m);
     return filtered;
 }
