@@ -255,10 +255,16 @@ struct Adjacency;
 constexpr std::uint64_t noise_samples = 20000;
 /// The stride of that sample for a mesh of `vertices` vertices.
 std::uint64_t noise_sample_stride(std::uint64_t vertices);
+/// The second step of a noise fit's 2-ring does not cross a vertex of more faces than this: a
+/// CAD fan's hub (thousands of faces) would put most of the part in every fit near it, and a
+/// scan has no such vertex.
+constexpr std::uint64_t noise_crossed_faces = 64;
 /// The scaled residual of vertex `v` (model units), or NaN when its 2-ring (two steps across
 /// faces, from `incidence`: vertex_faces(mesh) or noise_incidence()) has fewer than 10 vertices
 /// or is degenerate.
-/// Depends only on the 2-ring, so a patch holding it gives the bits the whole mesh gives.
+/// Depends only on the 2-ring, so a mesh holding it gives the bits the whole mesh gives: every
+/// face of v, and of each vertex of v's faces either all its faces or more than
+/// noise_crossed_faces of them, numbered in the same order.
 double noise_residual(const Mesh& mesh, const VertexFaces& incidence, std::uint32_t v);
 /// The part of vertex_faces(mesh) that noise_residual() reads for the vertices flagged in
 /// `sampled`: the lists of the samples and of their faces' corners (the others empty).

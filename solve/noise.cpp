@@ -17,16 +17,12 @@ std::uint64_t noise_sample_stride(std::uint64_t vertices) {
 
 namespace {
 
-// The second step does not cross a vertex of more faces than this: a CAD fan's hub (thousands
-// of faces) would put most of the part in every fit near it, and a scan has no such vertex.
-constexpr std::uint64_t max_crossed_faces = 64;
-
 // The corners of the faces around each of `vertices`, appended to `out`; with `crossing`, only
-// around those of at most max_crossed_faces faces.
+// around those of at most noise_crossed_faces faces.
 void face_neighbours(const Mesh& mesh, const VertexFaces& incidence, const std::vector<std::uint32_t>& vertices,
                      std::vector<std::uint32_t>& out, bool crossing) {
     for (std::uint32_t u : vertices) {
-        if (crossing && incidence.offsets[u + 1] - incidence.offsets[u] > max_crossed_faces) continue;
+        if (crossing && incidence.offsets[u + 1] - incidence.offsets[u] > noise_crossed_faces) continue;
         for (std::uint64_t k = incidence.offsets[u]; k < incidence.offsets[u + 1]; ++k) {
             const std::uint32_t f = incidence.faces[k];
             out.insert(out.end(), mesh.face_indices.begin() + static_cast<std::ptrdiff_t>(mesh.face_offsets[f]),

@@ -8,6 +8,8 @@
 //   partition positions.bin -> voxel counts -> recursive bisection           pass_partition.cpp
 //   route     every vertex and face -> patches/P.vtx, P.fac of each patch whose halo may
 //             hold it (the input is read a second time)                      pass_partition.cpp
+//   noise     the samples' 2-ring faces, kept while read and route stream the faces, fitted
+//             with their corners from positions.bin                          pass_noise.cpp
 //   boundary  open sides per patch -> the curves solved -> boundary.bin      pass_boundary.cpp
 //   solve     per patch, in parallel: rings, GLS with the outer two rings held -> passK/P.res
 //                                                                            pass_solve.cpp
@@ -104,13 +106,17 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     report.halo_rings = manifest.settings.rings;
     report.passes = manifest.passes;
 
-    const InputScan scan = read_pass(input_path, work, options, budget, report);
+    NoiseSampler noise;
+    const InputScan scan = read_pass(input_path, work, options, budget, noise, report);
     record_input(scan, manifest, staged);
     SpatialPartition partition = partition_pass(scan, work, options, manifest.settings, budget, report, staged);
     const auto route_start = std::chrono::steady_clock::now();
-    route_pass(scan, work, partition, manifest.settings, budget, options);
+    route_pass(scan, work, partition, manifest.settings, budget, options, noise);
     report.partition_seconds += seconds_since(route_start);
-    manifest.noise_h = noise_pass(work, manifest.settings, scan, options, report).sigma_h();
+    const auto noise_start = std::chrono::steady_clock::now();
+    manifest.noise_h = noise.estimate(work.file("positions.bin"), scan.sides, budget.position_cache()).sigma_h();
+    work.discard("positions.bin");
+    report.boundary_seconds += seconds_since(noise_start);
     if (manifest.settings.lambda_from_noise)
         manifest.settings.smooth.barycenter_weight =
             barycenter_weight_for_noise(manifest.noise_h, scan.thin_faces, scan.polygons);

@@ -90,13 +90,15 @@ void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPar
 
 // Faces to patches/P.fac: to the union of their corners' voxel lists.
 void route_faces(const InputScan& scan, const WorkDirectory& work, const SpatialPartition& partition,
-                 const Settings& settings, const WorkBudget& budget, const StreamOptions& options) {
+                 const Settings& settings, const WorkBudget& budget, const StreamOptions& options,
+                 NoiseSampler& noise) {
     Buckets face_buckets(work.file("patches"), "fac", settings.patches, budget.bucket_bytes(settings.patches));
     VoxelCache voxels(work.file("voxels.bin"), scan.vertices, budget.voxel_cache());
     std::vector<std::uint32_t> targets, merged, record;
     std::uint64_t done = 0;
     for_each_face(scan.input, scan.face_element, scan.name, scan.vertices,
                   [&](const std::uint32_t* corners, std::uint32_t count) {
+                      noise.route_face(corners, count);
                       // Corners nearly always share their voxel, and so their list.
                       std::uint32_t last_voxel = *voxels.get(corners[0]);
                       const auto [first_near, first_count] = partition.near(last_voxel);
@@ -153,14 +155,13 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
 }
 
 void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition, const Settings& settings,
-                const WorkBudget& budget, const StreamOptions& options) {
+                const WorkBudget& budget, const StreamOptions& options, NoiseSampler& noise) {
     report_progress(options, "route", 0);
     route_vertices(scan, work, partition, settings, budget, options);
     // Everything later reads the patches: dropped now, these pages need never reach the disk.
     work.discard("flags.bin");
-    work.discard("positions.bin");
     work.discard("confidence.bin");
-    route_faces(scan, work, partition, settings, budget, options);
+    route_faces(scan, work, partition, settings, budget, options, noise);
     work.discard("voxels.bin");
 }
 

@@ -125,11 +125,12 @@ private:
     bool done_ = false;
 };
 
-// Face chunks -> edge lengths and open sides, corners from positions.bin.
+// Face chunks -> edge lengths and open sides, corners from positions.bin; the noise sample.
 class FaceMeasure {
 public:
-    FaceMeasure(InputScan& scan, const WorkDirectory& work, const StreamOptions& options, const WorkBudget& budget)
-        : scan_(scan), work_(work), options_(options), budget_(budget) {}
+    FaceMeasure(InputScan& scan, const WorkDirectory& work, const StreamOptions& options, const WorkBudget& budget,
+                NoiseSampler& noise)
+        : scan_(scan), work_(work), options_(options), budget_(budget), noise_(noise) {}
     void add(const PlyElement& chunk, std::uint64_t first) {
         if (!cache_)
             cache_ =
@@ -144,6 +145,7 @@ public:
 private:
     void face(const std::uint32_t* corners, std::uint32_t count) {
         ++scan_.polygons;
+        noise_.read_face(corners, count);
         corners_.resize(3 * std::size_t{count});
         pointers_.resize(count);
         for (std::uint32_t c = 0; c < count; ++c) {
@@ -168,6 +170,7 @@ private:
     const WorkDirectory& work_;
     const StreamOptions& options_;
     const WorkBudget& budget_;
+    NoiseSampler& noise_;
     std::unique_ptr<PositionCache> cache_;
     Mesh faces_;
     std::vector<double> corners_;
@@ -177,7 +180,7 @@ private:
 }  // namespace
 
 InputScan read_pass(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
-                    const WorkBudget& budget, StreamReport& report) {
+                    const WorkBudget& budget, NoiseSampler& noise, StreamReport& report) {
     const auto start = std::chrono::steady_clock::now();
     InputScan scan;
     // Pipes, FIFOs and process substitutions are read once, into the work directory.
@@ -188,9 +191,10 @@ InputScan read_pass(const std::string& input_path, const WorkDirectory& work, co
     if (spooled) spool_input(input_path, scan.input);
     inspect_header(scan, options);
     report.vertices = scan.vertices;
+    noise = NoiseSampler(scan.vertices);
     {
         VertexSpill vertices(scan, work, options);
-        FaceMeasure faces(scan, work, options, budget);
+        FaceMeasure faces(scan, work, options, budget, noise);
         // Faces before vertices (allowed, rare): measured in a second read.
         bool faces_seen_early = false;
         for_each_chunk(scan.input, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
@@ -206,6 +210,7 @@ InputScan read_pass(const std::string& input_path, const WorkDirectory& work, co
                 if (e == scan.face_element && scan.has_faces) faces.add(chunk, first);
             });
     }
+    noise.end_of_read();
     report.read_seconds = seconds_since(start);
     // The output would be the input: say so instead.
     if (scan.polygons == 0 && scan.vertices > 0) throw InputError(scan.name + ": no faces: nothing to smooth");

@@ -204,6 +204,33 @@ TEST(CadParts, AreClosedOrientedAndMostlyThinTriangles) {
 
 }  // namespace
 
+// Out of core the noise estimate loads no patch: the read and route passes keep the faces of
+// the samples' 2-rings. Above 20,000 vertices only every k-th vertex is a sample, so a fan's
+// hub may sit beside samples without being one; the route pass keeps noise_crossed_faces + 1 of
+// its faces, which is enough for the fits not to cross it, and the estimate is the in-core one.
+TEST_F(RunLayer, TheNoiseEstimateOutOfCoreHasTheInCoreBitsOnFansToo) {
+    for (const gls::SynthShape shape : {gls::SynthShape::cylinder, gls::SynthShape::plate, gls::SynthShape::torus}) {
+        gls::SynthOptions synth;
+        synth.shape = shape;
+        synth.vertices = 45000;
+        synth.noise = 0.3;
+        gls::write_synthetic(synth, path("scan.ply"), "");
+        gls::RunOptions options;
+        // What the estimate does not read, for time (a fan's noise means little, and so its lambda).
+        options.patches.smooth.smooth_fan_rims = false;
+        options.patches.smooth.smooth_boundaries = false;
+        options.lambda_rule = gls::LambdaRule::given;
+        const gls::RunReport in_core = gls::smooth_file(path("scan.ply"), path("a.ply"), options);
+        options.mode = gls::RunMode::out_of_core;
+        options.patches.patch_vertices = 5000;
+        const gls::RunReport streamed = gls::smooth_file(path("scan.ply"), path("b.ply"), options);
+        EXPECT_GT(gls::noise_sample_stride(in_core.vertices), 1u);
+        EXPECT_TRUE(streamed.out_of_core);
+        EXPECT_GT(in_core.noise_h, 0.0);
+        EXPECT_EQ(in_core.noise_h, streamed.noise_h) << "shape " << static_cast<int>(shape);
+    }
+}
+
 // The warning for long thin triangles, with the same count in core and out of core; none on a
 // scan-like mesh.
 TEST_F(RunLayer, ThinTrianglesAreCountedAlikeAndWarnedAbout) {

@@ -10,8 +10,10 @@
 
 #include <unistd.h>
 
+#include "core/geometry.h"
 #include "meshes.h"
 #include "solve/gls.h"
+#include "stream/detail/passes.h"
 #include "stream/stream.h"
 #include "tools/synth.h"
 
@@ -233,6 +235,75 @@ gls::PlyFile with_normals(const gls::Mesh& mesh) {
 }
 
 }  // namespace
+
+// Out of core, the noise sample keeps each sample's faces and enough of its neighbours' to give
+// every residual the whole mesh's bits. On the fans, hubs of hundreds of faces sit beside
+// samples without being ones; the route pass keeps noise_crossed_faces + 1 of their faces, which
+// tells the fits not to cross them.
+TEST(Stream, TheNoiseSampleGivesEachResidualTheWholeMeshsBits) {
+    const auto file = std::filesystem::temp_directory_path() / ("gls-noise-" + std::to_string(::getpid()) + ".bin");
+    std::vector<gls::Mesh> meshes;
+    for (auto shape : {gls::SynthShape::cylinder, gls::SynthShape::plate, gls::SynthShape::torus})
+        meshes.push_back(synthetic(shape, 45000).noisy);
+    // A hub (vertex 1, 200 faces) of which only the first face holds a sample (vertex 0; every
+    // other vertex of the fan is odd, and the stride is 2): the faces kept for it are the ones
+    // counted for it, and with one fewer the fits would cross it.
+    gls::Mesh fan;
+    fan.positions.assign(3 * 45000, 0.0);
+    auto place = [&fan](std::uint32_t v, double angle, double radius) {
+        fan.positions[3 * v] = radius * std::cos(angle);
+        fan.positions[3 * v + 1] = radius * std::sin(angle);
+        fan.positions[3 * v + 2] = 0.01 * std::sin(7 * angle);
+    };
+    place(0, -0.02, 1.2);
+    for (std::uint32_t k = 0; k <= 200; ++k) place(3 + 2 * k, 0.03 * k, 1.0);
+    fan.face_offsets.push_back(0);
+    for (std::uint32_t k = 0; k <= 200; ++k) {
+        fan.face_indices.insert(fan.face_indices.end(), {1, k == 0 ? 0u : 1 + 2 * k, 3 + 2 * k});
+        fan.face_offsets.push_back(fan.face_indices.size());
+    }
+    meshes.push_back(fan);
+    std::uint64_t hubs_beside_samples = 0;
+    for (std::size_t shape = 0; shape < meshes.size(); ++shape) {
+        const gls::Mesh& mesh = meshes[shape];
+        const std::uint64_t n = mesh.vertex_count(), stride = gls::noise_sample_stride(n);
+        ASSERT_GT(stride, 1u);
+        const gls::VertexFaces incidence = gls::vertex_faces(mesh);
+        auto corners = [&mesh](std::uint64_t f) { return &mesh.face_indices[mesh.face_offsets[f]]; };
+        auto count = [&mesh](std::uint64_t f) {
+            return static_cast<std::uint32_t>(mesh.face_offsets[f + 1] - mesh.face_offsets[f]);
+        };
+        for (std::uint64_t v = 0; v < n; ++v) {
+            const std::uint64_t begin = incidence.offsets[v], end = incidence.offsets[v + 1];
+            if (v % stride == 0 || end - begin <= gls::noise_crossed_faces) continue;
+            bool beside = false;
+            for (std::uint64_t k = begin; k < end; ++k)
+                for (std::uint32_t c = 0; c < count(incidence.faces[k]); ++c)
+                    beside = beside || corners(incidence.faces[k])[c] % stride == 0;
+            hubs_beside_samples += beside;
+        }
+        gls::stream_detail::NoiseSampler sampler(n);
+        for (std::uint64_t f = 0; f < mesh.face_count(); ++f) sampler.read_face(corners(f), count(f));
+        sampler.end_of_read();
+        for (std::uint64_t f = 0; f < mesh.face_count(); ++f) sampler.route_face(corners(f), count(f));
+        std::ofstream(file, std::ios::binary)
+            .write(reinterpret_cast<const char*>(mesh.positions.data()),
+                   static_cast<std::streamsize>(mesh.positions.size() * sizeof(double)));
+        const auto residuals = sampler.residuals(file.string(), 1 << 16);
+        std::size_t k = 0, mismatches = 0;
+        for (std::uint32_t v = 0; v < n; v += static_cast<std::uint32_t>(stride)) {
+            if (incidence.offsets[v + 1] == incidence.offsets[v]) continue;
+            ASSERT_LT(k, residuals.size());
+            ASSERT_EQ(residuals[k].first, v);
+            const double expected = gls::noise_residual(mesh, incidence, v), found = residuals[k++].second;
+            mismatches += !(found == expected || (std::isnan(found) && std::isnan(expected)));
+        }
+        EXPECT_EQ(k, residuals.size());
+        EXPECT_EQ(mismatches, 0u) << "mesh " << shape << ", of " << k << " samples";
+    }
+    std::filesystem::remove(file);
+    EXPECT_GT(hubs_beside_samples, 1u);
+}
 
 // In-core = out-of-core with absurdly small buffers: a 64 KiB budget makes every cache one
 // block, every bucket buffer 4 KiB, and the blend and normal passes run over hundreds of

@@ -7,6 +7,7 @@
 #include <exception>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "../../core/geometry.h"
@@ -66,10 +67,61 @@ struct InputScan {
     double mean_edge() const { return sides.count ? sides.sum / static_cast<double>(sides.count) : 0.0; }
 };
 
+/// The noise estimate's sample, gathered while the read and route passes stream the faces, so
+/// that no patch is loaded for it: the samples of estimate_noise() (every
+/// noise_sample_stride()-th vertex), the faces of their 2-rings, and from those the estimate.
+/// Holds a bit per vertex and the kept faces: about 24 faces per sample on a scan (a CAD fan's
+/// hub at most noise_crossed_faces + 1 unless sampled itself), a few MB whatever the scan's size.
+class NoiseSampler {
+public:
+    NoiseSampler() = default;
+    /// For a scan of `vertices` vertices (its header's count: nothing is allocated for it yet).
+    explicit NoiseSampler(std::uint64_t vertices);
+    /// Read pass, each face: its corners are the first ring if one of them is a sample.
+    void read_face(const std::uint32_t* corners, std::uint32_t count);
+    /// After the read pass (the vertex count checked): the first ring listed and marked.
+    void end_of_read();
+    /// Route pass, each face: kept if it holds a sample, or a first-ring vertex whose faces the
+    /// fits may cross.
+    void route_face(const std::uint32_t* corners, std::uint32_t count);
+    /// After the route pass: noise_residual() of each sample that has a face, as (vertex,
+    /// residual) in vertex order, from the kept faces, their corners read from `positions`
+    /// (positions.bin, through a cache of `cache_bytes`).
+    std::vector<std::pair<std::uint32_t, double>> residuals(const std::string& positions,
+                                                            std::uint64_t cache_bytes) const;
+    /// The estimate from residuals(); `sides` for its unit h.
+    NoiseEstimate estimate(const std::string& positions, const SideLengths& sides, std::uint64_t cache_bytes) const;
+
+private:
+    // A set of vertices as a bit each, and each word's count of the bits before it: a member's
+    // rank is its index among the members, in vertex order.
+    struct RankedVertices {
+        std::vector<std::uint64_t> words;
+        std::vector<std::uint32_t> before;
+        std::uint32_t size = 0;
+        RankedVertices() = default;
+        RankedVertices(std::uint64_t vertices, const std::vector<std::uint32_t>& kept);
+        bool has(std::uint32_t v) const { return words[v >> 6] >> (v & 63) & 1; }
+        std::uint32_t rank(std::uint32_t v) const {
+            return before[v >> 6] + static_cast<std::uint32_t>(
+                                        __builtin_popcountll(words[v >> 6] & ((std::uint64_t{1} << (v & 63)) - 1)));
+        }
+    };
+    // v % stride_ == 0 with a multiplication (Lemire et al. 2019, "Faster remainder by direct
+    // computation"): a division per corner would cost a tenth of the read pass.
+    bool sampled(std::uint32_t v) const { return std::uint64_t{v} * multiplier_ <= multiplier_ - 1; }
+    std::uint64_t vertices_ = 0, stride_ = 1, multiplier_ = 0;
+    std::vector<std::uint32_t> first_ring_records_;  // read pass: the corners of the samples' faces
+    RankedVertices first_ring_;
+    std::vector<std::uint32_t> first_ring_faces_;  // by rank: faces kept so far
+    std::vector<std::uint32_t> kept_;              // corner count, then the corners (global ids), per face
+};
+
 /// read: positions.bin (3 doubles per vertex), flags.bin (if any vertex is constrained), the
-/// bounding box and edge lengths (corners looked up in a block cache). Spools a pipe first.
+/// bounding box and edge lengths (corners looked up in a block cache); each face to `noise`.
+/// Spools a pipe first.
 InputScan read_pass(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
-                    const WorkBudget& budget, StreamReport& report);
+                    const WorkBudget& budget, NoiseSampler& noise, StreamReport& report);
 
 /// partition: voxel counts of positions.bin, recursive bisection into patches, halo lists;
 /// checks the disk holds what routing and solving will write. `staged` as partition_work's.
@@ -77,14 +129,10 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
                                 Settings& settings, const WorkBudget& budget, StreamReport& report, bool staged);
 
 /// route: every vertex to every patch whose halo may hold it (patches/P.vtx), then the
-/// input's faces likewise (patches/P.fac, a second read of the input: cheaper than spilling).
+/// input's faces likewise (patches/P.fac, a second read of the input: cheaper than spilling),
+/// each face to `noise`. Leaves positions.bin for the noise estimate.
 void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartition& partition, const Settings& settings,
-                const WorkBudget& budget, const StreamOptions& options);
-
-/// noise: the residuals of the sampled core vertices of every patch from local fits, merged
-/// into the scan's noise estimate (the same sample and fits as estimate_noise() in core).
-NoiseEstimate noise_pass(const WorkDirectory& work, const Settings& settings, const InputScan& scan,
-                         const StreamOptions& options, StreamReport& report);
+                const WorkBudget& budget, const StreamOptions& options, NoiseSampler& noise);
 
 /// boundary: sides used by one face, found at their smaller end's home patch, and the curves
 /// solved as one small system (they are O(sqrt n)).
