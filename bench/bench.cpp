@@ -115,6 +115,7 @@ std::vector<T> list(const std::string& text, T (*parse)(const std::string&)) {
 
 int main(int argc, char** argv) {
     gls::reexec_with_huge_pages(argv);
+    gls::tune_allocator();  // as gls itself runs
     if (argc == 9 && std::string(argv[1]) == "--child") {
         const Run run{argv[2], std::strtod(argv[3], nullptr), std::atoi(argv[4]), std::strtoull(argv[5], nullptr, 10),
                       std::strtoull(argv[6], nullptr, 10)};

@@ -5,6 +5,7 @@
 // touch enough memory to repay a second start of the process (about 0.1 s here).
 #pragma once
 
+#include <malloc.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -30,6 +31,18 @@ inline bool wants_huge_pages(int argc, char** argv, std::uint64_t min_input_byte
             return true;
     }
     return false;
+}
+
+/// The allocator's settings for gls's way of using memory; before any thread starts.
+/// - Patches allocate and free buffers of the same sizes over and over: freed memory stays in
+///   the heap, since touching fresh pages costs more here than the solve's own passes.
+/// - One arena for every thread: the threads' own arenas get no huge pages, so out of core,
+///   where each thread solves its own patches, a 1M torus took 37,000 page faults against
+///   1,500 (1.83 s against 1.60 s, medians of 5 alternating; in core 1.11 s either way).
+inline void tune_allocator() {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+    mallopt(M_ARENA_MAX, 1);
 }
 
 inline void reexec_with_huge_pages(char** argv) {

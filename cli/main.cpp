@@ -1,6 +1,5 @@
 // gls command-line tool: a thin layer over the run layer (run/run.h) and the tools. Each
 // command declares its options once, in a table that parses them and prints --help.
-#include <malloc.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -874,6 +873,7 @@ int run_command(int argc, char** argv, const gls::MpiSession& mpi) {
 
 int main(int argc, char** argv) {
     if (gls::wants_huge_pages(argc, argv)) gls::reexec_with_huge_pages(argv);
+    gls::tune_allocator();
     std::unique_ptr<const gls::MpiSession> session;
     try {
         session = std::make_unique<const gls::MpiSession>(argc, argv);
@@ -882,10 +882,6 @@ int main(int argc, char** argv) {
         return 1;
     }
     const gls::MpiSession& mpi = *session;
-    // Patches allocate and free buffers of the same sizes over and over: keep freed memory in
-    // the heap, since touching fresh pages costs more here than the solve's own passes.
-    mallopt(M_MMAP_THRESHOLD, 32 << 20);
-    mallopt(M_TRIM_THRESHOLD, 256 << 20);
     gls::remove_temporaries_on_signals();
     try {
         const int status = run_command(argc, argv, mpi);
