@@ -249,8 +249,8 @@ TEST(Stream, TheNoiseSampleGivesEachResidualTheWholeMeshsBits) {
     // other vertex of the fan is odd, and the stride is 2): the faces kept for it are the ones
     // counted for it, and with one fewer the fits would cross it.
     gls::Mesh fan;
-    fan.positions.assign(3 * 45000, 0.0);
-    auto place = [&fan](std::uint32_t v, double angle, double radius) {
+    fan.positions.assign(std::size_t{3} * 45000, 0.0);
+    auto place = [&fan](std::size_t v, double angle, double radius) {
         fan.positions[3 * v] = radius * std::cos(angle);
         fan.positions[3 * v + 1] = radius * std::sin(angle);
         fan.positions[3 * v + 2] = 0.01 * std::sin(7 * angle);
