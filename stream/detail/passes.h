@@ -70,8 +70,10 @@ struct InputScan {
 /// The noise estimate's sample, gathered while the read and route passes stream the faces, so
 /// that no patch is loaded for it: the samples of estimate_noise() (every
 /// noise_sample_stride()-th vertex), the faces of their 2-rings, and from those the estimate.
-/// Holds a bit per vertex and the kept faces: about 24 faces per sample on a scan (a CAD fan's
-/// hub at most noise_crossed_faces + 1 unless sampled itself), a few MB whatever the scan's size.
+/// Holds 1.5 bits per vertex (a set and its words' ranks; twice that while fitting: 38 MB at
+/// 100M vertices) and the kept faces: about 24 per sample on a scan, a few MB whatever its size. A
+/// hub of a CAD fan keeps noise_crossed_faces + 1, unless it is a sample itself: then every
+/// face of its fan and of their corners is kept, as the fits read them in core.
 class NoiseSampler {
 public:
     NoiseSampler() = default;
