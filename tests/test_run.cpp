@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/geometry.h"
+#include "face_elements.h"
 #include "io/mesh_formats.h"
 #include "io/ply.h"
 #include "meshes.h"
@@ -205,29 +206,52 @@ TEST(CadParts, AreClosedOrientedAndMostlyThinTriangles) {
 }  // namespace
 
 // Out of core the noise estimate loads no patch: the read and route passes keep the faces of
-// the samples' 2-rings. Above 20,000 vertices only every k-th vertex is a sample, so a fan's
-// hub may sit beside samples without being one; the route pass keeps noise_crossed_faces + 1 of
-// its faces, which is enough for the fits not to cross it, and the estimate is the in-core one.
-TEST_F(RunLayer, TheNoiseEstimateOutOfCoreHasTheInCoreBitsOnFansToo) {
+// the samples' 2-rings. Above 40,000 vertices only every k-th vertex is a sample, so a fan's hub
+// may sit beside samples without being one (the route pass keeps noise_crossed_faces + 1 of its
+// faces, enough for the fits not to cross it); strips, polygons and faces listed before the
+// vertices reach the passes through other decoders. The estimate is the in-core one, bit for bit.
+TEST_F(RunLayer, TheNoiseEstimateOutOfCoreHasTheInCoreBitsOnFansStripsAndPolygons) {
+    std::vector<std::string> files;
     for (const gls::SynthShape shape : {gls::SynthShape::cylinder, gls::SynthShape::plate, gls::SynthShape::torus}) {
         gls::SynthOptions synth;
         synth.shape = shape;
         synth.vertices = 45000;
         synth.noise = 0.3;
-        gls::write_synthetic(synth, path("scan.ply"), "");
+        files.push_back("shape" + std::to_string(static_cast<int>(shape)) + ".ply");
+        gls::write_synthetic(synth, path(files.back()), "");
+    }
+    const int side = 220;
+    std::ofstream(path("strips.ply")) << face_elements::strips_file(side, side);
+    files.push_back("strips.ply");
+    std::string quads, vertices = face_elements::vertex_lines(side, side, 0);
+    for (int r = 0; r + 1 < side; ++r)
+        for (int c = 0; c + 1 < side; ++c)
+            quads += "4 " + std::to_string(r * side + c) + ' ' + std::to_string(r * side + c + 1) + ' ' +
+                     std::to_string((r + 1) * side + c + 1) + ' ' + std::to_string((r + 1) * side + c) + '\n';
+    const std::string face_element =
+        "element face " + std::to_string((side - 1) * (side - 1)) + "\nproperty list uchar int vertex_indices\n";
+    std::ofstream(path("quads.ply")) << face_elements::header("ascii", side * side, face_element) << vertices << quads;
+    files.push_back("quads.ply");
+    std::ofstream(path("faces-first.ply")) << "ply\nformat ascii 1.0\n"
+                                           << face_element << "element vertex " << side * side
+                                           << "\nproperty float x\nproperty float y\nproperty float z\n"
+                                           << "end_header\n"
+                                           << quads << vertices;
+    files.push_back("faces-first.ply");
+    for (const std::string& file : files) {
         gls::RunOptions options;
         // What the estimate does not read, for time (a fan's noise means little, and so its lambda).
         options.patches.smooth.smooth_fan_rims = false;
         options.patches.smooth.smooth_boundaries = false;
         options.lambda_rule = gls::LambdaRule::given;
-        const gls::RunReport in_core = gls::smooth_file(path("scan.ply"), path("a.ply"), options);
+        const gls::RunReport in_core = gls::smooth_file(path(file), path("a.ply"), options);
         options.mode = gls::RunMode::out_of_core;
         options.patches.patch_vertices = 5000;
-        const gls::RunReport streamed = gls::smooth_file(path("scan.ply"), path("b.ply"), options);
-        EXPECT_GT(gls::noise_sample_stride(in_core.vertices), 1u);
+        const gls::RunReport streamed = gls::smooth_file(path(file), path("b.ply"), options);
+        EXPECT_GT(gls::noise_sample_stride(in_core.vertices), 1u) << file;
         EXPECT_TRUE(streamed.out_of_core);
-        EXPECT_GT(in_core.noise_h, 0.0);
-        EXPECT_EQ(in_core.noise_h, streamed.noise_h) << "shape " << static_cast<int>(shape);
+        EXPECT_GT(in_core.noise_h, 0.0) << file;
+        EXPECT_EQ(in_core.noise_h, streamed.noise_h) << file;
     }
 }
 
