@@ -114,7 +114,7 @@ Manifest partition_work(const std::string& input_path, const WorkDirectory& work
     route_pass(scan, work, partition, manifest.settings, budget, options, noise);
     report.partition_seconds += seconds_since(route_start);
     const auto noise_start = std::chrono::steady_clock::now();
-    manifest.noise_h = noise.estimate(work.file("positions.bin"), scan.sides, budget.position_cache()).sigma_h();
+    manifest.noise_h = noise.estimate(work.file("positions.bin"), scan.sides).sigma_h();
     work.discard("positions.bin");
     report.boundary_seconds += seconds_since(noise_start);
     if (manifest.settings.lambda_from_noise)

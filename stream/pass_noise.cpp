@@ -56,8 +56,7 @@ void NoiseSampler::route_face(const std::uint32_t* corners, std::uint32_t count)
     kept_.insert(kept_.end(), corners, corners + count);
 }
 
-std::vector<std::pair<std::uint32_t, double>> NoiseSampler::residuals(const std::string& positions,
-                                                                      std::uint64_t cache_bytes) const {
+std::vector<std::pair<std::uint32_t, double>> NoiseSampler::residuals(const std::string& positions) const {
     // The small mesh: the kept faces over their corners, numbered in vertex order.
     const RankedVertices corners(vertices_, kept_);
     std::vector<std::uint32_t> ids;
@@ -68,7 +67,9 @@ std::vector<std::pair<std::uint32_t, double>> NoiseSampler::residuals(const std:
     Mesh mesh;
     mesh.positions.resize(3 * ids.size());
     if (!ids.empty()) {
-        PositionCache cache(positions, vertices_, cache_bytes);
+        // The corners are read in ascending order, each block once: a few blocks suffice (the
+        // budget's eighth, a 480 MB cache at 20M vertices, took 0.5-0.7 s to touch).
+        PositionCache cache(positions, vertices_, 1u << 20);
         for (std::size_t i = 0; i < ids.size(); ++i) std::copy_n(cache.get(ids[i]), 3, &mesh.positions[3 * i]);
     }
     mesh.face_offsets.push_back(0);
@@ -93,11 +94,10 @@ std::vector<std::pair<std::uint32_t, double>> NoiseSampler::residuals(const std:
     return residuals;
 }
 
-NoiseEstimate NoiseSampler::estimate(const std::string& positions, const SideLengths& sides,
-                                     std::uint64_t cache_bytes) const {
+NoiseEstimate NoiseSampler::estimate(const std::string& positions, const SideLengths& sides) const {
     // A sample without faces gives NaN in core, which noise_from_residuals() skips.
     std::vector<double> values;
-    for (const auto& sample : residuals(positions, cache_bytes)) values.push_back(sample.second);
+    for (const auto& sample : residuals(positions)) values.push_back(sample.second);
     NoiseEstimate estimate;
     estimate.sigma = noise_from_residuals(std::move(values));
     estimate.h = sides.denoised_mean(estimate.sigma);

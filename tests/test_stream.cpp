@@ -289,7 +289,7 @@ TEST(Stream, TheNoiseSampleGivesEachResidualTheWholeMeshsBits) {
         std::ofstream(file, std::ios::binary)
             .write(reinterpret_cast<const char*>(mesh.positions.data()),
                    static_cast<std::streamsize>(mesh.positions.size() * sizeof(double)));
-        const auto residuals = sampler.residuals(file.string(), 1 << 16);
+        const auto residuals = sampler.residuals(file.string());
         std::size_t k = 0, mismatches = 0;
         for (std::uint32_t v = 0; v < n; v += static_cast<std::uint32_t>(stride)) {
             if (incidence.offsets[v + 1] == incidence.offsets[v]) continue;

@@ -88,11 +88,10 @@ public:
     void route_face(const std::uint32_t* corners, std::uint32_t count);
     /// After the route pass: noise_residual() of each sample that has a face, as (vertex,
     /// residual) in vertex order, from the kept faces, their corners read from `positions`
-    /// (positions.bin, through a cache of `cache_bytes`).
-    std::vector<std::pair<std::uint32_t, double>> residuals(const std::string& positions,
-                                                            std::uint64_t cache_bytes) const;
+    /// (positions.bin).
+    std::vector<std::pair<std::uint32_t, double>> residuals(const std::string& positions) const;
     /// The estimate from residuals(); `sides` for its unit h.
-    NoiseEstimate estimate(const std::string& positions, const SideLengths& sides, std::uint64_t cache_bytes) const;
+    NoiseEstimate estimate(const std::string& positions, const SideLengths& sides) const;
 
 private:
     // A set of vertices as a bit each, and each word's count of the bits before it: a member's
