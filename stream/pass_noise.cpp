@@ -21,7 +21,7 @@ NoiseSampler::RankedVertices::RankedVertices(std::uint64_t vertices, const std::
 }
 
 NoiseSampler::NoiseSampler(std::uint64_t vertices)
-    : vertices_(vertices), stride_(noise_sample_stride(vertices)), multiplier_(~std::uint64_t{0} / stride_ + 1) {}
+    : vertices_(vertices), multiplier_(~std::uint64_t{0} / noise_sample_stride(vertices) + 1) {}
 
 void NoiseSampler::read_face(const std::uint32_t* corners, std::uint32_t count) {
     if (std::none_of(corners, corners + count, [this](std::uint32_t v) { return sampled(v); })) return;

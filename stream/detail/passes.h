@@ -108,10 +108,11 @@ private:
                                         __builtin_popcountll(words[v >> 6] & ((std::uint64_t{1} << (v & 63)) - 1)));
         }
     };
-    // v % stride_ == 0 with a multiplication (Lemire et al. 2019, "Faster remainder by direct
-    // computation"): a division per corner would cost a tenth of the read pass.
+    // v % noise_sample_stride() == 0 with a multiplication by ceil(2^64 / stride) (Lemire et al.
+    // 2019, "Faster remainder by direct computation"): a division per corner would cost a tenth
+    // of the read pass.
     bool sampled(std::uint32_t v) const { return std::uint64_t{v} * multiplier_ <= multiplier_ - 1; }
-    std::uint64_t vertices_ = 0, stride_ = 1, multiplier_ = 0;
+    std::uint64_t vertices_ = 0, multiplier_ = 0;    // multiplier 0: stride 1, every vertex
     std::vector<std::uint32_t> first_ring_records_;  // read pass: the corners of the samples' faces
     RankedVertices first_ring_;
     std::vector<std::uint32_t> first_ring_faces_;  // by rank: faces kept so far
