@@ -92,7 +92,7 @@ gls_module(cholmod solve/direct_cholmod.cpp)
 target_link_libraries(gls_module_cholmod PRIVATE Eigen3::Eigen gls_deps::cholmod)
 
 # core: the mesh arrays and errors every stage exchanges, small geometry, module loading.
-gls_library(core core/geometry.cpp core/module.cpp)
+gls_library(core core/geometry.cpp core/module.cpp core/pages.cpp)
 target_link_libraries(gls_core PUBLIC ${CMAKE_DL_LIBS} OpenMP::OpenMP_CXX)
 # A program built against the installed package finds the modules through its run path.
 target_link_options(gls_core INTERFACE $<INSTALL_INTERFACE:-Wl,-rpath,$<INSTALL_PREFIX>/${CMAKE_INSTALL_LIBDIR}/gls>)
@@ -194,7 +194,7 @@ endif()
 
 # Fuzzing the PLY reader: clang only, see tests/fuzz/README.
 if(GLS_FUZZ)
-  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp core/geometry.cpp io/ply.cpp io/ply_header.cpp io/ply_decode.cpp
+  add_executable(fuzz_ply tests/fuzz/fuzz_ply.cpp core/geometry.cpp core/pages.cpp io/ply.cpp io/ply_header.cpp io/ply_decode.cpp
     io/ply_encode.cpp io/ply_mesh.cpp io/files.cpp)
   target_include_directories(fuzz_ply PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(fuzz_ply PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)

@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "error.h"
+#include "pages.h"
 
 namespace gls {
 
@@ -119,10 +120,10 @@ VertexFaces vertex_faces(const Mesh& mesh, const std::vector<std::uint8_t>* list
     auto is_listed = [listed](std::uint32_t v) { return !listed || (*listed)[v]; };
     VertexFaces incidence;
     std::vector<std::uint64_t>& offsets = incidence.offsets;
-    offsets.assign(n + 1, 0);
+    resize_populated(offsets, n + 1);
     for (std::uint32_t v : mesh.face_indices) offsets[v + 1] += is_listed(v);
     std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
-    incidence.faces.resize(offsets[n]);
+    resize_populated(incidence.faces, offsets[n]);
     std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
     for (std::uint64_t f = 0; f < mesh.face_count(); ++f)
         for (std::uint64_t c = mesh.face_offsets[f]; c < mesh.face_offsets[f + 1]; ++c)

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "../core/geometry.h"
+#include "../core/pages.h"
 #include "detail/ply_detail.h"
 
 namespace gls {
@@ -89,7 +90,7 @@ void append_positions(const PlyElement& vertices, const std::string& name, std::
     }
     const std::uint64_t n = vertices.count;
     const std::size_t old = positions.size();
-    positions.resize(old + 3 * n);
+    resize_populated(positions, old + 3 * n);
     double* out = positions.data() + old;
     if (!vertices.has_lists()) {
         const auto offsets = property_offsets(vertices);
@@ -237,7 +238,7 @@ void append_faces(const PlyElement& faces, const std::string& name, std::uint64_
     const bool wide = type == PlyType::int32 || type == PlyType::uint32;
     // Sized for triangles up front, grown only for larger polygons, trimmed at the end.
     std::size_t at = mesh.face_indices.size();
-    mesh.face_indices.resize(at + 3 * faces.count);
+    resize_populated(mesh.face_indices, at + 3 * faces.count);
     for_each_index_list(faces, list, [&](std::uint64_t f, const std::uint8_t* items, std::int64_t corners) {
         if (corners < 3)
             throw InputError(name + ": face " + std::to_string(first + f) + " has " + std::to_string(corners) +

@@ -11,6 +11,7 @@
 #include <omp.h>
 #include <utility>
 
+#include "../core/pages.h"
 #include "gls.h"
 #include "internal.h"
 
@@ -100,14 +101,14 @@ Adjacency build_adjacency(const Mesh& mesh) {
     const std::uint64_t n = mesh.vertex_count();
     Adjacency adjacency;
     std::vector<std::uint64_t>& offsets = adjacency.offsets;
-    offsets.assign(n + 1, 0);
+    resize_populated(offsets, n + 1);
     for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {
         ++offsets[a + 1];
         ++offsets[b + 1];
     });
     std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
     std::vector<std::uint32_t>& neighbours = adjacency.neighbours;
-    neighbours.resize(offsets[n]);
+    resize_populated(neighbours, offsets[n]);
     {
         std::vector<std::uint64_t> cursor(offsets.begin(), offsets.end() - 1);
         for_each_side(mesh, [&](std::uint32_t a, std::uint32_t b) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 
+#include "../core/pages.h"
 #include "gls.h"
 
 namespace gls {
@@ -77,9 +78,9 @@ public:
           fixed_(fixed),
           preconditioner_(preconditioner),
           n_(static_cast<std::int64_t>(op.rows())),
-          r_(3 * n_),
-          p_(3 * n_),
-          q_(3 * n_) {
+          r_(populated<double>(3 * n_)),
+          p_(populated<double>(3 * n_)),
+          q_(populated<double>(3 * n_)) {
         inverse_diagonal_ = op.diagonal();
         for (std::int64_t i = 0; i < n_; ++i)
             inverse_diagonal_[i] = is_free(i) && inverse_diagonal_[i] > 0 ? 1.0 / inverse_diagonal_[i] : 0.0;
@@ -90,7 +91,7 @@ public:
             for (std::int64_t i = 0; i < n_; ++i) invert_block(&inverse_blocks_[9 * i], inverse_diagonal_[i]);
         }
         // Scalar Jacobi forms z = D^-1 r where it is used, without storing it.
-        if (!is_scalar_jacobi()) z_.resize(3 * n_);
+        if (!is_scalar_jacobi()) resize_populated(z_, 3 * n_);
     }
 
     // |b_U - M_UK x_K|: the norm of the right-hand side with the fixed vertices eliminated.

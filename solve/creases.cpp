@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "core/geometry.h"
+#include "core/pages.h"
 #include "gls.h"
 
 namespace gls {
@@ -59,7 +60,7 @@ void face_ring(const Mesh& mesh, const VertexFaces& incidence, std::uint32_t f, 
 FaceRings face_rings(const Mesh& mesh, const VertexFaces& incidence) {
     FaceRings rings;
     const auto m = static_cast<std::int64_t>(mesh.face_count());
-    rings.offsets.assign(static_cast<std::uint64_t>(m) + 1, 0);
+    resize_populated(rings.offsets, static_cast<std::uint64_t>(m) + 1);
 #pragma omp parallel
     {
         std::vector<std::uint32_t> list;
@@ -70,7 +71,7 @@ FaceRings face_rings(const Mesh& mesh, const VertexFaces& incidence) {
         }
     }
     for (std::int64_t f = 0; f < m; ++f) rings.offsets[f + 1] += rings.offsets[f];
-    rings.faces.resize(rings.offsets[m]);
+    resize_populated(rings.faces, rings.offsets[m]);
 #pragma omp parallel
     {
         std::vector<std::uint32_t> list;
@@ -90,9 +91,9 @@ struct FaceGeometry {
 FaceGeometry face_geometry(const Mesh& mesh) {
     const std::uint64_t m = mesh.face_count();
     FaceGeometry g;
-    g.normals.assign(3 * m, 0.0);
-    g.centroids.assign(3 * m, 0.0);
-    g.areas.assign(m, 0.0);
+    resize_populated(g.normals, 3 * m);
+    resize_populated(g.centroids, 3 * m);
+    resize_populated(g.areas, m);
 #pragma omp parallel
     {
         std::vector<const double*> corners;
@@ -240,7 +241,7 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
     // Spatial weights A_g W_s(|c_f - c_g|) do not change between iterations; sigma_s is the
     // face's own mean distance to its ring's centroids (Zheng et al. use the mesh's mean, which
     // a patch cannot know; the local one gives a patch the whole mesh's bits).
-    std::vector<float> spatial(rings.faces.size());
+    std::vector<float> spatial = populated<float>(rings.faces.size());
 #pragma omp parallel for schedule(dynamic, 1024)
     for (std::int64_t f = 0; f < static_cast<std::int64_t>(m); ++f) {
         const double* cf = &geometry.centroids[3 * f];
@@ -277,9 +278,11 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         const auto i = static_cast<std::size_t>(x);
         return table[i] + (x - static_cast<float>(i)) * (table[i + 1] - table[i]);
     };
-    std::vector<float> normals(geometry.normals.begin(), geometry.normals.end()), next(3 * m);
+    std::vector<float> normals = populated<float>(3 * m), next = populated<float>(3 * m);
+    std::copy(geometry.normals.begin(), geometry.normals.end(), normals.begin());
     const int guided = guided_iterations(options);
-    std::vector<float> guides(guided > 0 ? 3 * m : 0), means(guides.size()), spread(guided > 0 ? m : 0);
+    std::vector<float> guides = populated<float>(guided > 0 ? 3 * m : 0), means = populated<float>(guides.size()),
+                       spread = populated<float>(guided > 0 ? m : 0);
     for (int iteration = 0; iteration < options.filter_iterations; ++iteration) {
         // The filter is most of the detection's time: the loop reads restrict locals and
         // normalises inline.
@@ -307,7 +310,8 @@ std::vector<double> filter_normals(const FaceGeometry& geometry, const FaceRings
         }
         normals.swap(next);
     }
-    std::vector<double> filtered(normals.begin(), normals.end());
+    std::vector<double> filtered = populated<double>(normals.size());
+    std::copy(normals.begin(), normals.end(), filtered.begin());
     // Unit length in double precision: the crease and trust tests compare dot products of
     // them with cosines.
     normalize_normals(filtered.data(), m);

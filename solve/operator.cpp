@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "../core/pages.h"
 #include "gls.h"
 #include "internal.h"
 
@@ -74,7 +75,8 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
 void NormalOperator::add_crease_rows(const Creases& creases, double normal_weight, double trusted_weight) {
     creases_ = &creases;
     const std::uint64_t n = rows(), m = mesh_.face_count();
-    face_mu2_.assign(m, 0.0);
+    face_mu2_.clear();
+    resize_populated(face_mu2_, m);
     std::vector<std::uint8_t> on_crease(n, 0);
     for (const std::uint32_t v : creases.sides) on_crease[v] = 1;
     for (std::uint64_t f = 0; f < m; ++f) {
@@ -87,7 +89,8 @@ void NormalOperator::add_crease_rows(const Creases& creases, double normal_weigh
     if (incidence_.offsets.empty()) incidence_ = vertex_faces(mesh_);
     // The product's walk: mu n_f per face, and per vertex the two other ends of its sides in
     // each face with rows, so that it neither searches corners nor reads faces.
-    scaled_normals_.assign(3 * m, 0.0);
+    scaled_normals_.clear();
+    resize_populated(scaled_normals_, 3 * m);
     for (std::uint64_t f = 0; f < m; ++f)
         for (std::uint64_t d = 0; d < 3; ++d)
             scaled_normals_[3 * f + d] = std::sqrt(face_mu2_[f]) * creases.face_normals[3 * f + d];
@@ -244,8 +247,8 @@ void NormalOperator::product(const double* __restrict p, double* __restrict y, d
 void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y,
                            std::vector<double>* block_dots) const {
     const std::uint64_t n = rows();
-    scratch_.resize(3 * n);
-    y.resize(3 * n);
+    resize_populated(scratch_, 3 * n);
+    resize_populated(y, 3 * n);
     double* dots = nullptr;
     if (block_dots) {
         block_dots->resize(3 * ((n + product_block_rows - 1) / product_block_rows));
@@ -260,7 +263,7 @@ void NormalOperator::apply(const std::vector<double>& p, std::vector<double>& y,
 
 std::vector<double> NormalOperator::diagonal() const {
     const auto n = static_cast<std::int64_t>(rows());
-    std::vector<double> d(n);
+    std::vector<double> d = populated<double>(n);
 #pragma omp parallel for schedule(dynamic, 2048)
     for (std::int64_t a = 0; a < n; ++a) {
         const std::uint64_t begin = adjacency_.offsets[a], end = adjacency_.offsets[a + 1];
@@ -291,7 +294,7 @@ std::vector<double> NormalOperator::diagonal() const {
 std::vector<double> NormalOperator::diagonal_blocks() const {
     const auto n = static_cast<std::int64_t>(rows());
     const std::vector<double> d = diagonal();
-    std::vector<double> blocks(9 * n, 0.0);
+    std::vector<double> blocks = populated<double>(9 * n);
 #pragma omp parallel for schedule(dynamic, 2048)
     for (std::int64_t a = 0; a < n; ++a) {
         double* block = &blocks[9 * a];
@@ -313,7 +316,7 @@ std::vector<double> NormalOperator::diagonal_blocks() const {
 
 std::vector<double> NormalOperator::data_term(const std::vector<double>& data) const {
     const auto n = static_cast<std::int64_t>(rows());
-    std::vector<double> b(3 * n);
+    std::vector<double> b = populated<double>(3 * n);
 #pragma omp parallel for schedule(dynamic, 2048)
     for (std::int64_t a = 0; a < n; ++a) {
         double z[3];

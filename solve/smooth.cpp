@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "core/geometry.h"
+#include "core/pages.h"
 #include "gls.h"
 #include "internal.h"
 
@@ -166,7 +167,7 @@ SmoothResult solve_surface(const Mesh& mesh, const Adjacency& adjacency, const C
         }
     const std::vector<double>& held_at =
         constraints.fixed_positions.empty() ? mesh.positions : constraints.fixed_positions;
-    std::vector<double> centred(3 * n), fixed_values(3 * n);
+    std::vector<double> centred = populated<double>(3 * n), fixed_values = populated<double>(3 * n);
     std::vector<std::uint8_t> fixed(n, 0);
     for (std::uint64_t v = 0; v < n; ++v) {
         fixed[v] = !constraints.fixed.empty() && constraints.fixed[v];

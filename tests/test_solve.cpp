@@ -10,6 +10,7 @@
 #include <random>
 
 #include "core/geometry.h"
+#include "core/pages.h"
 #include "meshes.h"
 #include "solve/gls.h"
 #include "tools/compare.h"
@@ -106,6 +107,23 @@ std::vector<double> dense_reference(const Mesh& mesh, const std::vector<std::uin
         if (unknown[v] >= 0)
             for (int c = 0; c < 3; ++c) out[3 * v + c] = solution(unknown[v], c);
     return out;
+}
+
+// Buffers grown by every thread (over the 8 MiB below which populate_pages() leaves pages to
+// the first write) hold what std::vector's own resize would: old elements, then zeros.
+TEST(Core, PopulatedBuffersHoldTheirElementsThenZeros) {
+    std::vector<double> v = {1.5, -2.0, 3.25};
+    gls::resize_populated(v, 3u << 20);
+    ASSERT_EQ(v.size(), 3u << 20);
+    EXPECT_EQ(v[0], 1.5);
+    EXPECT_EQ(v[1], -2.0);
+    EXPECT_EQ(v[2], 3.25);
+    EXPECT_TRUE(std::all_of(v.begin() + 3, v.end(), [](double x) { return x == 0.0; }));
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<double>(i);
+    gls::populate_pages(v.data() + 1, (v.size() - 2) * sizeof(double));  // unaligned: not its edge pages
+    for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(v[i], static_cast<double>(i));
+    const std::vector<std::uint32_t> small = gls::populated<std::uint32_t>(5);
+    EXPECT_EQ(small, std::vector<std::uint32_t>(5, 0));
 }
 
 TEST(Gls, SingleTriangleShrinksToItsBarycenterByTheClosedForm) {
