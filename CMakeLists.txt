@@ -115,7 +115,8 @@ target_link_libraries(gls_partition PUBLIC gls_core)
 gls_library(stream stream/memory.cpp stream/spill.cpp stream/work.cpp stream/patch.cpp stream/pass_read.cpp
   stream/pass_partition.cpp stream/pass_noise.cpp stream/pass_boundary.cpp stream/pass_solve.cpp stream/pass_blend.cpp stream/pass_write.cpp
   stream/driver.cpp stream/staged.cpp stream/patches.cpp)
-target_link_libraries(gls_stream PUBLIC gls_io gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX)
+find_package(Threads REQUIRED)
+target_link_libraries(gls_stream PUBLIC gls_io gls_solve PRIVATE gls_partition OpenMP::OpenMP_CXX Threads::Threads)
 target_compile_definitions(gls_stream PRIVATE GLS_VERSION="${PROJECT_VERSION}")
 
 # run: file in, file out, in core or out of core, with one report (the CLI, the benchmark and

@@ -117,7 +117,10 @@ Buckets::Buckets(std::string directory, const char* extension, std::uint32_t cou
     : directory_(std::move(directory)),
       extension_(extension),
       buffers_(count),
-      capacity_(std::max<std::size_t>(4096, buffer_bytes)) {}
+      capacity_(std::max<std::size_t>(4096, buffer_bytes)),
+      writer_([this] { write_queued(); }) {}
+
+Buckets::~Buckets() { stop(); }
 
 void Buckets::add(std::uint32_t bucket, const void* data, std::size_t size) {
     auto& buffer = buffers_[bucket];
@@ -131,15 +134,73 @@ void Buckets::finish() {
         flush(b);
         std::vector<std::uint8_t>().swap(buffers_[b]);
     }
+    stop();
+    emptied_.clear();
+    if (error_) std::rethrow_exception(error_);
 }
 
 void Buckets::flush(std::uint32_t bucket) {
     auto& buffer = buffers_[bucket];
     if (buffer.empty()) return;
-    FileWriter out(patch_path(directory_, bucket, extension_), "ab");
-    out.write(buffer.data(), buffer.size());
-    out.close();
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return queue_.size() < queued_bucket_buffers || error_; });
+    if (error_) std::rethrow_exception(error_);
+    queue_.push_back({bucket, std::move(buffer)});
     buffer.clear();
+    if (!emptied_.empty()) {
+        buffer.swap(emptied_.back());
+        emptied_.pop_back();
+    }
+    changed_.notify_all();
+}
+
+void Buckets::write_queued() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+        changed_.wait(lock, [&] { return !queue_.empty() || closing_; });
+        if (queue_.empty()) return;
+        Pending pending = std::move(queue_.front());
+        queue_.pop_front();
+        lock.unlock();
+        try {
+            const std::string path = patch_path(directory_, pending.bucket, extension_);
+            const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+            if (fd < 0) file_error(path, "cannot create");
+            const std::uint8_t* p = pending.bytes.data();
+            for (std::size_t left = pending.bytes.size(); left > 0;) {
+                const ssize_t written = ::write(fd, p, left);
+                if (written < 0 && errno == EINTR) continue;
+                if (written <= 0) {
+                    const int code = errno;
+                    ::close(fd);
+                    errno = code;
+                    file_error(path, "write error");
+                }
+                p += written;
+                left -= static_cast<std::size_t>(written);
+            }
+            if (::close(fd) != 0) file_error(path, "write error");
+        } catch (...) {
+            lock.lock();
+            if (!error_) error_ = std::current_exception();
+            queue_.clear();
+            changed_.notify_all();
+            continue;
+        }
+        pending.bytes.clear();
+        lock.lock();
+        emptied_.push_back(std::move(pending.bytes));
+        changed_.notify_all();
+    }
+}
+
+void Buckets::stop() {
+    {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        closing_ = true;
+    }
+    changed_.notify_all();
+    if (writer_.joinable()) writer_.join();
 }
 
 SequentialFlags::SequentialFlags(const std::string& path, bool present) {

@@ -14,6 +14,7 @@
 #include "meshes.h"
 #include "solve/gls.h"
 #include "stream/detail/passes.h"
+#include "stream/detail/spill.h"
 #include "stream/stream.h"
 #include "tools/synth.h"
 
@@ -235,6 +236,43 @@ gls::PlyFile with_normals(const gls::Mesh& mesh) {
 }
 
 }  // namespace
+
+// Buckets hand full buffers to a writing thread: each file must still get its records in the
+// order they were added, across many flushes, and a write that fails must surface in the
+// caller with the file's name.
+TEST(Stream, BucketsWriteEveryRecordInOrderAndReportTheirErrors) {
+    namespace fs = std::filesystem;
+    const fs::path directory = fs::temp_directory_path() / ("gls-buckets-" + std::to_string(::getpid()));
+    fs::create_directories(directory);
+    constexpr std::uint32_t buckets = 7, records = 200000;
+    {
+        gls::stream_detail::Buckets out(directory.string(), "rec", buckets, 4096);
+        for (std::uint32_t r = 0; r < records; ++r) out.add(r * 2654435761u % buckets, &r, sizeof r);
+        out.finish();
+    }
+    std::uint64_t seen = 0;
+    for (std::uint32_t b = 0; b < buckets; ++b) {
+        const std::vector<std::uint32_t> got = gls::stream_detail::read_records<std::uint32_t>(
+            gls::stream_detail::patch_path(directory.string(), b, "rec"));
+        std::vector<std::uint32_t> expected;
+        for (std::uint32_t r = 0; r < records; ++r)
+            if (r * 2654435761u % buckets == b) expected.push_back(r);
+        EXPECT_EQ(got, expected) << "bucket " << b;
+        seen += got.size();
+    }
+    EXPECT_EQ(seen, records);
+    fs::remove_all(directory);
+
+    const std::string missing = (directory / "missing").string();
+    try {
+        gls::stream_detail::Buckets out(missing, "rec", 1, 4096);
+        for (std::uint32_t r = 0; r < 10000; ++r) out.add(0, &r, sizeof r);
+        out.finish();
+        ADD_FAILURE() << "no error for a directory that does not exist";
+    } catch (const gls::IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+    }
+}
 
 // Out of core, the noise sample keeps each sample's faces and enough of its neighbours' to give
 // every residual the whole mesh's bits. On the fans, hubs of hundreds of faces sit beside

@@ -13,6 +13,11 @@ namespace gls::stream_detail {
 /// of about 1 GB whatever machine partitioned.
 constexpr std::uint64_t staged_patch_cap = 200000;
 
+/// Full routing buffers a Buckets queues for its writing thread; it holds as many emptied
+/// ones, and one being written: writer_bucket_buffers besides its patches' buffers.
+constexpr std::size_t queued_bucket_buffers = 4;
+constexpr std::size_t writer_bucket_buffers = 2 * queued_bucket_buffers + 1;
+
 class WorkBudget {
 public:
     /// Resident bytes per core vertex of a patch being solved (its halo, mesh, solver and
@@ -32,11 +37,13 @@ public:
     std::uint64_t position_cache() const { return bytes_ / 8; }
     /// Block cache of vertex voxels while faces are routed: an eighth.
     std::uint64_t voxel_cache() const { return bytes_ / 8; }
-    /// Each patch's routing buffer: an eighth shared by the patches and by the `files` spill
-    /// files written at once per patch (vertices, and their confidences), at most 1 MiB.
+    /// Each patch's routing buffer: an eighth shared by the patches, the buffers each
+    /// Buckets holds for its writing thread, and the `files` spill files written at once per
+    /// patch (vertices, and their confidences), at most 1 MiB.
     std::size_t bucket_bytes(std::uint32_t patches, std::uint32_t files = 1) const {
-        return static_cast<std::size_t>(std::min<std::uint64_t>(
-            1u << 20, bytes_ / 8 / std::max<std::uint32_t>(1, patches) / std::max<std::uint32_t>(1, files)));
+        const std::uint64_t buffers = std::uint64_t{patches} + writer_bucket_buffers;
+        return static_cast<std::size_t>(
+            std::min<std::uint64_t>(1u << 20, bytes_ / 8 / buffers / std::max<std::uint32_t>(1, files)));
     }
     /// Largest default core: two patches in flight, between 1000 and 2M vertices (past that
     /// the halo's share is a few percent, and a patch still finishes often enough for progress

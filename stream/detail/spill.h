@@ -5,15 +5,21 @@
 
 #include <sys/types.h>
 
+#include <condition_variable>
 #include <cstdint>
 #include <cstdio>
+#include <deque>
+#include <exception>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "../../core/error.h"
 #include "../../core/mesh.h"
 #include "../../io/ply.h"
+#include "budget.h"
 
 namespace gls::stream_detail {
 
@@ -83,20 +89,42 @@ using VoxelCache = BlockCache<std::uint32_t, 1>;
 /// patches/000042.vtx and the like.
 std::string patch_path(const std::string& directory, std::uint32_t patch, const char* extension);
 
-/// Appends records to one file per patch through a bounded buffer each.
+/// Appends records to one file per patch through a bounded buffer each. Full buffers are
+/// written by a thread of their own: writing to the page cache is most of the routing pass's
+/// time on these machines (the kernel backs each new page), and the caller goes on meanwhile.
+/// Besides its buffers it holds writer_bucket_buffers (budget.h).
 class Buckets {
 public:
     Buckets(std::string directory, const char* extension, std::uint32_t count, std::size_t buffer_bytes);
+    /// Stops the writing thread once it has written what is queued; what is still buffered is
+    /// lost (finish() not reached: the pass failed).
+    ~Buckets();
+    Buckets(const Buckets&) = delete;
+    Buckets& operator=(const Buckets&) = delete;
     void add(std::uint32_t bucket, const void* data, std::size_t size);
-    /// Flushes every buffer and frees them.
+    /// Flushes every buffer, waits until all is written and frees the buffers; throws the
+    /// writing thread's error, if any.
     void finish();
 
 private:
+    struct Pending {
+        std::uint32_t bucket;
+        std::vector<std::uint8_t> bytes;
+    };
     void flush(std::uint32_t bucket);
+    void write_queued();
+    void stop();
     std::string directory_;
     const char* extension_;
     std::vector<std::vector<std::uint8_t>> buffers_;
     std::size_t capacity_;
+    std::mutex mutex_;
+    std::condition_variable changed_;
+    std::deque<Pending> queue_;
+    std::vector<std::vector<std::uint8_t>> emptied_;
+    bool closing_ = false;
+    std::exception_ptr error_;
+    std::thread writer_;
 };
 
 /// Per-vertex constraint flags from flags.bin, chunk by chunk, or zeros if no vertex is
