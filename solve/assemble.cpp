@@ -131,7 +131,8 @@ Adjacency build_adjacency(const Mesh& mesh) {
         offsets[v] = out;
         for (std::uint64_t e = from; e < to; ++e) {
             if (e > from && neighbours[e] == neighbours[out - 1]) {
-                ++adjacency.edge_faces.back();
+                std::uint8_t& count = adjacency.edge_faces.back();
+                count += count < Adjacency::edge_faces_limit;
                 continue;
             }
             neighbours[out++] = neighbours[e];

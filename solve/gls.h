@@ -403,11 +403,15 @@ struct SparseMatrix {
 };
 
 /// 1-ring graph of a mesh: `neighbours[offsets[v] .. offsets[v+1])` sorted and deduplicated;
-/// `edge_faces` counts the face sides along each (v, neighbour) entry (1 = boundary edge).
+/// `edge_faces` counts the face sides along each (v, neighbour) entry (1 = boundary edge), up
+/// to edge_faces_limit. A byte each: the products read it on every pass (a quarter of the
+/// bytes of a 32-bit count).
 struct Adjacency {
+    /// edge_faces' largest value: that many sides or more.
+    static constexpr std::uint8_t edge_faces_limit = 255;
     std::vector<std::uint64_t> offsets;
     std::vector<std::uint32_t> neighbours;
-    std::vector<std::uint32_t> edge_faces;
+    std::vector<std::uint8_t> edge_faces;
 
     /// Index of neighbour `b` in `a`'s row (b must be a neighbour of a).
     std::uint64_t entry(std::uint32_t a, std::uint32_t b) const;

@@ -44,13 +44,16 @@ NormalOperator::NormalOperator(const Mesh& mesh, const Adjacency& adjacency, con
       omega2_(feature_weight * feature_weight) {
     // On triangles with distinct corners (Z^T Z)_ab is the number of faces on edge ab and
     // (Z^T Z)_aa the number of faces at a, so the 1-ring lists serve the barycenter term too.
-    // With per-face weights the counts no longer serve: the faces are walked.
+    // With per-face weights, or a count at its limit (it may be more), the counts no longer
+    // serve: the faces are walked.
     ring_only_ = confidence.empty();
     for (std::uint64_t f = 0; f < mesh.face_count() && ring_only_; ++f) {
         const std::uint64_t c = mesh.face_offsets[f];
         const std::uint32_t* t = &mesh.face_indices[c];
         ring_only_ = mesh.face_offsets[f + 1] - c == 3 && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
     }
+    ring_only_ = ring_only_ && std::find(adjacency.edge_faces.begin(), adjacency.edge_faces.end(),
+                                         Adjacency::edge_faces_limit) == adjacency.edge_faces.end();
     if (!ring_only_) incidence_ = vertex_faces(mesh);
     if (weights.empty()) {
         // Uniform weights 1 / deg: one value per vertex instead of a division and two reads of
@@ -168,7 +171,7 @@ void NormalOperator::product(const double* __restrict p, double* __restrict y, d
     double* __restrict t = scratch_.data();
     const std::uint64_t* __restrict offsets = adjacency_.offsets.data();
     const std::uint32_t* __restrict neighbours = adjacency_.neighbours.data();
-    const std::uint32_t* __restrict edge_faces = adjacency_.edge_faces.data();
+    const std::uint8_t* __restrict edge_faces = adjacency_.edge_faces.data();
     const double* __restrict inverse_degree = inverse_degree_.data();
     const double* __restrict weights = weights_.data();
     const double* __restrict transposed = transposed_.data();

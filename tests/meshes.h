@@ -83,6 +83,19 @@ inline gls::Mesh non_manifold() {
         {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}, {1, 5, 6}, {1, 6, 6}, {8, 10, 9}, {8, 9, 11}, {9, 10, 11}, {10, 8, 11}});
 }
 
+/// `pages` triangles on the edge 0-1, each with its own third corner: with 300 the edge's
+/// face count passes what Adjacency::edge_faces holds (255), so products walk the faces.
+inline gls::Mesh book(std::uint32_t pages) {
+    std::vector<double> p = {0, 0, 0, 1, 0, 0};
+    std::vector<std::vector<std::uint32_t>> faces;
+    for (std::uint32_t k = 0; k < pages; ++k) {
+        const double angle = 2 * M_PI * k / pages;
+        p.insert(p.end(), {0.5 + 0.01 * std::sin(3.0 * k), std::cos(angle), std::sin(angle)});
+        faces.push_back({0, 1, 2 + k});
+    }
+    return from(p, faces);
+}
+
 /// A synthetic noisy scan with its ground truth.
 inline gls::SynthMeshes synthetic(gls::SynthShape shape, std::uint64_t vertices, double noise = 0.3) {
     gls::SynthOptions o;

@@ -192,8 +192,8 @@ TEST(Gls, MatchesDenseLeastSquaresFromTheDefinition) {
 }
 
 std::vector<Mesh> property_meshes() {
-    std::vector<Mesh> meshes = {test_meshes::triangle(), test_meshes::tetrahedron(), test_meshes::strip(12),
-                                test_meshes::mixed_grid(9), test_meshes::non_manifold()};
+    std::vector<Mesh> meshes = {test_meshes::triangle(),    test_meshes::tetrahedron(),  test_meshes::strip(12),
+                                test_meshes::mixed_grid(9), test_meshes::non_manifold(), test_meshes::book(300)};
     for (auto shape : {gls::SynthShape::torus, gls::SynthShape::sphere, gls::SynthShape::cube, gls::SynthShape::sheet,
                        gls::SynthShape::eight}) {
         gls::SynthOptions o;
@@ -379,7 +379,9 @@ TEST(Gls, MatrixFreeOperatorEqualsTheAssembledMatrix) {
             const auto diagonal = op.diagonal();
             for (std::uint64_t u = 0; u < system.vertex_of_unknown.size(); ++u) {
                 const std::uint32_t v = system.vertex_of_unknown[u];
-                for (int c = 0; c < 3; ++c) EXPECT_NEAR(y[3 * v + c], yu[3 * u + c], 1e-12);
+                // Rounding is relative: a hub's rows (the book's edge) sum hundreds of terms.
+                for (int c = 0; c < 3; ++c)
+                    EXPECT_NEAR(y[3 * v + c], yu[3 * u + c], 1e-12 * std::max(1.0, std::fabs(yu[3 * u + c])));
                 for (std::uint64_t e = system.matrix.row_offsets[u]; e < system.matrix.row_offsets[u + 1]; ++e)
                     if (system.matrix.columns[e] == static_cast<std::int32_t>(u)) {
                         EXPECT_NEAR(diagonal[v], system.matrix.values[e], 1e-12);

@@ -279,7 +279,7 @@ bool closed(const Mesh& mesh) {
     if (mesh.face_count() == 0) return false;
     const Adjacency adjacency = build_adjacency(mesh);
     return std::none_of(adjacency.edge_faces.begin(), adjacency.edge_faces.end(),
-                        [](std::uint32_t c) { return c == 1; });
+                        [](std::uint8_t c) { return c == 1; });
 }
 
 void put(std::ostringstream& out, const char* name, double value) {
