@@ -18,24 +18,117 @@ void file_error(const std::string& path, const char* what) {
     throw IoError(path + ": " + what + ": " + std::strerror(errno));
 }
 
-FileWriter::FileWriter(std::string path, const char* mode) : path_(std::move(path)) {
-    file_ = std::fopen(path_.c_str(), mode);
-    if (!file_) file_error(path_, "cannot create");
-    std::setvbuf(file_, nullptr, _IOFBF, 1u << 20);
+WriteBehind::WriteBehind(std::size_t queued) : queued_(queued), writer_([this] { write_queued(); }) {}
+
+WriteBehind::~WriteBehind() { stop(); }
+
+std::vector<std::uint8_t> WriteBehind::append(int fd, const std::string& path, std::vector<std::uint8_t> bytes) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return queue_.size() < queued_ || error_; });
+    if (error_) std::rethrow_exception(error_);
+    queue_.push_back({fd, path, std::move(bytes)});
+    std::vector<std::uint8_t> next;
+    if (!emptied_.empty()) {
+        next.swap(emptied_.back());
+        emptied_.pop_back();
+    }
+    changed_.notify_all();
+    return next;
+}
+
+void WriteBehind::finish() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return (queue_.empty() && !writing_) || error_; });
+    emptied_.clear();
+    if (error_) std::rethrow_exception(error_);
+}
+
+void WriteBehind::write_queued() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+        changed_.wait(lock, [&] { return !queue_.empty() || closing_; });
+        if (queue_.empty()) return;
+        Pending pending = std::move(queue_.front());
+        queue_.pop_front();
+        writing_ = true;
+        lock.unlock();
+        try {
+            const int fd = pending.fd >= 0
+                               ? pending.fd
+                               : ::open(pending.path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+            if (fd < 0) file_error(pending.path, "cannot create");
+            const std::uint8_t* p = pending.bytes.data();
+            for (std::size_t left = pending.bytes.size(); left > 0;) {
+                const ssize_t written = ::write(fd, p, left);
+                if (written < 0 && errno == EINTR) continue;
+                if (written <= 0) {
+                    const int code = written < 0 ? errno : ENOSPC;
+                    if (pending.fd < 0) ::close(fd);
+                    errno = code;
+                    file_error(pending.path, "write error");
+                }
+                p += written;
+                left -= static_cast<std::size_t>(written);
+            }
+            if (pending.fd < 0 && ::close(fd) != 0) file_error(pending.path, "write error");
+            pending.bytes.clear();
+            lock.lock();
+            emptied_.push_back(std::move(pending.bytes));
+        } catch (...) {
+            lock.lock();
+            if (!error_) error_ = std::current_exception();
+            queue_.clear();
+        }
+        writing_ = false;
+        changed_.notify_all();
+    }
+}
+
+void WriteBehind::stop() {
+    {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        closing_ = true;
+    }
+    changed_.notify_all();
+    if (writer_.joinable()) writer_.join();
+}
+
+FileWriter::FileWriter(std::string path) : path_(std::move(path)) {
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd_ < 0) file_error(path_, "cannot create");
+    block_.reserve(block_bytes);
 }
 
 FileWriter::~FileWriter() {
-    if (file_) std::fclose(file_);
+    if (fd_ < 0) return;
+    try {
+        writes_.finish();
+    } catch (...) {
+        // Failing already: close() was not reached.
+    }
+    ::close(fd_);
 }
 
 void FileWriter::write(const void* data, std::size_t size) {
-    if (size && std::fwrite(data, 1, size, file_) != size) file_error(path_, "write error");
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    while (size > 0) {
+        if (block_.size() == block_bytes) {
+            block_ = writes_.append(fd_, path_, std::move(block_));
+            block_.reserve(block_bytes);
+        }
+        const std::size_t take = std::min(size, block_bytes - block_.size());
+        block_.insert(block_.end(), p, p + take);
+        p += take;
+        size -= take;
+    }
 }
 
 void FileWriter::close() {
-    std::FILE* file = file_;
-    file_ = nullptr;
-    if (std::fclose(file) != 0) file_error(path_, "write error");
+    if (!block_.empty()) block_ = writes_.append(fd_, path_, std::move(block_));
+    writes_.finish();
+    const int fd = fd_;
+    fd_ = -1;
+    if (::close(fd) != 0) file_error(path_, "write error");
 }
 
 FileReader::FileReader(std::string path) : path_(std::move(path)) {
@@ -117,10 +210,7 @@ Buckets::Buckets(std::string directory, const char* extension, std::uint32_t cou
     : directory_(std::move(directory)),
       extension_(extension),
       buffers_(count),
-      capacity_(std::max<std::size_t>(4096, buffer_bytes)),
-      writer_([this] { write_queued(); }) {}
-
-Buckets::~Buckets() { stop(); }
+      capacity_(std::max<std::size_t>(4096, buffer_bytes)) {}
 
 void Buckets::add(std::uint32_t bucket, const void* data, std::size_t size) {
     auto& buffer = buffers_[bucket];
@@ -134,73 +224,13 @@ void Buckets::finish() {
         flush(b);
         std::vector<std::uint8_t>().swap(buffers_[b]);
     }
-    stop();
-    emptied_.clear();
-    if (error_) std::rethrow_exception(error_);
+    writes_.finish();
 }
 
 void Buckets::flush(std::uint32_t bucket) {
     auto& buffer = buffers_[bucket];
     if (buffer.empty()) return;
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return queue_.size() < queued_bucket_buffers || error_; });
-    if (error_) std::rethrow_exception(error_);
-    queue_.push_back({bucket, std::move(buffer)});
-    buffer.clear();
-    if (!emptied_.empty()) {
-        buffer.swap(emptied_.back());
-        emptied_.pop_back();
-    }
-    changed_.notify_all();
-}
-
-void Buckets::write_queued() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    for (;;) {
-        changed_.wait(lock, [&] { return !queue_.empty() || closing_; });
-        if (queue_.empty()) return;
-        Pending pending = std::move(queue_.front());
-        queue_.pop_front();
-        lock.unlock();
-        try {
-            const std::string path = patch_path(directory_, pending.bucket, extension_);
-            const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-            if (fd < 0) file_error(path, "cannot create");
-            const std::uint8_t* p = pending.bytes.data();
-            for (std::size_t left = pending.bytes.size(); left > 0;) {
-                const ssize_t written = ::write(fd, p, left);
-                if (written < 0 && errno == EINTR) continue;
-                if (written <= 0) {
-                    const int code = errno;
-                    ::close(fd);
-                    errno = code;
-                    file_error(path, "write error");
-                }
-                p += written;
-                left -= static_cast<std::size_t>(written);
-            }
-            if (::close(fd) != 0) file_error(path, "write error");
-        } catch (...) {
-            lock.lock();
-            if (!error_) error_ = std::current_exception();
-            queue_.clear();
-            changed_.notify_all();
-            continue;
-        }
-        pending.bytes.clear();
-        lock.lock();
-        emptied_.push_back(std::move(pending.bytes));
-        changed_.notify_all();
-    }
-}
-
-void Buckets::stop() {
-    {
-        const std::lock_guard<std::mutex> lock(mutex_);
-        closing_ = true;
-    }
-    changed_.notify_all();
-    if (writer_.joinable()) writer_.join();
+    buffer = writes_.append(-1, patch_path(directory_, bucket, extension_), std::move(buffer));
 }
 
 SequentialFlags::SequentialFlags(const std::string& path, bool present) {

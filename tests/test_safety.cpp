@@ -13,6 +13,7 @@
 #include "io/files.h"
 #include "io/ply.h"
 #include "run/json.h"
+#include "stream/detail/spill.h"
 #include "stream/memory.h"
 
 namespace {
@@ -438,6 +439,32 @@ TEST_F(SmallDisk, SpillThatCannotFitIsRefusedAndAFullDiskLeavesNothing) {
     EXPECT_EQ(run.code, 1);
     EXPECT_NE(run.err.find("No space left on device"), std::string::npos) << run.err;
     EXPECT_TRUE(entries(path("small")).empty());
+}
+
+// Spill files are written behind the passes, by threads of their own: a disk that fills
+// must still stop the pass with the file's name and the reason.
+TEST_F(SmallDisk, SpillWritersReportAFullDisk) {
+    const std::vector<std::uint8_t> block(1u << 20, 7);
+    const std::string file = path("small/spill.bin");
+    try {
+        gls::stream_detail::FileWriter out(file);
+        for (int k = 0; k < 5; ++k) out.write(block.data(), block.size());
+        out.close();
+        ADD_FAILURE() << "5 MiB written to a 3 MiB file system";
+    } catch (const gls::IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(file + ": write error: No space left on device"), std::string::npos)
+            << e.what();
+    }
+    fs::remove(file);
+    try {
+        gls::stream_detail::Buckets out(path("small"), "vtx", 3, 64u << 10);
+        for (int k = 0; k < 5 * 16; ++k) out.add(static_cast<std::uint32_t>(k % 3), block.data(), 64u << 10);
+        out.finish();
+        ADD_FAILURE() << "5 MiB routed to a 3 MiB file system";
+    } catch (const gls::IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("No space left on device"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(path("small")), std::string::npos) << e.what();
+    }
 }
 
 TEST(Json, StringsEscapedAndNonFiniteNumbersNull) {

@@ -237,9 +237,9 @@ gls::PlyFile with_normals(const gls::Mesh& mesh) {
 
 }  // namespace
 
-// Buckets hand full buffers to a writing thread: each file must still get its records in the
-// order they were added, across many flushes, and a write that fails must surface in the
-// caller with the file's name.
+// Buckets and FileWriter hand full buffers to a writing thread: each file must still get its
+// records in the order they were added, across many flushes, and a write that fails must
+// surface in the caller with the file's name (a full disk: SmallDisk in test_safety.cpp).
 TEST(Stream, BucketsWriteEveryRecordInOrderAndReportTheirErrors) {
     namespace fs = std::filesystem;
     const fs::path directory = fs::temp_directory_path() / ("gls-buckets-" + std::to_string(::getpid()));
@@ -261,6 +261,20 @@ TEST(Stream, BucketsWriteEveryRecordInOrderAndReportTheirErrors) {
         seen += got.size();
     }
     EXPECT_EQ(seen, records);
+    // A FileWriter's blocks (1 MiB) behind it likewise: written in uneven pieces, read back whole.
+    const std::string file = (directory / "values.bin").string();
+    std::vector<std::uint32_t> values(900001);
+    for (std::size_t i = 0; i < values.size(); ++i) values[i] = static_cast<std::uint32_t>(i * 2654435761u);
+    {
+        gls::stream_detail::FileWriter out(file);
+        for (std::size_t at = 0; at < values.size();) {
+            const std::size_t take = std::min<std::size_t>(values.size() - at, 1 + at % 70001);
+            out.write(&values[at], take * sizeof(std::uint32_t));
+            at += take;
+        }
+        out.close();
+    }
+    EXPECT_EQ(gls::stream_detail::read_records<std::uint32_t>(file), values);
     fs::remove_all(directory);
 
     const std::string missing = (directory / "missing").string();

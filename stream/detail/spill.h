@@ -28,18 +28,60 @@ constexpr std::uint64_t chunk_records = 1u << 16;
 
 [[noreturn]] void file_error(const std::string& path, const char* what);
 
+/// Writes buffers in a thread of its own, in the order they are queued: on these machines
+/// writing to the page cache is most of a spilling pass's time (the kernel backs each new
+/// page), and the caller goes on meanwhile. Holds up to `queued` full buffers, as many emptied
+/// ones and the one being written.
+class WriteBehind {
+public:
+    explicit WriteBehind(std::size_t queued);
+    /// Stops once what is queued is written.
+    ~WriteBehind();
+    WriteBehind(const WriteBehind&) = delete;
+    WriteBehind& operator=(const WriteBehind&) = delete;
+    /// Queues `bytes` to be appended to the open descriptor `fd`, or with `fd` < 0 to the file
+    /// `path` (opened to append, created if need be, and closed again: a patch's bucket);
+    /// returns an emptied buffer to fill next. Throws an earlier write's error.
+    std::vector<std::uint8_t> append(int fd, const std::string& path, std::vector<std::uint8_t> bytes);
+    /// Returns once every queued buffer is written; throws the first write's error.
+    void finish();
+
+private:
+    struct Pending {
+        int fd;
+        std::string path;
+        std::vector<std::uint8_t> bytes;
+    };
+    void write_queued();
+    void stop();
+    std::size_t queued_;
+    std::mutex mutex_;
+    std::condition_variable changed_;
+    std::deque<Pending> queue_;
+    std::vector<std::vector<std::uint8_t>> emptied_;
+    bool writing_ = false, closing_ = false;
+    std::exception_ptr error_;
+    std::thread writer_;
+};
+
+/// A spill file written from the start, in 1 MiB blocks handed to a WriteBehind.
 class FileWriter {
 public:
-    explicit FileWriter(std::string path, const char* mode = "wb");
+    explicit FileWriter(std::string path);
+    /// Closes the file; what close() was not reached for is incomplete (the pass failed).
     ~FileWriter();
     FileWriter(const FileWriter&) = delete;
     FileWriter& operator=(const FileWriter&) = delete;
     void write(const void* data, std::size_t size);
+    /// Writes what is buffered, waits for it and closes; throws if any write failed.
     void close();
 
 private:
+    static constexpr std::size_t block_bytes = std::size_t{1} << 20;
     std::string path_;
-    std::FILE* file_ = nullptr;
+    int fd_ = -1;
+    std::vector<std::uint8_t> block_;
+    WriteBehind writes_{2};
 };
 
 class FileReader {
@@ -89,42 +131,24 @@ using VoxelCache = BlockCache<std::uint32_t, 1>;
 /// patches/000042.vtx and the like.
 std::string patch_path(const std::string& directory, std::uint32_t patch, const char* extension);
 
-/// Appends records to one file per patch through a bounded buffer each. Full buffers are
-/// written by a thread of their own: writing to the page cache is most of the routing pass's
-/// time on these machines (the kernel backs each new page), and the caller goes on meanwhile.
-/// Besides its buffers it holds writer_bucket_buffers (budget.h).
+/// Appends records to one file per patch through a bounded buffer each; full buffers are
+/// written behind (WriteBehind, queued_bucket_buffers of them: writer_bucket_buffers besides
+/// the patches' buffers).
 class Buckets {
 public:
     Buckets(std::string directory, const char* extension, std::uint32_t count, std::size_t buffer_bytes);
-    /// Stops the writing thread once it has written what is queued; what is still buffered is
-    /// lost (finish() not reached: the pass failed).
-    ~Buckets();
-    Buckets(const Buckets&) = delete;
-    Buckets& operator=(const Buckets&) = delete;
     void add(std::uint32_t bucket, const void* data, std::size_t size);
-    /// Flushes every buffer, waits until all is written and frees the buffers; throws the
-    /// writing thread's error, if any.
+    /// Flushes every buffer, waits until all is written and frees the buffers; throws if any
+    /// write failed. Destroyed before it, what is still buffered is lost (the pass failed).
     void finish();
 
 private:
-    struct Pending {
-        std::uint32_t bucket;
-        std::vector<std::uint8_t> bytes;
-    };
     void flush(std::uint32_t bucket);
-    void write_queued();
-    void stop();
     std::string directory_;
     const char* extension_;
     std::vector<std::vector<std::uint8_t>> buffers_;
     std::size_t capacity_;
-    std::mutex mutex_;
-    std::condition_variable changed_;
-    std::deque<Pending> queue_;
-    std::vector<std::vector<std::uint8_t>> emptied_;
-    bool closing_ = false;
-    std::exception_ptr error_;
-    std::thread writer_;
+    WriteBehind writes_{queued_bucket_buffers};
 };
 
 /// Per-vertex constraint flags from flags.bin, chunk by chunk, or zeros if no vertex is
