@@ -22,18 +22,22 @@ WriteBehind::WriteBehind(std::size_t queued) : queued_(queued), writer_([this] {
 
 WriteBehind::~WriteBehind() { stop(); }
 
-std::vector<std::uint8_t> WriteBehind::append(int fd, const std::string& path, std::vector<std::uint8_t> bytes) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return queue_.size() < queued_ || error_; });
-    if (error_) std::rethrow_exception(error_);
-    queue_.push_back({fd, path, std::move(bytes)});
-    std::vector<std::uint8_t> next;
-    if (!emptied_.empty()) {
-        next.swap(emptied_.back());
-        emptied_.pop_back();
+void WriteBehind::append(int fd, const std::string& path, const void* data, std::size_t size) {
+    std::vector<std::uint8_t> copy;
+    {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return queue_.size() < queued_ || error_; });
+        if (error_) std::rethrow_exception(error_);
+        if (!emptied_.empty()) {
+            copy.swap(emptied_.back());
+            emptied_.pop_back();
+        }
     }
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    copy.assign(p, p + size);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back({fd, path, std::move(copy)});
     changed_.notify_all();
-    return next;
 }
 
 void WriteBehind::finish() {
@@ -113,8 +117,8 @@ void FileWriter::write(const void* data, std::size_t size) {
     const auto* p = static_cast<const std::uint8_t*>(data);
     while (size > 0) {
         if (block_.size() == block_bytes) {
-            block_ = writes_.append(fd_, path_, std::move(block_));
-            block_.reserve(block_bytes);
+            writes_.append(fd_, path_, block_.data(), block_.size());
+            block_.clear();
         }
         const std::size_t take = std::min(size, block_bytes - block_.size());
         block_.insert(block_.end(), p, p + take);
@@ -124,7 +128,7 @@ void FileWriter::write(const void* data, std::size_t size) {
 }
 
 void FileWriter::close() {
-    if (!block_.empty()) block_ = writes_.append(fd_, path_, std::move(block_));
+    if (!block_.empty()) writes_.append(fd_, path_, block_.data(), block_.size());
     writes_.finish();
     const int fd = fd_;
     fd_ = -1;
@@ -230,7 +234,8 @@ void Buckets::finish() {
 void Buckets::flush(std::uint32_t bucket) {
     auto& buffer = buffers_[bucket];
     if (buffer.empty()) return;
-    buffer = writes_.append(-1, patch_path(directory_, bucket, extension_), std::move(buffer));
+    writes_.append(-1, patch_path(directory_, bucket, extension_), buffer.data(), buffer.size());
+    buffer.clear();
 }
 
 SequentialFlags::SequentialFlags(const std::string& path, bool present) {

@@ -13,10 +13,10 @@ namespace gls::stream_detail {
 /// of about 1 GB whatever machine partitioned.
 constexpr std::uint64_t staged_patch_cap = 200000;
 
-/// Full routing buffers a Buckets queues for its writing thread; it holds as many emptied
-/// ones, and one being written: writer_bucket_buffers besides its patches' buffers.
+/// Full routing buffers a Buckets queues for its writing thread (a WriteBehind), which holds
+/// two more: writer_bucket_buffers besides the patches' buffers.
 constexpr std::size_t queued_bucket_buffers = 4;
-constexpr std::size_t writer_bucket_buffers = 2 * queued_bucket_buffers + 1;
+constexpr std::size_t writer_bucket_buffers = queued_bucket_buffers + 2;
 
 class WorkBudget {
 public:

@@ -28,10 +28,11 @@ constexpr std::uint64_t chunk_records = 1u << 16;
 
 [[noreturn]] void file_error(const std::string& path, const char* what);
 
-/// Writes buffers in a thread of its own, in the order they are queued: on these machines
-/// writing to the page cache is most of a spilling pass's time (the kernel backs each new
-/// page), and the caller goes on meanwhile. Holds up to `queued` full buffers, as many emptied
-/// ones and the one being written.
+/// Writes copies of the caller's buffers in a thread of its own, in the order they are
+/// queued: on these machines writing to the page cache is most of a spilling pass's time (the
+/// kernel backs each new page), and the caller goes on meanwhile. Copies, so that the caller
+/// refills a buffer still in its cache: appending to one the writing thread had just read was
+/// 4x slower. Holds up to `queued` + 2 copies (queued, being written, being filled).
 class WriteBehind {
 public:
     explicit WriteBehind(std::size_t queued);
@@ -39,10 +40,10 @@ public:
     ~WriteBehind();
     WriteBehind(const WriteBehind&) = delete;
     WriteBehind& operator=(const WriteBehind&) = delete;
-    /// Queues `bytes` to be appended to the open descriptor `fd`, or with `fd` < 0 to the file
-    /// `path` (opened to append, created if need be, and closed again: a patch's bucket);
-    /// returns an emptied buffer to fill next. Throws an earlier write's error.
-    std::vector<std::uint8_t> append(int fd, const std::string& path, std::vector<std::uint8_t> bytes);
+    /// Queues a copy of `size` bytes at `data`, to be appended to the open descriptor `fd`, or
+    /// with `fd` < 0 to the file `path` (opened to append, created if need be, and closed
+    /// again: a patch's bucket). Throws an earlier write's error.
+    void append(int fd, const std::string& path, const void* data, std::size_t size);
     /// Returns once every queued buffer is written; throws the first write's error.
     void finish();
 
