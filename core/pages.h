@@ -15,7 +15,8 @@ namespace gls {
 void populate_pages(void* data, std::size_t bytes);
 
 /// `v.resize(count)`: new elements value-initialised (zero for numbers), after the storage
-/// it grows into has been populated by every thread (populate_pages()).
+/// it grows into has been populated by every thread (populate_pages()). For buffers sized
+/// once: it reserves exactly `count`, without std::vector's geometric growth.
 template <typename T>
 void resize_populated(std::vector<T>& v, std::size_t count) {
     if (count > v.capacity()) {

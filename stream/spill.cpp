@@ -18,7 +18,11 @@ void file_error(const std::string& path, const char* what) {
     throw IoError(path + ": " + what + ": " + std::strerror(errno));
 }
 
-WriteBehind::WriteBehind(std::size_t queued) : queued_(queued), writer_([this] { write_queued(); }) {}
+WriteBehind::WriteBehind(std::size_t queued) : queued_(queued) {
+    // Copies in circulation: queued, being written, being filled; returning one never allocates.
+    emptied_.reserve(queued + 2);
+    writer_ = std::thread([this] { write_queued(); });
+}
 
 WriteBehind::~WriteBehind() { stop(); }
 
@@ -36,16 +40,43 @@ void WriteBehind::append(int fd, const std::string& path, const void* data, std:
     const auto* p = static_cast<const std::uint8_t*>(data);
     copy.assign(p, p + size);
     const std::lock_guard<std::mutex> lock(mutex_);
+    // A write may have failed during the copy: nothing is queued after an error.
+    if (error_) std::rethrow_exception(error_);
     queue_.push_back({fd, path, std::move(copy)});
     changed_.notify_all();
 }
 
 void WriteBehind::finish() {
     std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return (queue_.empty() && !writing_) || error_; });
+    // Idle even after an error, so that the caller may close the descriptor.
+    changed_.wait(lock, [&] { return queue_.empty() && !writing_; });
     emptied_.clear();
     if (error_) std::rethrow_exception(error_);
 }
+
+namespace {
+
+// Appends `bytes` to `fd`, or to `path` opened for it (fd < 0); throws IoError naming `path`.
+void append_to(int fd, const std::string& path, const std::vector<std::uint8_t>& bytes) {
+    const int out = fd >= 0 ? fd : ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (out < 0) file_error(path, "cannot create");
+    const std::uint8_t* p = bytes.data();
+    for (std::size_t left = bytes.size(); left > 0;) {
+        const ssize_t written = ::write(out, p, left);
+        if (written < 0 && errno == EINTR) continue;
+        if (written <= 0) {
+            const int code = written < 0 ? errno : ENOSPC;
+            if (fd < 0) ::close(out);
+            errno = code;
+            file_error(path, "write error");
+        }
+        p += written;
+        left -= static_cast<std::size_t>(written);
+    }
+    if (fd < 0 && ::close(out) != 0) file_error(path, "write error");
+}
+
+}  // namespace
 
 void WriteBehind::write_queued() {
     std::unique_lock<std::mutex> lock(mutex_);
@@ -56,32 +87,19 @@ void WriteBehind::write_queued() {
         queue_.pop_front();
         writing_ = true;
         lock.unlock();
+        std::exception_ptr failed;
         try {
-            const int fd = pending.fd >= 0
-                               ? pending.fd
-                               : ::open(pending.path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-            if (fd < 0) file_error(pending.path, "cannot create");
-            const std::uint8_t* p = pending.bytes.data();
-            for (std::size_t left = pending.bytes.size(); left > 0;) {
-                const ssize_t written = ::write(fd, p, left);
-                if (written < 0 && errno == EINTR) continue;
-                if (written <= 0) {
-                    const int code = written < 0 ? errno : ENOSPC;
-                    if (pending.fd < 0) ::close(fd);
-                    errno = code;
-                    file_error(pending.path, "write error");
-                }
-                p += written;
-                left -= static_cast<std::size_t>(written);
-            }
-            if (pending.fd < 0 && ::close(fd) != 0) file_error(pending.path, "write error");
-            pending.bytes.clear();
-            lock.lock();
-            emptied_.push_back(std::move(pending.bytes));
+            append_to(pending.fd, pending.path, pending.bytes);
         } catch (...) {
-            lock.lock();
-            if (!error_) error_ = std::current_exception();
+            failed = std::current_exception();
+        }
+        pending.bytes.clear();
+        lock.lock();
+        if (failed) {
+            if (!error_) error_ = failed;
             queue_.clear();
+        } else {
+            emptied_.push_back(std::move(pending.bytes));
         }
         writing_ = false;
         changed_.notify_all();
@@ -98,9 +116,9 @@ void WriteBehind::stop() {
 }
 
 FileWriter::FileWriter(std::string path) : path_(std::move(path)) {
+    block_.reserve(block_bytes);
     fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd_ < 0) file_error(path_, "cannot create");
-    block_.reserve(block_bytes);
 }
 
 FileWriter::~FileWriter() {
@@ -114,6 +132,7 @@ FileWriter::~FileWriter() {
 }
 
 void FileWriter::write(const void* data, std::size_t size) {
+    if (fd_ < 0) throw IoError(path_ + ": internal error: written after it was closed");
     const auto* p = static_cast<const std::uint8_t*>(data);
     while (size > 0) {
         if (block_.size() == block_bytes) {
@@ -128,7 +147,9 @@ void FileWriter::write(const void* data, std::size_t size) {
 }
 
 void FileWriter::close() {
+    if (fd_ < 0) return;
     if (!block_.empty()) writes_.append(fd_, path_, block_.data(), block_.size());
+    block_.clear();
     writes_.finish();
     const int fd = fd_;
     fd_ = -1;

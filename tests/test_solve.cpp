@@ -3,6 +3,8 @@
 // geometric promises (no shrinkage, boundaries kept, fixed and feature vertices).
 #include <gtest/gtest.h>
 #include <omp.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <Eigen/Dense>
 #include <cmath>
@@ -124,6 +126,18 @@ TEST(Core, PopulatedBuffersHoldTheirElementsThenZeros) {
     for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(v[i], static_cast<double>(i));
     const std::vector<std::uint32_t> small = gls::populated<std::uint32_t>(5);
     EXPECT_EQ(small, std::vector<std::uint32_t>(5, 0));
+    // A fresh mapping has no pages until written; populate_pages() backs all of it.
+    const std::size_t bytes = std::size_t{16} << 20, page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+    void* fresh = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    ASSERT_NE(fresh, MAP_FAILED);
+    std::vector<unsigned char> resident(bytes / page);
+    ASSERT_EQ(::mincore(fresh, bytes, resident.data()), 0);
+    EXPECT_EQ(std::count_if(resident.begin(), resident.end(), [](unsigned char r) { return r & 1; }), 0);
+    gls::populate_pages(fresh, bytes);
+    ASSERT_EQ(::mincore(fresh, bytes, resident.data()), 0);
+    EXPECT_EQ(std::count_if(resident.begin(), resident.end(), [](unsigned char r) { return r & 1; }),
+              static_cast<std::ptrdiff_t>(resident.size()));
+    ::munmap(fresh, bytes);
 }
 
 TEST(Gls, SingleTriangleShrinksToItsBarycenterByTheClosedForm) {

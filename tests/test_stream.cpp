@@ -261,7 +261,7 @@ TEST(Stream, BucketsWriteEveryRecordInOrderAndReportTheirErrors) {
         seen += got.size();
     }
     EXPECT_EQ(seen, records);
-    // A FileWriter's blocks (1 MiB) behind it likewise: written in uneven pieces, read back whole.
+    // A FileWriter's blocks (256 KiB) behind it likewise: written in uneven pieces, read back whole.
     const std::string file = (directory / "values.bin").string();
     std::vector<std::uint32_t> values(900001);
     for (std::size_t i = 0; i < values.size(); ++i) values[i] = static_cast<std::uint32_t>(i * 2654435761u);

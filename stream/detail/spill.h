@@ -65,7 +65,8 @@ private:
     std::thread writer_;
 };
 
-/// A spill file written from the start, in 1 MiB blocks handed to a WriteBehind.
+/// A spill file written from the start, in 256 KiB blocks handed to a WriteBehind (1.25 MiB in
+/// all with its copies, about stdio's 1 MiB buffer before).
 class FileWriter {
 public:
     explicit FileWriter(std::string path);
@@ -78,7 +79,7 @@ public:
     void close();
 
 private:
-    static constexpr std::size_t block_bytes = std::size_t{1} << 20;
+    static constexpr std::size_t block_bytes = std::size_t{256} << 10;
     std::string path_;
     int fd_ = -1;
     std::vector<std::uint8_t> block_;
@@ -140,7 +141,8 @@ public:
     Buckets(std::string directory, const char* extension, std::uint32_t count, std::size_t buffer_bytes);
     void add(std::uint32_t bucket, const void* data, std::size_t size);
     /// Flushes every buffer, waits until all is written and frees the buffers; throws if any
-    /// write failed. Destroyed before it, what is still buffered is lost (the pass failed).
+    /// write failed. Destroyed before it (the pass failed), the buffers are lost; the copies
+    /// already queued are still written.
     void finish();
 
 private:
