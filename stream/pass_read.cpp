@@ -131,15 +131,15 @@ public:
     FaceMeasure(InputScan& scan, const WorkDirectory& work, const StreamOptions& options, const WorkBudget& budget,
                 NoiseSampler& noise)
         : scan_(scan), work_(work), options_(options), budget_(budget), noise_(noise) {}
-    void add(const PlyElement& chunk, std::uint64_t first) {
+    void add(const ReadChunk& chunk) {
         if (!cache_)
             cache_ =
                 std::make_unique<PositionCache>(work_.file("positions.bin"), scan_.vertices, budget_.position_cache());
         auto measure = [this](const std::uint32_t* corners, std::uint32_t count) { face(corners, count); };
-        visit_faces(chunk, scan_.name, first, scan_.vertices, faces_, measure);
-        report_progress(
-            options_, "read",
-            0.5 + 0.5 * static_cast<double>(first + chunk.count) / std::max<std::uint64_t>(1, scan_.face_records));
+        visit_faces(chunk, measure);
+        report_progress(options_, "read",
+                        0.5 + 0.5 * static_cast<double>(chunk.first + chunk.records.count) /
+                                  std::max<std::uint64_t>(1, scan_.face_records));
     }
 
 private:
@@ -172,7 +172,6 @@ private:
     const WorkBudget& budget_;
     NoiseSampler& noise_;
     std::unique_ptr<PositionCache> cache_;
-    Mesh faces_;
     std::vector<double> corners_;
     std::vector<const double*> pointers_;
 };
@@ -197,17 +196,21 @@ InputScan read_pass(const std::string& input_path, const WorkDirectory& work, co
         FaceMeasure faces(scan, work, options, budget, noise);
         // Faces before vertices (allowed, rare): measured in a second read.
         bool faces_seen_early = false;
-        for_each_chunk(scan.input, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
-            if (e == scan.vertex_element) {
-                vertices.add(chunk, first);
-            } else if (e == scan.face_element && scan.has_faces) {
-                if (vertices.done()) faces.add(chunk, first);
+        const std::size_t decoded = scan.has_faces ? scan.face_element : std::numeric_limits<std::size_t>::max();
+        const auto is = [](const ReadChunk& chunk, std::size_t element) {
+            return chunk.element == static_cast<std::int64_t>(element);
+        };
+        for_each_chunk(scan.input, decoded, scan.vertices, scan.name, [&](const ReadChunk& chunk) {
+            if (is(chunk, scan.vertex_element)) {
+                vertices.add(chunk.records, chunk.first);
+            } else if (is(chunk, decoded)) {
+                if (vertices.done()) faces.add(chunk);
                 else faces_seen_early = true;
             }
         });
         if (faces_seen_early)
-            for_each_chunk(scan.input, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
-                if (e == scan.face_element && scan.has_faces) faces.add(chunk, first);
+            for_each_chunk(scan.input, decoded, scan.vertices, scan.name, [&](const ReadChunk& chunk) {
+                if (is(chunk, decoded)) faces.add(chunk);
             });
     }
     noise.end_of_read();

@@ -259,6 +259,71 @@ void Buckets::flush(std::uint32_t bucket) {
     buffer.clear();
 }
 
+ChunkReader::ChunkReader(const std::string& path, std::size_t face_element, std::uint64_t vertex_count,
+                         std::string name)
+    : reader_(path), face_element_(face_element), vertex_count_(vertex_count), name_(std::move(name)) {
+    reader_thread_ = std::thread([this] { read_ahead(); });
+}
+
+ChunkReader::~ChunkReader() {
+    {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        stopping_ = true;
+    }
+    changed_.notify_all();
+    reader_thread_.join();
+}
+
+void ChunkReader::read_ahead() {
+    std::vector<std::uint64_t> first(reader_.header().elements.size(), 0);
+    for (std::uint64_t k = 0;; ++k) {
+        ReadChunk& slot = slots_[k % 2];
+        {
+            std::unique_lock<std::mutex> lock(mutex_);
+            changed_.wait(lock, [&] { return !ready_[k % 2] || stopping_; });
+            if (stopping_) return;
+        }
+        std::exception_ptr failed;
+        try {
+            slot.element = reader_.read(slot.records, chunk_records);
+            if (slot.element >= 0) {
+                slot.first = first[static_cast<std::size_t>(slot.element)];
+                first[static_cast<std::size_t>(slot.element)] += slot.records.count;
+                slot.faces.face_offsets.clear();
+                slot.faces.face_indices.clear();
+                if (static_cast<std::size_t>(slot.element) == face_element_)
+                    append_faces(slot.records, name_, slot.first, vertex_count_, slot.faces);
+            }
+        } catch (...) {
+            failed = std::current_exception();
+        }
+        const std::lock_guard<std::mutex> lock(mutex_);
+        if (failed) {
+            error_ = failed;
+            failed_at_ = k;
+        }
+        ready_[k % 2] = true;
+        changed_.notify_all();
+        if (failed || slot.element < 0) return;
+    }
+}
+
+const ReadChunk* ChunkReader::next() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    // The chunk handed out last is the caller's no longer.
+    if (taken_ > 0) {
+        ready_[(taken_ - 1) % 2] = false;
+        changed_.notify_all();
+    }
+    const std::size_t slot = taken_ % 2;
+    changed_.wait(lock, [&] { return ready_[slot]; });
+    // In file order: the chunks read before the failure are handed out first.
+    if (taken_ == failed_at_) std::rethrow_exception(error_);
+    if (slots_[slot].element < 0) return nullptr;
+    ++taken_;
+    return &slots_[slot];
+}
+
 SequentialFlags::SequentialFlags(const std::string& path, bool present) {
     if (present) in_ = std::make_unique<FileReader>(path);
 }

@@ -181,26 +181,62 @@ private:
 /// A 64-bit checksum of a file's bytes (word-wise multiply-xorshift; not cryptographic).
 std::uint64_t file_checksum(const std::string& path);
 
-/// Reads every element of a PLY file in chunks, in file order: visit(element, chunk, index of
-/// its first record).
+/// A chunk of a PLY element: its records, the index of its first record and, for the face
+/// element, its faces decoded (face_offsets and face_indices only).
+struct ReadChunk {
+    std::int64_t element = -1;  ///< index in the header's elements; -1 past the end
+    PlyElement records;
+    std::uint64_t first = 0;
+    Mesh faces;
+};
+
+/// Reads a PLY file's elements in chunks, in file order, one chunk ahead on a thread of its
+/// own, which also decodes the face element's faces (their corners checked against
+/// `vertex_count`): the pass measures or routes one chunk while the next is read and decoded
+/// (a fifth of a read pass's time went to reading and decoding). The reading thread's errors
+/// are thrown by next(), in file order.
+class ChunkReader {
+public:
+    /// Opens `path` (its errors are thrown here); `face_element` is decoded (SIZE_MAX: none),
+    /// `name` names the input in messages.
+    ChunkReader(const std::string& path, std::size_t face_element, std::uint64_t vertex_count, std::string name);
+    /// Stops the reading thread.
+    ~ChunkReader();
+    ChunkReader(const ChunkReader&) = delete;
+    ChunkReader& operator=(const ChunkReader&) = delete;
+    /// The next chunk, valid until the next call; nullptr after the last.
+    const ReadChunk* next();
+
+private:
+    void read_ahead();
+    PlyReader reader_;
+    std::size_t face_element_;
+    std::uint64_t vertex_count_;
+    std::string name_;
+    ReadChunk slots_[2];
+    bool ready_[2] = {false, false};
+    std::uint64_t taken_ = 0;  // chunks handed to the caller
+    bool stopping_ = false;
+    std::exception_ptr error_;
+    std::uint64_t failed_at_ = ~std::uint64_t{0};  // the chunk whose reading threw error_
+    std::mutex mutex_;
+    std::condition_variable changed_;
+    std::thread reader_thread_;
+};
+
+/// Every chunk of a PLY file in file order: visit(chunk) (ChunkReader, faces of
+/// `face_element` decoded).
 template <typename Visit>
-void for_each_chunk(const std::string& path, Visit visit) {
-    PlyReader reader(path);
-    PlyElement chunk;
-    std::vector<std::uint64_t> first(reader.header().elements.size(), 0);
-    for (std::int64_t e; (e = reader.read(chunk, chunk_records)) >= 0;) {
-        visit(static_cast<std::size_t>(e), chunk, first[e]);
-        first[e] += chunk.count;
-    }
+void for_each_chunk(const std::string& path, std::size_t face_element, std::uint64_t vertex_count,
+                    const std::string& name, Visit visit) {
+    ChunkReader reader(path, face_element, vertex_count, name);
+    while (const ReadChunk* chunk = reader.next()) visit(*chunk);
 }
 
-/// Every face of a chunk of face records: visit(corners, corner count); `faces` is scratch.
+/// Every face of a decoded chunk: visit(corners, corner count).
 template <typename Visit>
-void visit_faces(const PlyElement& chunk, const std::string& name, std::uint64_t first, std::uint64_t vertex_count,
-                 Mesh& faces, Visit& visit) {
-    faces.face_offsets.clear();
-    faces.face_indices.clear();
-    append_faces(chunk, name, first, vertex_count, faces);
+void visit_faces(const ReadChunk& chunk, Visit& visit) {
+    const Mesh& faces = chunk.faces;
     for (std::uint64_t k = 0; k + 1 < faces.face_offsets.size(); ++k)
         visit(&faces.face_indices[faces.face_offsets[k]],
               static_cast<std::uint32_t>(faces.face_offsets[k + 1] - faces.face_offsets[k]));
@@ -210,9 +246,8 @@ void visit_faces(const PlyElement& chunk, const std::string& name, std::uint64_t
 template <typename Visit>
 void for_each_face(const std::string& path, std::size_t face_element, const std::string& name,
                    std::uint64_t vertex_count, Visit visit) {
-    Mesh faces;
-    for_each_chunk(path, [&](std::size_t e, PlyElement& chunk, std::uint64_t first) {
-        if (e == face_element) visit_faces(chunk, name, first, vertex_count, faces, visit);
+    for_each_chunk(path, face_element, vertex_count, name, [&](const ReadChunk& chunk) {
+        if (chunk.element == static_cast<std::int64_t>(face_element)) visit_faces(chunk, visit);
     });
 }
 
