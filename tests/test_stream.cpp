@@ -357,6 +357,45 @@ TEST(Stream, TheNoiseSampleGivesEachResidualTheWholeMeshsBits) {
     EXPECT_GT(hubs_beside_samples, 1u);
 }
 
+// The stream passes read one chunk ahead on a thread of their own: the faces must come in file
+// order, decoded as append_faces() decodes them, and a bad face must stop the reading where
+// it is, after every chunk before it was handed out.
+TEST(Stream, ChunksReadAheadComeInOrderAndStopAtABadFace) {
+    gls::Mesh mesh = synthetic(gls::SynthShape::sphere, 80000).noisy;
+    const std::uint64_t faces = mesh.face_count(), bad = 150000;
+    ASSERT_GT(faces, bad + 1);
+    const auto directory = std::filesystem::temp_directory_path() / ("gls-chunks-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(directory);
+    const std::string good = (directory / "good.ply").string(), broken = (directory / "broken.ply").string();
+    gls::write_ply(with_normals(mesh), good, gls::PlyFormat::binary_little_endian);
+    mesh.face_indices[3 * bad + 1] = static_cast<std::uint32_t>(mesh.vertex_count() + 5);
+    gls::write_ply(with_normals(mesh), broken, gls::PlyFormat::binary_little_endian);
+    mesh.face_indices[3 * bad + 1] = static_cast<std::uint32_t>(0);
+
+    const gls::Mesh expected = gls::extract_mesh(gls::read_ply(good), good);
+    std::vector<std::uint32_t> corners;
+    std::uint64_t vertices_seen = 0;
+    gls::stream_detail::for_each_chunk(good, 1, mesh.vertex_count(), good, [&](const gls::stream_detail::ReadChunk& c) {
+        if (c.element == 0) vertices_seen += c.records.count;
+        auto take = [&](const std::uint32_t* f, std::uint32_t k) { corners.insert(corners.end(), f, f + k); };
+        if (c.element == 1) gls::stream_detail::visit_faces(c, take);
+    });
+    EXPECT_EQ(vertices_seen, mesh.vertex_count());
+    EXPECT_EQ(corners, expected.face_indices);
+
+    std::uint64_t before_error = 0;
+    try {
+        gls::stream_detail::for_each_face(broken, 1, broken, mesh.vertex_count(),
+                                          [&](const std::uint32_t*, std::uint32_t) { ++before_error; });
+        ADD_FAILURE() << "no error for face " << bad;
+    } catch (const gls::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("face " + std::to_string(bad) + " refers to vertex"), std::string::npos)
+            << e.what();
+    }
+    EXPECT_EQ(before_error, bad / gls::stream_detail::chunk_records * gls::stream_detail::chunk_records);
+    std::filesystem::remove_all(directory);
+}
+
 // In-core = out-of-core with absurdly small buffers: a 64 KiB budget makes every cache one
 // block, every bucket buffer 4 KiB, and the blend and normal passes run over hundreds of
 // vertex ranges; the output bytes must not change, and the normals must be exactly those the
