@@ -64,15 +64,21 @@ void blend_pass(const Manifest& manifest, const WorkDirectory& work, int pass, c
     const std::uint64_t blend_range = budget.blend_range();
     OutputFile blended(work.file("positions-" + std::to_string(pass) + ".bin"));
     std::vector<std::uint64_t> offsets(patches, sizeof(ResultHeader));  // where each result file is read up to
+    // Read in blocks (a read per record cost 3-4 s at 100M vertices); a block's records past
+    // the range are read again for the next range.
+    std::vector<ResultRecord> block(4096);
     for (std::uint64_t first = 0; first < n; first += blend_range) {
         BlendRange range(first, std::min(blend_range, n - first));
         for (std::uint32_t q = 0; q < patches; ++q) {
             FileReader in(patch_path(pass_directory, q, "res"));
             in.seek(offsets[q]);
-            ResultRecord record;
-            while (in.read(&record, sizeof record) == sizeof record && record.id < range.end()) {
-                offsets[q] += sizeof record;
-                range.add(record);
+            for (bool more = true; more;) {
+                const std::size_t got =
+                    in.read(block.data(), block.size() * sizeof(ResultRecord)) / sizeof(ResultRecord);
+                std::size_t k = 0;
+                for (; k < got && block[k].id < range.end(); ++k) range.add(block[k]);
+                offsets[q] += k * sizeof(ResultRecord);
+                more = k == block.size();
             }
         }
         const std::vector<double>& positions = range.finish();
