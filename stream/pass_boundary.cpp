@@ -93,7 +93,8 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t q = 0; q < static_cast<std::int64_t>(settings.patches); ++q)
         error.run([&] {
-            const PatchInput patch = load_patch(patch_directory, static_cast<std::uint32_t>(q));
+            const PatchInput patch =
+                load_patch(patch_directory, static_cast<std::uint32_t>(q), settings.triangle_records);
             auto add = [&](std::vector<Side>& to, std::uint32_t a, std::uint32_t b) {
                 to.emplace_back(patch.vertices[a].id, patch.vertices[b].id);
                 for (const std::uint32_t end : {a, b})

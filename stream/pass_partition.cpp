@@ -88,7 +88,8 @@ void route_vertices(const InputScan& scan, const WorkDirectory& work, SpatialPar
     voxels.close();
 }
 
-// Faces to patches/P.fac: to the union of their corners' voxel lists.
+// Faces to patches/P.fac: to the union of their corners' voxel lists. A face is its corner
+// count and corners, or with Settings::triangle_records its 3 corners alone.
 void route_faces(const InputScan& scan, const WorkDirectory& work, const SpatialPartition& partition,
                  const Settings& settings, const WorkBudget& budget, const StreamOptions& options,
                  NoiseSampler& noise) {
@@ -113,7 +114,8 @@ void route_faces(const InputScan& scan, const WorkDirectory& work, const Spatial
                                          std::back_inserter(merged));
                           targets.swap(merged);
                       }
-                      record.assign(1, count);
+                      record.clear();
+                      if (!settings.triangle_records) record.push_back(count);
                       record.insert(record.end(), corners, corners + count);
                       for (std::uint32_t q : targets)
                           face_buckets.add(q, record.data(), record.size() * sizeof(std::uint32_t));

@@ -59,7 +59,7 @@ private:
 
 ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
                          PositionCache* previous, const Boundary& boundary, const Settings& settings) {
-    const PatchInput input = load_patch(directory, patch);
+    const PatchInput input = load_patch(directory, patch, settings.triangle_records);
     const VertexFaces incidence = vertex_faces(input.mesh);
     std::vector<std::uint8_t> core(input.vertices.size());
     for (std::size_t i = 0; i < core.size(); ++i) core[i] = (input.vertices[i].flags & home_flag) != 0;
@@ -90,7 +90,7 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
 
 }  // namespace
 
-PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
+PatchInput load_patch(const std::string& directory, std::uint32_t patch, bool triangle_records) {
     PatchInput input;
     input.vertices = read_records<VertexRecord>(patch_path(directory, patch, "vtx"));
     const std::uint64_t n = input.vertices.size();
@@ -111,7 +111,7 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch) {
     input.mesh.face_indices.reserve(records.size());
     std::vector<std::uint32_t> local;
     for (std::size_t at = 0; at < records.size();) {
-        const std::uint32_t count = records[at++];
+        const std::uint32_t count = triangle_records ? 3 : records[at++];
         if (count > records.size() - at) throw IoError(faces + ": spill file ends early");
         local.clear();
         for (std::uint32_t c = 0; c < count; ++c) {

@@ -141,8 +141,9 @@ void route_pass(const InputScan& scan, const WorkDirectory& work, SpatialPartiti
 Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, const InputScan& scan,
                        const StreamOptions& options, StreamReport& report);
 
-/// One patch of the spill files: patches/P.vtx and patches/P.fac, faces as local indices.
-PatchInput load_patch(const std::string& directory, std::uint32_t patch);
+/// One patch of the spill files: patches/P.vtx and patches/P.fac, faces as local indices;
+/// `triangle_records` as Settings::triangle_records.
+PatchInput load_patch(const std::string& directory, std::uint32_t patch, bool triangle_records);
 
 /// solve: the patches of `patches` of pass `pass` that have no result yet, in parallel
 /// (passK/P.res, each atomic).

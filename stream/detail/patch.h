@@ -27,6 +27,9 @@ struct Settings {
     double confidence_mean = 0;
     /// PatchOptions::lambda_from_noise: smooth.barycenter_weight is set from the noise pass.
     bool lambda_from_noise = false;
+    /// Every face is a triangle: patches/P.fac holds 3 corners per face and no corner count (a
+    /// quarter fewer bytes to write and read).
+    bool triangle_records = false;
     SmoothOptions smooth;
 };
 

@@ -9,8 +9,9 @@
 namespace gls::stream_detail {
 
 /// Version of the work directory's files (manifest keys and the raw records below).
-/// 5: lambda_from_noise; 6: smooth_fan_rims, rim_vertices; 7: crease_guided_iterations.
-constexpr int work_format_version = 7;
+/// 5: lambda_from_noise; 6: smooth_fan_rims, rim_vertices; 7: crease_guided_iterations;
+/// 8: triangle_records (P.fac of a triangle mesh holds its corners alone).
+constexpr int work_format_version = 8;
 
 /// VertexRecord::flags bits.
 constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
