@@ -78,8 +78,7 @@ void record_input(const InputScan& scan, Manifest& manifest, bool checksum) {
     manifest.has_faces = scan.has_faces;
     manifest.output_normals = scan.output_normals;
     manifest.settings.any_feature = scan.any_feature;
-    // Each face has 3 sides or more: 3 per face means triangles only.
-    manifest.settings.triangle_records = scan.sides.count == 3 * scan.polygons;
+    manifest.settings.triangle_records = scan.triangles_only();
     if (scan.confidence)
         manifest.settings.confidence_mean = confidence_mean(scan.confidence_sum, scan.vertices, scan.name);
     if (checksum) {

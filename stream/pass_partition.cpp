@@ -36,9 +36,10 @@ std::uint64_t disk_estimate(const InputScan& scan, const SpatialPartition& parti
     const double share = scan.vertices ? copies / static_cast<double>(scan.vertices) : 1.0;
     const double corners =
         scan.polygons ? static_cast<double>(scan.sides.count) / static_cast<double>(scan.polygons) : 3.0;
+    const double face_words = (scan.triangles_only() ? 0.0 : 1.0) + corners;  // Settings::triangle_records
     const double vertices = static_cast<double>(scan.vertices), faces = static_cast<double>(scan.polygons);
     return static_cast<std::uint64_t>(
-        32.0 * vertices + copies * sizeof(VertexRecord) + share * faces * 4.0 * (1.0 + corners) +
+        32.0 * vertices + copies * sizeof(VertexRecord) + share * faces * 4.0 * face_words +
         std::min(passes, 2) * vertices * (std::min(share, 2.0) * sizeof(ResultRecord) + 24.0) + 24.0 * vertices);
 }
 
@@ -115,6 +116,10 @@ void route_faces(const InputScan& scan, const WorkDirectory& work, const Spatial
                           targets.swap(merged);
                       }
                       record.clear();
+                      // The read pass counted triangles only; a changed input must not be
+                      // misread as corner triples.
+                      if (settings.triangle_records && count != 3)
+                          throw InputError(scan.name + ": the faces changed between two reads of the input");
                       if (!settings.triangle_records) record.push_back(count);
                       record.insert(record.end(), corners, corners + count);
                       for (std::uint32_t q : targets)

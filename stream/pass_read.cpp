@@ -63,7 +63,6 @@ public:
         if (scan.confidence) confidence_ = std::make_unique<FileWriter>(work.file("confidence.bin"));
         if (scan.vertices == 0) finish();
     }
-    bool done() const { return done_; }
     void add(const PlyElement& chunk, std::uint64_t first) {
         const std::uint64_t n = scan_.vertices;
         // After the reader's own checks on the first chunk (a count the file cannot hold).
@@ -111,7 +110,6 @@ private:
         positions_.close();
         if (flags_) flags_->close();
         if (confidence_) confidence_->close();
-        done_ = true;
     }
     InputScan& scan_;
     const WorkDirectory& work_;
@@ -122,7 +120,6 @@ private:
     std::unique_ptr<FileWriter> flags_, confidence_;
     std::vector<double> xyz_;
     std::vector<std::uint32_t> flags_of_chunk_;
-    bool done_ = false;
 };
 
 // Face chunks -> edge lengths and open sides, corners from positions.bin; the noise sample.
@@ -194,23 +191,22 @@ InputScan read_pass(const std::string& input_path, const WorkDirectory& work, co
     {
         VertexSpill vertices(scan, work, options);
         FaceMeasure faces(scan, work, options, budget, noise);
-        // Faces before vertices (allowed, rare): measured in a second read.
-        bool faces_seen_early = false;
-        const std::size_t decoded = scan.has_faces ? scan.face_element : std::numeric_limits<std::size_t>::max();
+        // Faces before vertices (allowed, rare): decoded and measured in a second read, after
+        // the vertices, as every error of the first read is reported first.
+        constexpr std::size_t none = std::numeric_limits<std::size_t>::max();
+        const std::size_t faces_element = scan.has_faces ? scan.face_element : none;
+        const bool faces_first = faces_element != none && faces_element < scan.vertex_element;
         const auto is = [](const ReadChunk& chunk, std::size_t element) {
-            return chunk.element == static_cast<std::int64_t>(element);
+            return element != none && chunk.element == static_cast<std::int64_t>(element);
         };
-        for_each_chunk(scan.input, decoded, scan.vertices, scan.name, [&](const ReadChunk& chunk) {
-            if (is(chunk, scan.vertex_element)) {
-                vertices.add(chunk.records, chunk.first);
-            } else if (is(chunk, decoded)) {
-                if (vertices.done()) faces.add(chunk);
-                else faces_seen_early = true;
-            }
-        });
-        if (faces_seen_early)
-            for_each_chunk(scan.input, decoded, scan.vertices, scan.name, [&](const ReadChunk& chunk) {
-                if (is(chunk, decoded)) faces.add(chunk);
+        for_each_chunk(scan.input, faces_first ? none : faces_element, scan.vertices, scan.name,
+                       [&](const ReadChunk& chunk) {
+                           if (is(chunk, scan.vertex_element)) vertices.add(chunk.records, chunk.first);
+                           else if (!faces_first && is(chunk, faces_element)) faces.add(chunk);
+                       });
+        if (faces_first)
+            for_each_chunk(scan.input, faces_element, scan.vertices, scan.name, [&](const ReadChunk& chunk) {
+                if (is(chunk, faces_element)) faces.add(chunk);
             });
     }
     noise.end_of_read();

@@ -275,7 +275,17 @@ ChunkReader::~ChunkReader() {
 }
 
 void ChunkReader::read_ahead() {
-    std::vector<std::uint64_t> first(reader_.header().elements.size(), 0);
+    std::vector<std::uint64_t> first;
+    try {
+        first.assign(reader_.header().elements.size(), 0);
+    } catch (...) {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        error_ = std::current_exception();
+        failed_at_ = 0;
+        ready_[0] = true;
+        changed_.notify_all();
+        return;
+    }
     for (std::uint64_t k = 0;; ++k) {
         ReadChunk& slot = slots_[k % 2];
         {

@@ -65,6 +65,8 @@ struct InputScan {
     /// running the other way, so there is no boundary (and no boundary pass), unless 2^-64.
     std::uint64_t unpaired_sides = 0;
     double mean_edge() const { return sides.count ? sides.sum / static_cast<double>(sides.count) : 0.0; }
+    /// Every face is a triangle (each has 3 sides or more; sides are counted once per face).
+    bool triangles_only() const { return sides.count == 3 * polygons; }
 };
 
 /// The noise estimate's sample, gathered while the read and route passes stream the faces, so

@@ -1,6 +1,6 @@
 // gls stream, internal: spill files. Sequential and buffered writers and readers, a block
 // cache for random access to per-vertex files, per-patch buckets, and chunked PLY visits.
-// Every failure throws gls::IoError naming the file.
+// Every failure throws gls::IoError naming the file (a bad record of the input: InputError).
 #pragma once
 
 #include <sys/types.h>
