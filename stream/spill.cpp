@@ -139,6 +139,13 @@ void FileWriter::write(const void* data, std::size_t size) {
             writes_.append(fd_, path_, block_.data(), block_.size());
             block_.clear();
         }
+        // WriteBehind copies anyway: whole blocks of a large write go to it straight.
+        if (block_.empty() && size >= block_bytes) {
+            writes_.append(fd_, path_, p, block_bytes);
+            p += block_bytes;
+            size -= block_bytes;
+            continue;
+        }
         const std::size_t take = std::min(size, block_bytes - block_.size());
         block_.insert(block_.end(), p, p + take);
         p += take;
