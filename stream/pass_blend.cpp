@@ -68,7 +68,7 @@ void blend_pass(const Manifest& manifest, const WorkDirectory& work, int pass, c
     // the range are read again for the next range.
     std::vector<ResultRecord> block(4096);
     for (std::uint64_t first = 0; first < n; first += blend_range) {
-        BlendRange range(first, std::min(blend_range, n - first));
+        BlendRange range(first, std::min(blend_range, n - first), manifest.settings.blend_rings);
         for (std::uint32_t q = 0; q < patches; ++q) {
             FileReader in(patch_path(pass_directory, q, "res"));
             in.seek(offsets[q]);

@@ -122,21 +122,26 @@ std::vector<ResultRecord> patch_contributions(const PatchInput& input, const Pat
     for (std::uint64_t k = 0; k < system.region.size(); ++k) {
         const std::int32_t r = ring[system.region[k]];
         if (r > blend_rings) continue;
-        ResultRecord record{input.vertices[system.region[k]].id, system.exact[k], blend_weight(r, blend_rings), {}};
+        ResultRecord record{input.vertices[system.region[k]].id, ResultRecord::pack(r, system.exact[k]), {}};
         for (int c = 0; c < 3; ++c) record.position[c] = solved[3 * k + c];
         results.push_back(record);
     }
     return results;
 }
 
-BlendRange::BlendRange(std::uint64_t first, std::uint64_t count)
-    : first_(first), sum_(3 * count, 0.0), weight_(count, 0.0), held_(3 * count, 0.0), is_held_(count, 0) {}
+BlendRange::BlendRange(std::uint64_t first, std::uint64_t count, int blend_rings)
+    : first_(first), sum_(3 * count, 0.0), weight_(count, 0.0), held_(3 * count, 0.0), is_held_(count, 0) {
+    for (int r = 0; r <= blend_rings; ++r) ring_weight_.push_back(blend_weight(r, blend_rings));
+}
 
 void BlendRange::add(const ResultRecord& record) {
     const std::uint64_t k = record.id - first_;
-    weight_[k] += record.weight;
-    for (int c = 0; c < 3; ++c) sum_[3 * k + c] += record.weight * record.position[c];
-    if (record.held) {
+    if (static_cast<std::size_t>(record.ring()) >= ring_weight_.size())
+        throw Error("internal error: a result of vertex " + std::to_string(record.id) + " lies outside the blend");
+    const double weight = ring_weight_[static_cast<std::size_t>(record.ring())];
+    weight_[k] += weight;
+    for (int c = 0; c < 3; ++c) sum_[3 * k + c] += weight * record.position[c];
+    if (record.held()) {
         is_held_[k] = 1;
         for (int c = 0; c < 3; ++c) held_[3 * k + c] = record.position[c];
     }

@@ -98,7 +98,7 @@ TEST(PatchMath, BlendIsAPartitionOfUnityOverOverlappingPatchesOnAStrip) {
     settings.blend_rings = 2;
     const std::vector<std::uint32_t> cuts = {0, 50, 90, 140, n};
     std::map<std::uint32_t, std::vector<double>> weights;  // vertex -> one weight per patch reaching it
-    BlendRange range(0, n);
+    BlendRange range(0, n, settings.blend_rings);
     for (std::size_t q = 0; q + 1 < cuts.size(); ++q) {
         const PatchInput input = whole(mesh, cuts[q], cuts[q + 1]);
         const gls::VertexFaces incidence = gls::vertex_faces(input.mesh);
@@ -109,8 +109,9 @@ TEST(PatchMath, BlendIsAPartitionOfUnityOverOverlappingPatchesOnAStrip) {
         for (std::size_t k = 0; k < system.region.size(); ++k)
             for (int c = 0; c < 3; ++c) field[3 * k + c] = std::sin(system.region[k] + c);
         for (const ResultRecord& record : patch_contributions(input, system, ring, field, settings.blend_rings)) {
-            weights[record.id].push_back(record.weight);
-            EXPECT_LE(ring[record.id], settings.blend_rings);
+            weights[record.id].push_back(blend_weight(record.ring(), settings.blend_rings));
+            EXPECT_EQ(record.ring(), ring[record.id]);
+            EXPECT_LE(record.ring(), settings.blend_rings);
             range.add(record);
         }
     }
@@ -129,16 +130,18 @@ TEST(PatchMath, BlendIsAPartitionOfUnityOverOverlappingPatchesOnAStrip) {
 }
 
 TEST(PatchMath, BlendRefusesAVertexNoPatchReached) {
-    BlendRange range(10, 3);
-    range.add(ResultRecord{10, 0, 1.0, {1, 2, 3}});
-    range.add(ResultRecord{12, 0, 0.5, {1, 2, 3}});
+    BlendRange range(10, 3, 1);
+    range.add(ResultRecord{10, ResultRecord::pack(0, false), {1, 2, 3}});
+    range.add(ResultRecord{12, ResultRecord::pack(1, false), {1, 2, 3}});
     EXPECT_THROW(range.finish(), gls::Error);
+    // A ring past the blend's is refused, not read past its weights.
+    EXPECT_THROW(range.add(ResultRecord{11, ResultRecord::pack(2, false), {1, 2, 3}}), gls::Error);
 }
 
 TEST(PatchMath, HeldPositionsAreCopiedExactlyAndOutweighTheMean) {
-    BlendRange range(0, 1);
-    range.add(ResultRecord{0, 0, 1.0, {5, 5, 5}});
-    range.add(ResultRecord{0, 1, 0.25, {1, 2, 3}});
+    BlendRange range(0, 1, 2);
+    range.add(ResultRecord{0, ResultRecord::pack(0, false), {5, 5, 5}});
+    range.add(ResultRecord{0, ResultRecord::pack(2, true), {1, 2, 3}});
     const std::vector<double>& blended = range.finish();
     EXPECT_EQ(blended, (std::vector<double>{1, 2, 3}));
 }

@@ -82,16 +82,17 @@ PatchSystem patch_system(const PatchInput& input, const VertexFaces& incidence, 
                          const Boundary& boundary, const PreviousPositions& previous, const Settings& settings);
 
 /// What a solved patch gives the blend: a record per region vertex within `blend_rings` of
-/// the core, with its weight and solved position (3 per region vertex, in region order).
+/// the core, with its ring and solved position (3 per region vertex, in region order).
 std::vector<ResultRecord> patch_contributions(const PatchInput& input, const PatchSystem& system,
                                               const std::vector<std::int32_t>& ring, const std::vector<double>& solved,
                                               int blend_rings);
 
-/// Blends the contributions to vertices [first, first + count): the weighted mean of each
-/// vertex's contributions, or the exact position of one that holds it.
+/// Blends the contributions to vertices [first, first + count): the mean of each vertex's
+/// contributions weighted by blend_weight() of their rings, or the exact position of one that
+/// holds it.
 class BlendRange {
 public:
-    BlendRange(std::uint64_t first, std::uint64_t count);
+    BlendRange(std::uint64_t first, std::uint64_t count, int blend_rings);
     std::uint64_t end() const { return first_ + weight_.size(); }
     /// One contribution; its id must lie in the range.
     void add(const ResultRecord& record);
@@ -100,7 +101,7 @@ public:
 
 private:
     std::uint64_t first_;
-    std::vector<double> sum_, weight_, held_;
+    std::vector<double> sum_, weight_, held_, ring_weight_;
     std::vector<std::uint8_t> is_held_;
 };
 
