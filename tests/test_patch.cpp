@@ -135,7 +135,23 @@ TEST(PatchMath, BlendRefusesAVertexNoPatchReached) {
     range.add(ResultRecord{12, ResultRecord::pack(1, false), {1, 2, 3}});
     EXPECT_THROW(range.finish(), gls::Error);
     // A ring past the blend's is refused, not read past its weights.
-    EXPECT_THROW(range.add(ResultRecord{11, ResultRecord::pack(2, false), {1, 2, 3}}), gls::Error);
+    BlendRange fresh(10, 3, 1);
+    EXPECT_THROW(fresh.add(ResultRecord{11, ResultRecord::pack(2, false), {1, 2, 3}}), gls::Error);
+}
+
+// Patches that disagree: each contribution weighs the half cosine of its ring, 1 at the core
+// (ring 0), 3/4 one ring out and 1/4 two rings out of a 2-ring blend.
+TEST(PatchMath, BlendWeighsEachContributionByItsRing) {
+    BlendRange range(0, 2, 2);
+    range.add(ResultRecord{0, ResultRecord::pack(0, false), {1, 1, 1}});
+    range.add(ResultRecord{0, ResultRecord::pack(1, false), {4, 4, 4}});
+    range.add(ResultRecord{1, ResultRecord::pack(2, false), {8, 8, 8}});
+    range.add(ResultRecord{1, ResultRecord::pack(1, false), {0, 0, 0}});
+    const std::vector<double>& blended = range.finish();
+    for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(blended[c], (1 * 1 + 0.75 * 4) / 1.75, 1e-15);
+        EXPECT_NEAR(blended[3 + c], (0.25 * 8 + 0.75 * 0) / 1.0, 1e-15);
+    }
 }
 
 TEST(PatchMath, HeldPositionsAreCopiedExactlyAndOutweighTheMean) {

@@ -59,8 +59,8 @@ public:
     }
     /// Each solving thread's block cache of the previous pass's positions: a sixteenth shared.
     std::uint64_t previous_cache(int in_flight) const { return bytes_ / 16 / static_cast<std::uint64_t>(in_flight); }
-    /// Vertices blended at once: 40 bytes each (sums, weights, held positions) in a quarter.
-    std::uint64_t blend_range() const { return std::max<std::uint64_t>(1, bytes_ / 4 / 40); }
+    /// Vertices blended at once: 57 bytes each (sums, weights, held positions and flags) in a quarter.
+    std::uint64_t blend_range() const { return std::max<std::uint64_t>(1, bytes_ / 4 / 57); }
     /// Vertices whose normals are summed at once: 24 bytes each in a quarter.
     std::uint64_t normals_range() const { return std::max<std::uint64_t>(1, bytes_ / 4 / 24); }
 
