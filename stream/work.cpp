@@ -207,8 +207,10 @@ Manifest load_manifest(const std::string& directory) {
         format->second != std::to_string(work_format_version))
         throw InputError(path + ": written by gls " +
                          (version == values.end() ? std::string("before 0.2") : version->second) +
-                         (format == values.end() ? std::string(" (an older work format)") : "") + ", this is gls " +
-                         GLS_VERSION + "; partition again with this version");
+                         (format == values.end() ? std::string(" (an older work format)")
+                                                 : " (work format " + format->second + ")") +
+                         ", this is gls " + GLS_VERSION + " (work format " + std::to_string(work_format_version) +
+                         "); partition again with this version");
     Manifest manifest;
     manifest_fields(manifest, [&](const char* key, auto& value) {
         const auto it = values.find(key);

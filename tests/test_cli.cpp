@@ -144,6 +144,17 @@ TEST_F(Cli, BatchLogsShowProgressAndStatusAsJson) {
     ASSERT_EQ(status.code, 0) << status.err;
     EXPECT_NE(status.out.find("\"passes\":[{\"pass\":1,\"solved\":0,\"blended\":false}]"), std::string::npos)
         << status.out;
+    // A work directory of another format is refused, naming both formats: the version alone may
+    // be the same.
+    std::string manifest = read(path("work/manifest"));
+    const std::size_t format = manifest.find("\nformat ");
+    ASSERT_NE(format, std::string::npos) << manifest;
+    manifest.replace(format, manifest.find('\n', format + 1) - format, "\nformat 1");
+    write("work/manifest", manifest);
+    const Outcome old = cli("status --work " + path("work"));
+    EXPECT_EQ(old.code, 1);
+    EXPECT_NE(old.err.find("(work format 1), this is gls"), std::string::npos) << old.err;
+    EXPECT_NE(old.err.find("partition again"), std::string::npos) << old.err;
 }
 
 TEST_F(Cli, BadInputExitsOneNamesTheFileAndLeavesNoOutput) {
