@@ -64,12 +64,16 @@ void blend_pass(const Manifest& manifest, const WorkDirectory& work, int pass, c
     const std::uint64_t blend_range = budget.blend_range();
     OutputFile blended(work.file("positions-" + std::to_string(pass) + ".bin"));
     std::vector<std::uint64_t> offsets(patches, sizeof(ResultHeader));  // where each result file is read up to
+    // The id of each file's next record (ascending within a file; none left: n), so that a
+    // patch is opened only for the ranges it reaches.
+    std::vector<std::uint64_t> next_id(patches, 0);
     // Read in blocks (a read per record cost 3-4 s at 100M vertices); a block's records past
     // the range are read again for the next range.
     std::vector<ResultRecord> block(4096);
     for (std::uint64_t first = 0; first < n; first += blend_range) {
         BlendRange range(first, std::min(blend_range, n - first), manifest.settings.blend_rings);
         for (std::uint32_t q = 0; q < patches; ++q) {
+            if (next_id[q] >= range.end()) continue;
             FileReader in(patch_path(pass_directory, q, "res"));
             in.seek(offsets[q]);
             for (bool more = true; more;) {
@@ -79,6 +83,7 @@ void blend_pass(const Manifest& manifest, const WorkDirectory& work, int pass, c
                 for (; k < got && block[k].id < range.end(); ++k) range.add(block[k]);
                 offsets[q] += k * sizeof(ResultRecord);
                 more = k == block.size();
+                next_id[q] = k < got ? block[k].id : n;
             }
         }
         const std::vector<double>& positions = range.finish();
