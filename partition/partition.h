@@ -23,17 +23,20 @@ class SpatialPartition {
 public:
     /// `lo`/`hi`: bounding box of all positions; `vertex_count` of them; patches of about
     /// `patch_vertices` (>= 1). Voxels are at least `min_voxel` wide (model units), which
-    /// bounds the work of near() set up for halos of width up to 8 * min_voxel.
+    /// bounds the work of near() set up for halos of width up to 8 * min_voxel, and, where
+    /// that allows, at most `max_voxel` (0: no bound), which bounds how far past a halo's
+    /// width routing reaches (it routes whole voxels).
     SpatialPartition(const double lo[3], const double hi[3], std::uint64_t vertex_count, std::uint64_t patch_vertices,
-                     double min_voxel = 0);
+                     double min_voxel = 0, double max_voxel = 0);
     ~SpatialPartition();
     SpatialPartition(SpatialPartition&&) noexcept;
     SpatialPartition& operator=(SpatialPartition&&) noexcept;
 
     /// First pass: count `n` positions (3n doubles).
     void count(const double* positions, std::uint64_t n);
-    /// Splits the counted voxels into patches; returns the patch count.
-    std::uint32_t split();
+    /// Splits the counted voxels into patches of about `patch_vertices` (0: the constructor's);
+    /// returns the patch count. It may be called again, with set_halo() after each.
+    std::uint32_t split(std::uint64_t patch_vertices = 0);
     /// Edge length of the counting voxels, model units.
     double voxel_size() const;
     /// After split(): prepares the voxel lists for halos of width `margin` (model units).
@@ -47,8 +50,10 @@ public:
     /// `voxel`, its own patch included: every patch with a voxel within
     /// ceil(margin / voxel size) voxels (Chebyshev) of it.
     std::pair<const std::uint32_t*, std::size_t> near(std::uint32_t voxel) const;
-    /// After set_halo(): the copies of vertices routing makes, the sum over voxels of their
-    /// count times their near() list's length (what the patches' halos hold together).
+    /// After set_halo(): the vertices routed to each patch, core and halo (the sum over the
+    /// voxels whose near() list holds it of their counts).
+    std::vector<std::uint64_t> routed_per_patch() const;
+    /// After set_halo(): the copies of vertices routing makes, routed_per_patch() summed.
     std::uint64_t routed_vertices() const;
 
 private:

@@ -55,15 +55,15 @@ void bisect(std::vector<Voxel>& voxels, std::size_t first, std::size_t last, std
 class VdbGrid final : public detail::PartitionGrid {
 public:
     VdbGrid(const double lo[3], const double hi[3], std::uint64_t vertex_count, std::uint64_t patch_vertices,
-            double min_voxel);
+            double min_voxel, double max_voxel);
     void count(const double* positions, std::uint64_t n) override;
-    std::uint32_t split() override;
+    std::uint32_t split(std::uint64_t patch_vertices) override;
     double voxel_size() const override { return voxel_width; }
     void set_halo(double margin) override;
     std::uint32_t voxel_of(const double* position) override;
     std::uint32_t patch_of_voxel(std::uint32_t voxel) const override { return voxel_patch[voxel]; }
     std::pair<const std::uint32_t*, std::size_t> near(std::uint32_t voxel) const override;
-    std::uint64_t routed_vertices() const override;
+    std::vector<std::uint64_t> routed_per_patch() const override;
 
 private:
     openvdb::Int64Grid::Ptr counts;
@@ -88,7 +88,7 @@ private:
 }  // namespace
 
 VdbGrid::VdbGrid(const double lo[3], const double hi[3], std::uint64_t vertex_count, std::uint64_t patch_vertices,
-                 double min_voxel) {
+                 double min_voxel, double max_voxel) {
     openvdb::initialize();
     if (patch_vertices == 0) throw InputError("patch size must be at least 1 vertex");
     double diagonal2 = 0;
@@ -102,6 +102,7 @@ VdbGrid::VdbGrid(const double lo[3], const double hi[3], std::uint64_t vertex_co
     const double voxel =
         std::sqrt(diagonal2 * per_voxel / static_cast<double>(std::max<std::uint64_t>(1, vertex_count)));
     voxel_width = voxel > 0 && std::isfinite(voxel) ? voxel : 1.0;
+    if (max_voxel > 0 && std::isfinite(max_voxel)) voxel_width = std::min(voxel_width, max_voxel);
     if (min_voxel > 0 && std::isfinite(min_voxel)) voxel_width = std::max(voxel_width, min_voxel);
     // Coordinates must fit OpenVDB's 32-bit voxel indices.
     voxel_width = std::max(voxel_width, std::sqrt(diagonal2) / 1e9);
@@ -118,7 +119,8 @@ void VdbGrid::count(const double* positions, std::uint64_t n) {
     }
 }
 
-std::uint32_t VdbGrid::split() {
+std::uint32_t VdbGrid::split(std::uint64_t patch_vertices) {
+    if (patch_vertices > 0) patch_size = patch_vertices;
     std::vector<Voxel> voxels;
     std::int64_t total = 0;
     for (auto it = counts->cbeginValueOn(); it; ++it) {
@@ -177,12 +179,13 @@ std::uint32_t VdbGrid::voxel_of(const double* position) {
     return static_cast<std::uint32_t>(voxel);
 }
 
-std::uint64_t VdbGrid::routed_vertices() const {
-    std::uint64_t total = 0;
+std::vector<std::uint64_t> VdbGrid::routed_per_patch() const {
+    std::vector<std::uint64_t> routed(patch_count, 0);
     std::size_t voxel = 0;
     for (auto it = counts->cbeginValueOn(); it; ++it, ++voxel)
-        total += static_cast<std::uint64_t>(*it) * (near_offsets[voxel + 1] - near_offsets[voxel]);
-    return total;
+        for (std::uint64_t k = near_offsets[voxel]; k < near_offsets[voxel + 1]; ++k)
+            routed[near_patches[k]] += static_cast<std::uint64_t>(*it);
+    return routed;
 }
 
 std::pair<const std::uint32_t*, std::size_t> VdbGrid::near(std::uint32_t voxel) const {
@@ -194,6 +197,6 @@ std::pair<const std::uint32_t*, std::size_t> VdbGrid::near(std::uint32_t voxel) 
 
 extern "C" gls::detail::PartitionGrid* gls_make_partition_grid(const double lo[3], const double hi[3],
                                                                std::uint64_t vertex_count, std::uint64_t patch_vertices,
-                                                               double min_voxel) {
-    return new gls::VdbGrid(lo, hi, vertex_count, patch_vertices, min_voxel);
+                                                               double min_voxel, double max_voxel) {
+    return new gls::VdbGrid(lo, hi, vertex_count, patch_vertices, min_voxel, max_voxel);
 }

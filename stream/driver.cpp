@@ -102,7 +102,7 @@ void record_figures(const StreamReport& report, Manifest& manifest) {
 
 Manifest partition_work(const std::string& input_path, const WorkDirectory& work, const StreamOptions& options,
                         StreamReport& report, bool staged) {
-    const WorkBudget budget(report.memory_budget, options.patches.smooth.smooth_creases);
+    const WorkBudget budget(report.memory_budget, options.patches.smooth);
     Manifest manifest = plan(options);
     report.halo_rings = manifest.settings.rings;
     report.passes = manifest.passes;
@@ -146,7 +146,7 @@ std::uint64_t in_core_bytes(std::uint64_t vertices, std::uint64_t faces, const S
 StreamReport smooth_stream(const std::string& input, const std::string& output, const StreamOptions& options) {
     StreamReport report;
     report.memory_budget = resolve_memory_budget(options.memory_budget);
-    const WorkBudget budget(report.memory_budget, options.patches.smooth.smooth_creases);
+    const WorkBudget budget(report.memory_budget, options.patches.smooth);
     const WorkDirectory work(options.work_directory, options.keep_work);
     if (options.keep_work) report.work_directory = work.path();
     const Manifest manifest = partition_work(input, work, options, report, false);

@@ -6,6 +6,7 @@
 // falls outside what was loaded is held like the rim (reported as truncated).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <iterator>
 
 #include "../core/geometry.h"
@@ -16,16 +17,75 @@ namespace gls::stream_detail {
 
 namespace {
 
-// Default patches: as large as the budget allows two in flight (the halo costs less: on a 1M
-// torus 10 patches solve 1.39M region vertices, 2 patches 1.08M), up to 2M (staged: 200k, so
-// that a shard fits a small task whatever machine partitioned), and at least 4, an even
-// number, so that two threads finish together. Never from the thread count: the output must
-// not depend on it.
-std::uint64_t default_patch_vertices(std::uint64_t n, const WorkBudget& budget, bool staged) {
-    const std::uint64_t cap = std::min(budget.default_patch_cap(), staged ? staged_patch_cap : std::uint64_t{2000000});
+// Patches of at most `cap` vertices: at least 4, an even number, so that two threads finish
+// together.
+std::uint64_t patch_vertices_below(std::uint64_t n, std::uint64_t cap) {
     std::uint64_t count = std::max<std::uint64_t>((n + cap - 1) / cap, 4);
     count += count % 2;
     return std::max<std::uint64_t>(1000, (n + count - 1) / count);
+}
+
+// The first default patch size: as large as the budget allows two in flight before their
+// halos are counted (the halo costs less: on a 1M torus 10 patches solve 1.39M region
+// vertices, 2 patches 1.08M), up to 2M (staged: 200k, so that a shard fits a small task
+// whatever machine partitioned).
+std::uint64_t first_patch_vertices(std::uint64_t n, const WorkBudget& budget, bool staged) {
+    return patch_vertices_below(
+        n, std::min(budget.default_patch_cap(), staged ? staged_patch_cap : std::uint64_t{2000000}));
+}
+
+// The largest patch's resident bytes while solved (WorkBudget::patch_bytes()), `partition`
+// split into patches of `size` vertices with halos of `rings` set: the routed vertices as
+// counted, the region as estimated.
+std::uint64_t largest_patch_bytes(const SpatialPartition& partition, std::uint64_t size, int rings,
+                                  const WorkBudget& budget) {
+    std::uint64_t largest = 0;
+    for (const std::uint64_t routed : partition.routed_per_patch())
+        largest = std::max(largest, budget.patch_bytes(WorkBudget::region_estimate(size, rings, routed), routed));
+    return largest;
+}
+
+struct Split {
+    std::uint64_t patch_vertices;
+    std::uint32_t patches;
+    std::uint64_t largest_bytes;
+    std::uint64_t too_large;  // the least size tried whose patches did not fit (or the first)
+};
+
+// Splits `partition` into patches of `first` vertices, with halos of `margin`. Unless the size
+// is `given`, smaller ones follow until two of the largest patch fit in flight: halved until
+// two fit (the halo's share grows as the core shrinks), then the largest size between that
+// and the last that did not, in three bisections. Never from the thread count, as the output
+// must not depend on it.
+Split split_patches(SpatialPartition& partition, std::uint64_t n, std::uint64_t first, bool given, int rings,
+                    double margin, const WorkBudget& budget) {
+    auto attempt = [&](std::uint64_t size) {
+        const std::uint32_t patches = partition.split(size);
+        partition.set_halo(margin);
+        return Split{size, patches, largest_patch_bytes(partition, size, rings, budget), 0};
+    };
+    auto fits = [&](const Split& split) { return budget.fits_two_patches(split.largest_bytes); };
+    Split tried = attempt(first);
+    std::uint64_t too_large = first;
+    while (!given && !fits(tried) && tried.patch_vertices > 1000) {
+        too_large = tried.patch_vertices;
+        tried = attempt(patch_vertices_below(n, std::max<std::uint64_t>(1000, too_large / 2)));
+    }
+    tried.too_large = too_large;
+    if (given || !fits(tried) || too_large == tried.patch_vertices) return tried;
+    Split best = tried;
+    for (int step = 0; step < 3; ++step) {
+        const auto middle = patch_vertices_below(
+            n, static_cast<std::uint64_t>(std::sqrt(static_cast<double>(best.patch_vertices) * too_large)));
+        if (middle <= best.patch_vertices || middle >= too_large) break;
+        tried = attempt(middle);
+        if (fits(tried)) best = tried;
+        else too_large = middle;
+    }
+    // The partition holds the last split tried.
+    if (tried.patch_vertices != best.patch_vertices) best = attempt(best.patch_vertices);
+    best.too_large = too_large;
+    return best;
 }
 
 // The patches' vertex and face copies (each face about as often as its corners), the results
@@ -135,24 +195,35 @@ void route_faces(const InputScan& scan, const WorkDirectory& work, const Spatial
 SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work, const StreamOptions& options,
                                 Settings& settings, const WorkBudget& budget, StreamReport& report, bool staged) {
     const std::uint64_t n = scan.vertices;
-    report.patch_vertices =
-        options.patches.patch_vertices ? options.patches.patch_vertices : default_patch_vertices(n, budget, staged);
+    const std::uint64_t given = options.patches.patch_vertices;
+    const std::uint64_t first = given ? given : first_patch_vertices(n, budget, staged);
     const auto start = std::chrono::steady_clock::now();
     report_progress(options, "partition", 0);
     const double margin = (settings.rings + 2) * std::min(scan.edge_max, 3 * scan.mean_edge());
     const double origin[3] = {0, 0, 0};
     const bool empty = scan.box.empty();
-    SpatialPartition partition(empty ? origin : scan.box.lo, empty ? origin : scan.box.hi,
-                               std::max<std::uint64_t>(n, 1), report.patch_vertices, margin / 8);
-    {
+    // Voxels of about a 64th of a patch of `size`, a halo's eighth to half wide.
+    auto counted = [&](std::uint64_t size) {
+        SpatialPartition partition(empty ? origin : scan.box.lo, empty ? origin : scan.box.hi,
+                                   std::max<std::uint64_t>(n, 1), size, margin / 8, margin / 2);
         SequentialValues positions(work.file("positions.bin"));
-        for (std::uint64_t first = 0; first < n; first += chunk_records) {
-            const std::uint64_t count = std::min(chunk_records, n - first);
+        for (std::uint64_t at = 0; at < n; at += chunk_records) {
+            const std::uint64_t count = std::min(chunk_records, n - at);
             partition.count(positions.next(count), count);
         }
+        return partition;
+    };
+    SpatialPartition partition = counted(first);
+    Split split = split_patches(partition, n, first, given != 0, settings.rings, margin, budget);
+    // Voxels sized for the first patches are too coarse for patches 8x smaller (they would be
+    // a voxel or two): counted again for them, and the search made again from there.
+    if (!given && split.patch_vertices * 8 < first) {
+        partition = counted(split.patch_vertices);
+        split = split_patches(partition, n, split.too_large, false, settings.rings, margin, budget);
     }
-    settings.patches = partition.split();
-    partition.set_halo(margin);
+    report.patch_vertices = split.patch_vertices;
+    settings.patches = split.patches;
+    settings.patch_bytes = split.largest_bytes;
     report.patches = settings.patches;
     report.partition_seconds = seconds_since(start);
     report.disk_estimate_bytes = disk_estimate(scan, partition, options.patches.passes);

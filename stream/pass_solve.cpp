@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <limits>
 
 #include "../core/geometry.h"
@@ -57,16 +58,25 @@ private:
     std::vector<std::uint64_t> table_;
 };
 
+// `region_known` is told the region's vertex count before the solve.
 ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, const std::string& result_path,
-                         PositionCache* previous, const Boundary& boundary, const Settings& settings) {
-    const PatchInput input = load_patch(directory, patch, settings.triangle_records);
-    const VertexFaces incidence = vertex_faces(input.mesh);
+                         PositionCache* previous, const Boundary& boundary, const Settings& settings,
+                         const std::function<void(std::uint64_t)>& region_known) {
+    PatchInput input = load_patch(directory, patch, settings.triangle_records);
+    VertexFaces incidence = vertex_faces(input.mesh);
     std::vector<std::uint8_t> core(input.vertices.size());
     for (std::size_t i = 0; i < core.size(); ++i) core[i] = (input.vertices[i].flags & home_flag) != 0;
     const std::vector<std::int32_t> ring = patch_rings(input.mesh, incidence, core, settings.rings + 1);
     PreviousPositions held;
     if (previous) held = [previous](std::uint32_t id) { return previous->get(id); };
     const PatchSystem system = patch_system(input, incidence, ring, boundary, held, settings);
+    // Only the ids and rings of what was routed are read after this: the routed mesh goes
+    // before the region's solve needs its memory.
+    input.mesh = Mesh();
+    input.truncated = {};
+    input.confidence = {};
+    incidence = VertexFaces();
+    region_known(system.region.size());
 
     SmoothOptions options = settings.smooth;
     options.smooth_boundaries = false;  // done for the whole scan first
@@ -129,6 +139,34 @@ PatchInput load_patch(const std::string& directory, std::uint32_t patch, bool tr
     return input;
 }
 
+namespace {
+
+// Bytes a patch holds of a PatchMemory while it lives, released when it ends.
+class HeldBytes {
+public:
+    HeldBytes(PatchMemory& memory, std::uint64_t bytes)
+        : memory_(memory), bytes_(bytes), ticket_(memory.admit(bytes)) {}
+    ~HeldBytes() { memory_.release(ticket_, bytes_); }
+    HeldBytes(const HeldBytes&) = delete;
+    HeldBytes& operator=(const HeldBytes&) = delete;
+    void resize(std::uint64_t bytes) {
+        memory_.resize(ticket_, bytes_, bytes);
+        bytes_ = bytes;
+    }
+
+private:
+    PatchMemory& memory_;
+    std::uint64_t bytes_, ticket_;
+};
+
+}  // namespace
+
+std::uint64_t routed_vertices(const std::string& directory, std::uint32_t patch) {
+    std::error_code error;
+    const auto bytes = fs::file_size(patch_path(directory, patch, "vtx"), error);
+    return error ? 0 : bytes / sizeof(VertexRecord);
+}
+
 void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
                 const std::vector<std::uint32_t>& patches, const WorkBudget& budget, const StreamOptions& options,
                 StreamReport& report) {
@@ -142,11 +180,12 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
     const Boundary boundary = load_boundary(work.file("boundary.bin"));
     const int threads = std::max(1, omp_get_max_threads());
     const std::string patch_directory = work.file("patches");
-    // No more in flight than there are patches: a thread given none would leave its share of
-    // the threads idle (one patch of a 1M CAD plate took 2.2x as long on 2 threads).
-    const int in_flight = static_cast<int>(
-        std::min<std::uint64_t>(static_cast<std::uint64_t>(budget.patches_in_flight(manifest.patch_vertices, threads)),
-                                std::max<std::uint64_t>(patches.size(), 1)));
+    // As many in flight as the largest patch allows, and no more than there are patches: a
+    // thread given none would leave its share of the threads idle (one patch of a 1M CAD
+    // plate took 2.2x as long on 2 threads).
+    const int in_flight = static_cast<int>(std::min<std::uint64_t>(
+        static_cast<std::uint64_t>(budget.patches_in_flight(manifest.settings.patch_bytes, threads)),
+        std::max<std::uint64_t>(patches.size(), 1)));
     std::uint64_t done = 0;
     // Fewer patches in flight than threads (large patches, a tight budget): the rest of the
     // threads work inside each patch's solve. The process's nesting level is put back after.
@@ -160,6 +199,7 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
     Settings settings = manifest.settings;
     settings.smooth.weights = weights_used(manifest);
     report_progress(options, "solve", 0);  // the phase starts now, not when a patch is done
+    PatchMemory memory(budget.patch_share());
     FirstError error;
 #pragma omp parallel num_threads(in_flight)
     {
@@ -174,7 +214,16 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
             error.run([&] {
                 const std::uint32_t patch = patches[k];
                 const std::string result = patch_path(pass_directory, patch, "res");
-                if (!fs::exists(result)) solve_patch(patch_directory, patch, result, cache.get(), boundary, settings);
+                if (!fs::exists(result)) {
+                    // Held from before the patch is read as the partition planned it, then as
+                    // its region needs.
+                    const std::uint64_t routed = routed_vertices(patch_directory, patch);
+                    const std::uint64_t core = std::min(manifest.patch_vertices, routed);
+                    HeldBytes held(
+                        memory, budget.patch_bytes(WorkBudget::region_estimate(core, settings.rings, routed), routed));
+                    solve_patch(patch_directory, patch, result, cache.get(), boundary, settings,
+                                [&](std::uint64_t region) { held.resize(budget.patch_bytes(region, routed)); });
+                }
 #pragma omp critical(gls_patch_progress)
                 report_progress(options, "solve", static_cast<double>(++done) / static_cast<double>(patches.size()));
             });

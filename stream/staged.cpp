@@ -68,17 +68,13 @@ void stream_solve(const std::string& work_directory, int pass, std::uint32_t sha
     if (shards < 1 || shard >= shards)
         throw InputError("shard " + std::to_string(shard) + " of " + std::to_string(shards) + " does not exist");
     const WorkDirectory work(work_directory);
-    // Shards balanced by patch size (the size of its vertex file).
+    // Shards balanced by patch size (the vertices routed to it).
     std::vector<std::uint64_t> sizes;
-    for (std::uint32_t q = 0; q < manifest.settings.patches; ++q) {
-        std::error_code error;
-        const auto size = fs::file_size(patch_path(work.file("patches"), q, "vtx"), error);
-        sizes.push_back(error ? 0 : size);
-    }
+    for (std::uint32_t q = 0; q < manifest.settings.patches; ++q)
+        sizes.push_back(routed_vertices(work.file("patches"), q));
     StreamReport report;
     solve_pass(manifest, work, pass, shard_patches(sizes, shard, shards),
-               WorkBudget(resolve_memory_budget(runtime.memory_budget), manifest.settings.smooth.smooth_creases),
-               runtime, report);
+               WorkBudget(resolve_memory_budget(runtime.memory_budget), manifest.settings.smooth), runtime, report);
 }
 
 StreamReport stream_blend(const std::string& work_directory, int pass, const std::string& output,
@@ -89,7 +85,7 @@ StreamReport stream_blend(const std::string& work_directory, int pass, const std
     const WorkDirectory work(work_directory);
     StreamReport report;
     report.memory_budget = resolve_memory_budget(runtime.memory_budget);
-    const WorkBudget budget(report.memory_budget);
+    const WorkBudget budget(report.memory_budget, manifest.settings.smooth);
     fill_report(manifest, report);
     blend_pass(manifest, work, pass, budget, runtime, report);
     report.solve_seconds = report.patch_seconds;  // the shards ran elsewhere: their solves added up

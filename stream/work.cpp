@@ -95,6 +95,7 @@ void manifest_fields(M& manifest, Field field) {
     field("confidence_mean", manifest.settings.confidence_mean);
     field("lambda_from_noise", manifest.settings.lambda_from_noise);
     field("triangle_records", manifest.settings.triangle_records);
+    field("patch_bytes", manifest.settings.patch_bytes);
     for_each_smoothing_field(manifest.settings.smooth,
                              [&](const char* key, const char*, auto& value) { field(key, value); });
 }

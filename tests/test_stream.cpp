@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <thread>
 
 #include <unistd.h>
 
@@ -477,3 +480,80 @@ TEST(Patches, ConfidenceAndFeaturesAgreeWithTheExactSolve) {
 }
 
 }  // namespace
+
+TEST(Stream, PatchMemoryKeepsPatchesWithinItsLimitWithoutDeadlock) {
+    gls::stream_detail::PatchMemory memory(100);
+    const std::uint64_t first = memory.admit(150);  // alone: larger than the limit, it still runs
+    std::atomic<bool> admitted{false};
+    std::thread second([&] {
+        const std::uint64_t ticket = memory.admit(30);
+        admitted = true;
+        memory.resize(ticket, 30, 60);  // room only once the first has shrunk further
+        memory.release(ticket, 60);
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_FALSE(admitted) << "150 + 30 bytes are over the limit";
+    memory.resize(first, 150, 60);  // 60 held: 30 more fit
+    while (!admitted) std::this_thread::yield();
+    // Both want more than fits: the oldest grows at once, so neither waits for the other.
+    memory.resize(first, 60, 90);
+    memory.release(first, 90);
+    second.join();
+    const std::uint64_t alone = memory.admit(100);
+    memory.release(alone, 100);
+}
+
+TEST(Stream, RoutedVerticesPerPatchHoldEachCoreAndSplitsCanBeRedone) {
+    const auto meshes = synthetic(gls::SynthShape::torus, 20000);
+    const std::vector<double>& p = meshes.noisy.positions;
+    double lo[3] = {p[0], p[1], p[2]}, hi[3] = {p[0], p[1], p[2]};
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], p[i]);
+        hi[i % 3] = std::max(hi[i % 3], p[i]);
+    }
+    const double h = gls::mean_edge_length(meshes.noisy);
+    gls::SpatialPartition partition(lo, hi, 20000, 5000, 3 * h, 6 * h);
+    partition.count(p.data(), 20000);
+    for (const std::uint64_t size : {5000u, 2000u}) {
+        const std::uint32_t patches = partition.split(size);
+        EXPECT_EQ(patches, 20000 / size);
+        partition.set_halo(12 * h);
+        const std::vector<std::uint64_t> routed = partition.routed_per_patch();
+        ASSERT_EQ(routed.size(), patches);
+        std::vector<std::uint64_t> cores(patches, 0);
+        std::uint64_t sum = 0;
+        for (std::size_t v = 0; v < 20000; ++v) ++cores[partition.patch_of_voxel(partition.voxel_of(&p[3 * v]))];
+        for (std::uint32_t q = 0; q < patches; ++q) {
+            EXPECT_GT(routed[q], cores[q]) << "patch " << q << " has a halo";
+            sum += routed[q];
+        }
+        EXPECT_EQ(sum, partition.routed_vertices());
+    }
+}
+
+TEST(Stream, DefaultPatchesUnderATightBudgetFitTwoAtATime) {
+    const auto meshes = synthetic(gls::SynthShape::torus, 60000);
+    const auto directory = std::filesystem::temp_directory_path() / ("gls-fit-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(directory);
+    const std::string in = (directory / "in.ply").string();
+    gls::write_ply(with_normals(meshes.noisy), in, gls::PlyFormat::binary_little_endian);
+    gls::StreamOptions options;
+    options.patches.smooth.barycenter_weight = 0.5;  // a halo of 7 rings
+    options.memory_budget = 48ull << 20;
+    options.work_directory = directory.string();
+    options.keep_work = true;
+    const gls::StreamReport report = gls::smooth_stream(in, (directory / "out.ply").string(), options);
+    const gls::stream_detail::Manifest manifest = gls::stream_detail::load_manifest(report.work_directory);
+    const gls::stream_detail::WorkBudget budget(options.memory_budget, manifest.settings.smooth);
+    // Without halos 48M would hold patches of 60000 / 4; with them they are smaller.
+    EXPECT_GT(report.patches, 4u);
+    EXPECT_LT(report.patch_vertices, 15000u);
+    EXPECT_GT(report.patch_vertices, 1000u);
+    EXPECT_TRUE(budget.fits_two_patches(manifest.settings.patch_bytes)) << manifest.settings.patch_bytes;
+    EXPECT_LT(max_distance_h(meshes.noisy,
+                             gls::extract_mesh(gls::read_ply((directory / "out.ply").string()), "out").positions,
+                             exact(meshes.noisy, {}, 0.5).positions),
+              1e-4);
+    std::filesystem::remove_all(directory);
+    std::filesystem::remove_all(report.work_directory);
+}

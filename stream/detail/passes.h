@@ -147,6 +147,10 @@ Boundary boundary_pass(const WorkDirectory& work, const Settings& settings, cons
 /// `triangle_records` as Settings::triangle_records.
 PatchInput load_patch(const std::string& directory, std::uint32_t patch, bool triangle_records);
 
+/// The vertices routed to patch `patch` of `directory` (core and halo: patches/P.vtx's
+/// records), 0 where it has no file.
+std::uint64_t routed_vertices(const std::string& directory, std::uint32_t patch);
+
 /// solve: the patches of `patches` of pass `pass` that have no result yet, in parallel
 /// (passK/P.res, each atomic).
 void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,

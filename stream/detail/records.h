@@ -12,7 +12,7 @@ namespace gls::stream_detail {
 /// 5: lambda_from_noise; 6: smooth_fan_rims, rim_vertices; 7: crease_guided_iterations;
 /// 8: triangle_records (P.fac of a triangle mesh holds its corners alone); 9: ResultRecord
 /// holds the ring, not the weight.
-constexpr int work_format_version = 9;
+constexpr int work_format_version = 10;
 
 /// VertexRecord::flags bits.
 constexpr std::uint32_t home_flag = 1, feature_flag = 2, fixed_flag = 4;
