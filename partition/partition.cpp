@@ -16,7 +16,7 @@ SpatialPartition::SpatialPartition(const double lo[3], const double hi[3], std::
                                    std::uint64_t patch_vertices, double min_voxel, double max_voxel)
     : grids_(std::make_unique<Grids>()) {
     static const auto make = reinterpret_cast<detail::MakePartitionGrid>(module_function(
-        "vdb", "gls_make_partition_grid", "spatial partitioning (OpenVDB), which out-of-core runs use"));
+        "vdb", "gls_make_partition_grid_2", "spatial partitioning (OpenVDB), which out-of-core runs use"));
     grids_->grid.reset(make(lo, hi, vertex_count, patch_vertices, min_voxel, max_voxel));
 }
 

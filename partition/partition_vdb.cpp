@@ -195,8 +195,9 @@ std::pair<const std::uint32_t*, std::size_t> VdbGrid::near(std::uint32_t voxel) 
 
 }  // namespace gls
 
-extern "C" gls::detail::PartitionGrid* gls_make_partition_grid(const double lo[3], const double hi[3],
-                                                               std::uint64_t vertex_count, std::uint64_t patch_vertices,
-                                                               double min_voxel, double max_voxel) {
+extern "C" gls::detail::PartitionGrid* gls_make_partition_grid_2(const double lo[3], const double hi[3],
+                                                                 std::uint64_t vertex_count,
+                                                                 std::uint64_t patch_vertices, double min_voxel,
+                                                                 double max_voxel) {
     return new gls::VdbGrid(lo, hi, vertex_count, patch_vertices, min_voxel, max_voxel);
 }

@@ -218,6 +218,7 @@ SpatialPartition partition_pass(const InputScan& scan, const WorkDirectory& work
     // Voxels sized for the first patches are too coarse for patches 8x smaller (they would be
     // a voxel or two): counted again for them, and the search made again from there.
     if (!given && split.patch_vertices * 8 < first) {
+        { const SpatialPartition coarse = std::move(partition); }  // not two grids at once
         partition = counted(split.patch_vertices);
         split = split_patches(partition, n, split.too_large, false, settings.rings, margin, budget);
     }

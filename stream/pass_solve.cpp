@@ -73,8 +73,9 @@ ResultHeader solve_patch(const std::string& directory, std::uint32_t patch, cons
     // Only the ids and rings of what was routed are read after this: the routed mesh goes
     // before the region's solve needs its memory.
     input.mesh = Mesh();
-    input.truncated = {};
-    input.confidence = {};
+    std::vector<std::uint8_t>().swap(input.truncated);
+    std::vector<double>().swap(input.confidence);
+    std::vector<std::uint8_t>().swap(core);
     incidence = VertexFaces();
     region_known(system.region.size());
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <iterator>
 #include <thread>
 
@@ -482,25 +483,40 @@ TEST(Patches, ConfidenceAndFeaturesAgreeWithTheExactSolve) {
 }  // namespace
 
 TEST(Stream, PatchMemoryKeepsPatchesWithinItsLimitWithoutDeadlock) {
+    using namespace std::chrono_literals;
     gls::stream_detail::PatchMemory memory(100);
     const std::uint64_t first = memory.admit(150);  // alone: larger than the limit, it still runs
-    std::atomic<bool> admitted{false};
-    std::thread second([&] {
+    std::atomic<int> stage{0};
+    auto second = std::async(std::launch::async, [&] {
         const std::uint64_t ticket = memory.admit(30);
-        admitted = true;
-        memory.resize(ticket, 30, 60);  // room only once the first has shrunk further
+        stage = 1;
+        memory.resize(ticket, 30, 60);
+        stage = 2;
         memory.release(ticket, 60);
     });
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    EXPECT_FALSE(admitted) << "150 + 30 bytes are over the limit";
+    std::this_thread::sleep_for(50ms);
+    EXPECT_EQ(stage, 0) << "150 + 30 bytes are over the limit";
     memory.resize(first, 150, 60);  // 60 held: 30 more fit
-    while (!admitted) std::this_thread::yield();
-    // Both want more than fits: the oldest grows at once, so neither waits for the other.
+    while (stage == 0) std::this_thread::yield();
+    std::this_thread::sleep_for(50ms);
+    EXPECT_EQ(stage, 1) << "60 + 60 bytes do not fit beside the first's 60";
+    EXPECT_EQ(memory.held(), 90u);
+    // Both want more than fits: the oldest goes past the limit, so neither waits for the other.
     memory.resize(first, 60, 90);
+    EXPECT_EQ(memory.held(), 120u);
     memory.release(first, 90);
-    second.join();
-    const std::uint64_t alone = memory.admit(100);
-    memory.release(alone, 100);
+    ASSERT_EQ(second.wait_for(10s), std::future_status::ready) << "deadlock";
+    EXPECT_EQ(stage, 2);
+    EXPECT_EQ(memory.held(), 0u);
+
+    // The oldest waits while another patch runs that will release room.
+    const std::uint64_t a = memory.admit(50), b = memory.admit(40);
+    auto grow = std::async(std::launch::async, [&] { memory.resize(a, 50, 80); });
+    EXPECT_EQ(grow.wait_for(50ms), std::future_status::timeout) << "90 + 30 bytes are over the limit";
+    memory.release(b, 40);
+    ASSERT_EQ(grow.wait_for(10s), std::future_status::ready) << "deadlock";
+    EXPECT_EQ(memory.held(), 80u);
+    memory.release(a, 80);
 }
 
 TEST(Stream, RoutedVerticesPerPatchHoldEachCoreAndSplitsCanBeRedone) {
@@ -520,14 +536,16 @@ TEST(Stream, RoutedVerticesPerPatchHoldEachCoreAndSplitsCanBeRedone) {
         partition.set_halo(12 * h);
         const std::vector<std::uint64_t> routed = partition.routed_per_patch();
         ASSERT_EQ(routed.size(), patches);
-        std::vector<std::uint64_t> cores(patches, 0);
-        std::uint64_t sum = 0;
-        for (std::size_t v = 0; v < 20000; ++v) ++cores[partition.patch_of_voxel(partition.voxel_of(&p[3 * v]))];
-        for (std::uint32_t q = 0; q < patches; ++q) {
-            EXPECT_GT(routed[q], cores[q]) << "patch " << q << " has a halo";
-            sum += routed[q];
+        // What routing copies to each patch: every vertex to every patch near its voxel.
+        std::vector<std::uint64_t> cores(patches, 0), copies(patches, 0);
+        for (std::size_t v = 0; v < 20000; ++v) {
+            const std::uint32_t voxel = partition.voxel_of(&p[3 * v]);
+            ++cores[partition.patch_of_voxel(voxel)];
+            const auto [near, count] = partition.near(voxel);
+            for (std::size_t j = 0; j < count; ++j) ++copies[near[j]];
         }
-        EXPECT_EQ(sum, partition.routed_vertices());
+        EXPECT_EQ(routed, copies);
+        for (std::uint32_t q = 0; q < patches; ++q) EXPECT_GT(routed[q], cores[q]) << "patch " << q << " has a halo";
     }
 }
 

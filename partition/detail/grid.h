@@ -22,7 +22,9 @@ public:
     virtual std::vector<std::uint64_t> routed_per_patch() const = 0;
 };
 
-/// The module's entry, gls_make_partition_grid: SpatialPartition's constructor.
+/// The module's entry, gls_make_partition_grid_2 (the 2 for this interface: a module of
+/// another one is not found, so never called through the wrong slots): SpatialPartition's
+/// constructor.
 using MakePartitionGrid = PartitionGrid* (*)(const double lo[3], const double hi[3], std::uint64_t vertex_count,
                                              std::uint64_t patch_vertices, double min_voxel, double max_voxel);
 

@@ -98,8 +98,8 @@ private:
 
 /// The bytes the patches in flight hold, within a limit. A patch is admitted once its bytes
 /// fit beside the others' (or nothing else is held), and may then grow to what it turns out to
-/// need once there is room, or at once if it is the oldest in flight, so that two patches
-/// never wait for each other.
+/// need once there is room. The oldest in flight grows past the limit only when every other
+/// patch waits to grow too, so that patches never wait for each other.
 class PatchMemory {
 public:
     explicit PatchMemory(std::uint64_t limit) : limit_(limit) {}
@@ -114,10 +114,21 @@ public:
     /// The patch of `ticket`, holding `from` bytes, holds `to`.
     void resize(std::uint64_t ticket, std::uint64_t from, std::uint64_t to) {
         std::unique_lock<std::mutex> lock(mutex_);
-        if (to > from) changed_.wait(lock, [&] { return held_ + (to - from) <= limit_ || *active_.begin() == ticket; });
+        if (to > from) {
+            ++waiting_;
+            changed_.notify_all();  // an oldest patch waiting on this one may go on now
+            changed_.wait(lock, [&] {
+                return held_ + (to - from) <= limit_ || (*active_.begin() == ticket && waiting_ == active_.size());
+            });
+            --waiting_;
+        }
         held_ = held_ + to - from;
         lock.unlock();
         changed_.notify_all();
+    }
+    std::uint64_t held() const {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        return held_;
     }
     /// The patch of `ticket` ends, holding `bytes`.
     void release(std::uint64_t ticket, std::uint64_t bytes) {
@@ -130,9 +141,9 @@ public:
     }
 
 private:
-    std::uint64_t limit_, held_ = 0, next_ = 0;
+    std::uint64_t limit_, held_ = 0, next_ = 0, waiting_ = 0;
     std::set<std::uint64_t> active_;
-    std::mutex mutex_;
+    mutable std::mutex mutex_;
     std::condition_variable changed_;
 };
 

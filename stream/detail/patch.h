@@ -30,8 +30,8 @@ struct Settings {
     /// Every face is a triangle: patches/P.fac holds 3 corners per face and no corner count (a
     /// quarter fewer bytes to write and read).
     bool triangle_records = false;
-    /// The largest patch's resident bytes while it is solved, as WorkBudget::patch_bytes()
-    /// estimates them from its vertices: how many patches the budget lets solve at once.
+    /// The largest patch's resident bytes, read or solved, as WorkBudget::patch_bytes()
+    /// plans them from its vertices: how many patches the budget lets solve at once.
     std::uint64_t patch_bytes = 0;
     SmoothOptions smooth;
 };

@@ -11,7 +11,7 @@ namespace gls::stream_detail {
 /// Version of the work directory's files (manifest keys and the raw records below).
 /// 5: lambda_from_noise; 6: smooth_fan_rims, rim_vertices; 7: crease_guided_iterations;
 /// 8: triangle_records (P.fac of a triangle mesh holds its corners alone); 9: ResultRecord
-/// holds the ring, not the weight.
+/// holds the ring, not the weight; 10: patch_bytes.
 constexpr int work_format_version = 10;
 
 /// VertexRecord::flags bits.
