@@ -34,9 +34,10 @@ public:
 
     /// First pass: count `n` positions (3n doubles).
     void count(const double* positions, std::uint64_t n);
-    /// Splits the counted voxels into patches of about `patch_vertices` (0: the constructor's);
-    /// returns the patch count. It may be called again, with set_halo() after each.
-    std::uint32_t split(std::uint64_t patch_vertices = 0);
+    /// Splits the counted voxels into patches of about `patch_vertices` (>= 1; the
+    /// constructor's sets only the voxels' size); returns the patch count. It may be called
+    /// again, with set_halo() after each.
+    std::uint32_t split(std::uint64_t patch_vertices);
     /// Edge length of the counting voxels, model units.
     double voxel_size() const;
     /// After split(): prepares the voxel lists for halos of width `margin` (model units).

@@ -76,7 +76,6 @@ private:
     std::uint32_t patch_count = 0;
     double origin[3];
     double voxel_width;
-    std::uint64_t patch_size;
 
     openvdb::Coord coord(const double* p) const {
         return openvdb::Coord(static_cast<int>(std::floor((p[0] - origin[0]) / voxel_width)),
@@ -106,7 +105,6 @@ VdbGrid::VdbGrid(const double lo[3], const double hi[3], std::uint64_t vertex_co
     if (min_voxel > 0 && std::isfinite(min_voxel)) voxel_width = std::max(voxel_width, min_voxel);
     // Coordinates must fit OpenVDB's 32-bit voxel indices.
     voxel_width = std::max(voxel_width, std::sqrt(diagonal2) / 1e9);
-    patch_size = patch_vertices;
     counts = openvdb::Int64Grid::create(0);
     patch_grid = openvdb::Int32Grid::create(-1);
 }
@@ -120,7 +118,7 @@ void VdbGrid::count(const double* positions, std::uint64_t n) {
 }
 
 std::uint32_t VdbGrid::split(std::uint64_t patch_vertices) {
-    if (patch_vertices > 0) patch_size = patch_vertices;
+    if (patch_vertices == 0) throw InputError("patch size must be at least 1 vertex");
     std::vector<Voxel> voxels;
     std::int64_t total = 0;
     for (auto it = counts->cbeginValueOn(); it; ++it) {
@@ -130,7 +128,7 @@ std::uint32_t VdbGrid::split(std::uint64_t patch_vertices) {
     if (voxels.empty()) return 0;
     std::sort(voxels.begin(), voxels.end(), [](const Voxel& a, const Voxel& b) { return a.at < b.at; });
     const auto parts = static_cast<std::uint32_t>(std::max<std::int64_t>(
-        1, (total + static_cast<std::int64_t>(patch_size) - 1) / static_cast<std::int64_t>(patch_size)));
+        1, (total + static_cast<std::int64_t>(patch_vertices) - 1) / static_cast<std::int64_t>(patch_vertices)));
     std::uint32_t next = 0;
     auto accessor = patch_grid->getAccessor();
     bisect(voxels, 0, voxels.size(), parts, next, accessor);

@@ -34,14 +34,13 @@ std::uint64_t first_patch_vertices(std::uint64_t n, const WorkBudget& budget, bo
         n, std::min(budget.default_patch_cap(), staged ? staged_patch_cap : std::uint64_t{2000000}));
 }
 
-// The largest patch's resident bytes while solved (WorkBudget::patch_bytes()), `partition`
-// split into patches of `size` vertices with halos of `rings` set: the routed vertices as
-// counted, the region as estimated.
+// The largest patch's planned bytes (WorkBudget::planned_patch_bytes()), `partition` split
+// into patches of `size` vertices with halos of `rings` set.
 std::uint64_t largest_patch_bytes(const SpatialPartition& partition, std::uint64_t size, int rings,
                                   const WorkBudget& budget) {
     std::uint64_t largest = 0;
     for (const std::uint64_t routed : partition.routed_per_patch())
-        largest = std::max(largest, budget.patch_bytes(WorkBudget::region_estimate(size, rings, routed), routed));
+        largest = std::max(largest, budget.planned_patch_bytes(size, rings, routed));
     return largest;
 }
 

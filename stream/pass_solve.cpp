@@ -219,9 +219,7 @@ void solve_pass(const Manifest& manifest, const WorkDirectory& work, int pass,
                     // Held from before the patch is read as the partition planned it, then as
                     // its region needs.
                     const std::uint64_t routed = routed_vertices(patch_directory, patch);
-                    const std::uint64_t core = std::min(manifest.patch_vertices, routed);
-                    HeldBytes held(
-                        memory, budget.patch_bytes(WorkBudget::region_estimate(core, settings.rings, routed), routed));
+                    HeldBytes held(memory, budget.planned_patch_bytes(manifest.patch_vertices, settings.rings, routed));
                     solve_patch(patch_directory, patch, result, cache.get(), boundary, settings,
                                 [&](std::uint64_t region) { held.resize(budget.patch_bytes(region, routed)); });
                 }

@@ -67,13 +67,14 @@ public:
     std::uint64_t patch_bytes(std::uint64_t region, std::uint64_t routed) const {
         return std::max(routed_read_bytes * routed, region_bytes_ * region + routed_held_bytes * routed);
     }
-    /// The region of a core of `core` vertices with `rings` halo rings, at most `routed`:
-    /// (sqrt(core) + 3.5 rings)^2. Measured on tori of 1M-20M vertices and cubes, cores of
+    /// patch_bytes() as planned before the region is known, for a core of `core` vertices
+    /// with `rings` halo rings and `routed` vertices: the region taken as (sqrt(core) + 3.5
+    /// rings)^2, at most `routed`. Measured on tori of 1M-20M vertices and cubes, cores of
     /// 1000-322k vertices: 3.2-3.9 in place of 3.5 at 22 rings, once 4.9; 2.8-3.75 at 48 and
     /// 57 (a disc would be sqrt(3)). A patch that needs more waits for room (PatchMemory).
-    static std::uint64_t region_estimate(std::uint64_t core, int rings, std::uint64_t routed) {
+    std::uint64_t planned_patch_bytes(std::uint64_t core, int rings, std::uint64_t routed) const {
         const double side = std::sqrt(static_cast<double>(core)) + 3.5 * rings;
-        return std::min(routed, static_cast<std::uint64_t>(side * side));
+        return patch_bytes(std::min(routed, static_cast<std::uint64_t>(side * side)), routed);
     }
     /// What the patches in flight share: all but the previous pass's caches.
     std::uint64_t patch_share() const { return bytes_ - bytes_ / 16; }
